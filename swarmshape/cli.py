@@ -1,0 +1,281 @@
+"""The ``swarmshape`` command line.
+
+Exit codes: 0 success, 1 a run or sweep failed at run time, 2 bad input (one
+``field.path: reason`` line per problem on stderr, nothing written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+from .errors import ScenarioError, SwarmshapeError
+
+DEMO_SCENARIO = "ch3-open-40"
+DEMO_STRATEGY = "apf"
+
+SUMMARY_KEYS = [
+    "scenario", "strategy", "agents", "seed", "success", "reached_fraction", "mission_time",
+    "steps", "wall_time", "obstacle_collisions", "agent_collisions", "min_agent_distance",
+    "structural_density_mean", "structural_density_kind", "cohesion_index_mean", "tvi",
+    "path_length_mean", "failed_agents", "splits", "merges",
+]
+
+
+class _Progress:
+    """A one-line progress bar on stderr for runs longer than a couple of seconds."""
+
+    def __init__(self, enabled: bool, delay: float = 2.0):
+        self.enabled = enabled
+        self.start = time.perf_counter()
+        self.delay = delay
+        self.shown = False
+        self.tty = sys.stderr.isatty()
+        self.last_line = 0.0
+
+    def __call__(self, step: int, total: int, t: float, reached: float) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if now - self.start < self.delay:
+            return
+        frac = step / max(1, total)
+        bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
+        text = f"[{bar}] {100 * frac:5.1f}%  t={t:7.1f}s  reached {100 * reached:5.1f}%  {now - self.start:6.1f}s"
+        if self.tty:
+            sys.stderr.write("\r" + text)
+            sys.stderr.flush()
+            self.shown = True
+        elif now - self.last_line > 10:
+            sys.stderr.write(text + "\n")
+            self.last_line = now
+
+    def close(self) -> None:
+        if self.shown:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}" if math.isfinite(v) else str(v)
+    return "-" if v is None else str(v)
+
+
+def print_summary(summary: dict, out: Path | None) -> None:
+    width = max(len(k) for k in SUMMARY_KEYS)
+    for k in SUMMARY_KEYS:
+        if k in summary:
+            print(f"  {k:<{width}}  {_fmt(summary[k])}")
+    if out is not None:
+        print(f"  {'output':<{width}}  {out}")
+
+
+def _build_scenario(args):
+    from .scenarios import load_scenario
+    from .start import with_agent_count
+
+    overrides = list(args.set or [])
+    if getattr(args, "max_time", None) is not None:
+        overrides.append(f"run.max_time={args.max_time}")
+    scenario = load_scenario(args.scenario, overrides)
+    if getattr(args, "agents", None) is not None:
+        scenario = with_agent_count(scenario, args.agents)
+    return scenario
+
+
+def cmd_run(args) -> int:
+    from .sim import Simulation, make_strategy
+
+    scenario = _build_scenario(args)
+    strategy = make_strategy(scenario, args.strategy)  # validates params before anything runs
+    seed = scenario.seed if args.seed is None else args.seed
+    out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{strategy.name}-{seed}"
+    if out.exists() and out.is_dir() and not ((out / "summary.json").is_file() or not any(out.iterdir())):
+        raise ScenarioError(f"--out: {out} exists and is not a swarmshape run directory")
+    if out.exists() and not out.is_dir():
+        raise ScenarioError(f"--out: {out} exists and is a file")
+    progress = _Progress(enabled=not args.quiet)
+    sim = Simulation(scenario, strategy, seed=seed, progress=progress)
+    try:
+        result = sim.run()
+    finally:
+        progress.close()
+    result.save(out, plot=not args.no_plot)
+    if not args.quiet:
+        print(f"swarmshape run: {scenario.name} with {strategy.name}")
+    print_summary(result.summary, out)
+    return 0
+
+
+def cmd_demo(args) -> int:
+    args.scenario = DEMO_SCENARIO
+    args.strategy = args.strategy or DEMO_STRATEGY
+    args.agents = None
+    args.max_time = None
+    args.set = []
+    return cmd_run(args)
+
+
+def cmd_validate(args) -> int:
+    from .scenarios import load_scenario
+    from .sim import make_strategy
+
+    status = 0
+    for name in args.files:
+        try:
+            sc = load_scenario(name, list(args.set or []))
+            make_strategy(sc)
+            print(f"{name}: ok ({sc.name}: {sc.swarm.count} agents, {len(sc.obstacles)} obstacles, "
+                  f"strategy {sc.controller.kind})")
+        except ScenarioError as err:
+            for p in err.problems:
+                print(f"{name}: {p}", file=sys.stderr)
+            status = 2
+    return status
+
+
+def cmd_scenarios(args) -> int:
+    from .scenarios import list_scenarios
+
+    items = list_scenarios()
+    width = max(len(n) for n, _ in items)
+    for name, desc in items:
+        print(f"{name:<{width}}  {desc}")
+    return 0
+
+
+def cmd_strategies(args) -> int:
+    from .control import strategies
+
+    names = strategies.names()
+    width = max(len(n) for n in names)
+    for name in names:
+        print(f"{name:<{width}}  {strategies.doc(name)}")
+    return 0
+
+
+def cmd_sweep(args) -> int:
+    from .experiments import load_sweep_spec, run_sweep
+
+    spec = load_sweep_spec(args.spec)
+    if args.workers is not None:
+        if args.workers < 1:
+            raise ScenarioError(f"--workers: must be >= 1, got {args.workers}")
+        from dataclasses import replace
+
+        spec = replace(spec, workers=args.workers)
+    if args.out:
+        from dataclasses import replace
+
+        spec = replace(spec, out=Path(args.out))
+
+    def on_row(row, k, total):
+        if not args.quiet:
+            state = "ok" if row["status"] == "ok" else f"ERROR {row['error']}"
+            print(f"[{k}/{total}] {row['scenario']} {row['strategy']} N={row['agents']} seed={row['seed']}: {state}",
+                  flush=True)
+
+    df = run_sweep(spec, retry_failed=args.retry_failed, on_row=on_row)
+    failed = int((df["status"] != "ok").sum()) if len(df) else 0
+    print(f"{len(df)} cells in {spec.out} ({failed} failed)")
+    return 0
+
+
+def cmd_stats(args) -> int:
+    import pandas as pd
+
+    from .experiments import stats_table
+
+    path = Path(args.table)
+    if not path.exists():
+        raise ScenarioError(f"{path}: no such file")
+    try:
+        df = pd.read_parquet(path)
+    except (OSError, ValueError) as exc:
+        raise ScenarioError(f"{path}: not a readable Parquet table ({type(exc).__name__})") from None
+    by = args.by.split(",") if args.by else None
+    metrics = args.metric.split(",") if args.metric else None
+    table = stats_table(df, by, metrics)
+    if args.csv:
+        table.to_csv(sys.stdout, index=False)
+    else:
+        with pd.option_context("display.max_rows", None, "display.max_columns", None, "display.width", 200):
+            print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="swarmshape", description=__doc__.split("\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def run_opts(sp, scenario=True):
+        if scenario:
+            sp.add_argument("scenario", help="built-in scenario name or YAML file")
+        sp.add_argument("--strategy", help="strategy name (default: the scenario's controller.kind)")
+        sp.add_argument("--seed", type=int, help="run seed (default: the scenario's seed)")
+        sp.add_argument("--out", help="run directory (default runs/<scenario>-<strategy>-<seed>)")
+        sp.add_argument("--quiet", action="store_true", help="no progress bar")
+        sp.add_argument("--no-plot", action="store_true", help="skip the figures")
+
+    r = sub.add_parser("run", help="run a scenario and write a run directory")
+    run_opts(r)
+    r.add_argument("--agents", type=int, help="number of agents (start region rescaled)")
+    r.add_argument("--max-time", type=float, help="override run.max_time [s]")
+    r.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario field by dotted path")
+    r.set_defaults(func=cmd_run)
+
+    d = sub.add_parser("demo", help=f"run the built-in demo ({DEMO_SCENARIO} with {DEMO_STRATEGY})")
+    run_opts(d, scenario=False)
+    d.set_defaults(func=cmd_demo)
+
+    v = sub.add_parser("validate", help="check scenario files; one line per problem, exit 2 if any")
+    v.add_argument("files", nargs="+")
+    v.add_argument("--set", action="append", metavar="KEY=VALUE")
+    v.set_defaults(func=cmd_validate)
+
+    sub.add_parser("scenarios", help="list the built-in scenarios").set_defaults(func=cmd_scenarios)
+    sub.add_parser("strategies", help="list the registered strategies").set_defaults(func=cmd_strategies)
+
+    s = sub.add_parser("sweep", help="run scenario x strategy x N x seed cells into a Parquet table")
+    s.add_argument("spec")
+    s.add_argument("--workers", type=int)
+    s.add_argument("--out")
+    s.add_argument("--retry-failed", action="store_true", help="run failed cells again")
+    s.add_argument("--quiet", action="store_true")
+    s.set_defaults(func=cmd_sweep)
+
+    st = sub.add_parser("stats", help="mean, std, COV, Q1, Q3, IQR, median, max, min per group")
+    st.add_argument("table")
+    st.add_argument("--by", help="comma-separated group columns (default scenario,strategy,agents)")
+    st.add_argument("--metric", help="comma-separated metric columns")
+    st.add_argument("--csv", action="store_true")
+    st.set_defaults(func=cmd_stats)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except ScenarioError as err:
+        for line in err.problems:
+            print(line, file=sys.stderr)
+        return 2
+    except FileExistsError as err:
+        print(str(err), file=sys.stderr)
+        return 2
+    except SwarmshapeError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,19 @@
+"""Controllers: the strategy interface, the strategy registry and the strategies.
+
+Strategies are found by name: ``strategies.make("apf", params)``. Register your
+own with ``strategies.register("mine", MyStrategy)`` or an ``"module:Class"``
+string; both the CLI's ``--strategy`` and a scenario's ``controller.kind``
+resolve through this registry.
+"""
+
+from ..registry import Registry
+from .base import Observation, Plan, Strategy, VirtualRegion
+
+strategies = Registry("strategy")
+strategies.register(
+    "apf",
+    "swarmshape.control.apf:APFStrategy",
+    doc="Ch. 3 attraction-repulsion-obstacle-avoidance swarm, double integrator",
+)
+
+__all__ = ["Observation", "Plan", "Strategy", "VirtualRegion", "strategies"]

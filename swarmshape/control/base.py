@@ -1,0 +1,144 @@
+"""The controller interface: Observation → Plan (global) → commands (local).
+
+Controllers never see the simulator: they get an :class:`Observation`, which
+the simulator or the real-robot bridge fills in the same way (DESIGN §1–2).
+"""
+
+from __future__ import annotations
+
+import inspect
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+__all__ = ["Observation", "Plan", "VirtualRegion", "Strategy"]
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What the controllers know at time ``t`` (agent axis first)."""
+
+    t: float
+    positions: np.ndarray  # (N, 2)
+    velocities: np.ndarray  # (N, 2)
+    headings: np.ndarray  # (N,)
+    alive: np.ndarray  # (N,) bool: what the controller believes
+    ranges: np.ndarray  # (N, m), inf where nothing was hit
+    hit_points: np.ndarray  # (N, m, 2), nan where nothing was hit
+    targets: np.ndarray  # (K, 2)
+    ray_angles: np.ndarray | None = None  # (N, m) world-frame ray angles, radians
+
+    @property
+    def n(self) -> int:
+        return len(self.positions)
+
+
+@dataclass(frozen=True)
+class VirtualRegion:
+    """A virtual region: circle (``a == b``), ellipse, or polygon.
+
+    ``a`` and ``b`` are semi-axes (major along ``theta``); a polygon region
+    carries its ``vertices`` ``(V, 2)`` and its equivalent axes.
+    """
+
+    center: np.ndarray
+    a: float
+    b: float
+    theta: float = 0.0
+    kind: str = "ellipse"
+    vertices: np.ndarray | None = None
+
+    @property
+    def area(self) -> float:
+        """Region area (``pi a b`` for an ellipse; shoelace for a polygon)."""
+        if self.vertices is not None and len(self.vertices) >= 3:
+            x, y = self.vertices[:, 0], self.vertices[:, 1]
+            return float(0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+        return float(np.pi * self.a * self.b)
+
+    def boundary(self, k: int = 100) -> np.ndarray:
+        """``(k, 2)`` points on the region boundary."""
+        if self.vertices is not None:
+            return np.asarray(self.vertices)
+        s = np.linspace(0, 2 * np.pi, k, endpoint=False)
+        c, si = np.cos(self.theta), np.sin(self.theta)
+        x, y = self.a * np.cos(s), self.b * np.sin(s)
+        return self.center + np.stack([c * x - si * y, si * x + c * y], axis=1)
+
+    @classmethod
+    def circle(cls, center, radius: float) -> VirtualRegion:
+        return cls(np.asarray(center, float), float(radius), float(radius), 0.0, "circle")
+
+
+@dataclass
+class Plan:
+    """Output of a global controller (one per replan period)."""
+
+    regions: list[VirtualRegion]
+    group: np.ndarray  # (N,) index into regions, -1 for none
+    goals: np.ndarray  # (N, 2) point each agent is driven to
+    leaders: np.ndarray  # (len(regions),) agent ids, -1 if none
+    formation: Any = None
+    events: list[dict[str, Any]] = field(default_factory=list)
+    info: dict[str, float] = field(default_factory=dict)
+
+
+class Strategy:
+    """Base class of navigation strategies (scikit-learn conventions).
+
+    ``__init__`` only stores keyword parameters; :meth:`validate` returns
+    ``name: reason`` problems; state derived in :meth:`reset` ends in ``_``.
+
+    Class attributes
+    ----------------
+    name
+        Registry name.
+    command_kind
+        What :meth:`act` returns: ``velocity``, ``acceleration`` or ``wheels``.
+    structural_density
+        Which structural density the run summary reports (``4.50``,
+        ``5.13`` or ``6.25``, see :mod:`swarmshape.metrics`).
+    """
+
+    name: ClassVar[str] = "base"
+    command_kind: ClassVar[str] = "velocity"
+    structural_density: ClassVar[str] = "6.25"
+
+    @classmethod
+    def param_names(cls) -> list[str]:
+        sig = inspect.signature(cls.__init__)
+        return [p for p in sig.parameters if p != "self"]
+
+    def get_params(self) -> dict[str, Any]:
+        """Constructor parameters and their current values."""
+        return {k: getattr(self, k) for k in self.param_names()}
+
+    def validate(self) -> list[str]:
+        """Problems with the parameters, as ``name: reason`` strings."""
+        return []
+
+    def reset(self, scenario, rng: np.random.Generator) -> None:
+        """Prepare for a run of ``scenario``."""
+
+    def plan(self, obs: Observation) -> Plan:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def act(self, obs: Observation, plan: Plan) -> np.ndarray:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
+        return f"{type(self).__name__}({args})"
+
+
+def positive(params: dict[str, Any], names: tuple[str, ...], *, allow_zero: bool = False) -> list[str]:
+    """``name: must be > 0`` problems for the given numeric parameters."""
+    problems = []
+    for name in names:
+        v = params[name]
+        if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
+            problems.append(f"{name}: must be a finite number, got {v!r}")
+        elif (v < 0) if allow_zero else (v <= 0):
+            problems.append(f"{name}: must be {'>= 0' if allow_zero else '> 0'}, got {v!r}")
+    return problems

@@ -1,0 +1,281 @@
+"""Sweeps and Monte Carlo statistics (scenario × strategy × N × seed).
+
+A sweep spec is YAML::
+
+    scenarios: [ch3-open-40]      # built-in names or paths
+    strategies: [apf]             # optional: default each scenario's controller.kind
+    agents: [6, 12, 30]           # optional: default each scenario's count
+    seeds: 10                     # a count (0..9) or a list
+    set: {run.max_time: 200}      # optional overrides applied to every cell
+    workers: 2                    # optional process-pool size
+    out: results.parquet          # optional: default <spec>.parquet beside the spec
+
+Each cell is one run; the table has one row per cell. The table is rewritten
+atomically after every finished cell, so an interrupted sweep resumes where it
+stopped (finished cells are skipped); a failing cell is recorded with its
+error and the sweep goes on.
+"""
+
+from __future__ import annotations
+
+import os
+import traceback
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .errors import ScenarioError, SwarmshapeError
+
+__all__ = ["SweepSpec", "load_sweep_spec", "run_sweep", "run_cell", "describe", "stats_table", "KEY_COLUMNS"]
+
+KEY_COLUMNS = ["scenario", "strategy", "agents", "seed"]
+_SPEC_KEYS = {"scenarios", "strategies", "agents", "seeds", "set", "workers", "out", "max_time"}
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A validated sweep specification."""
+
+    scenarios: list[str]
+    strategies: list[str | None]
+    agents: list[int | None]
+    seeds: list[int]
+    overrides: list[str]
+    workers: int
+    out: Path
+
+    def cells(self) -> list[dict[str, Any]]:
+        return [
+            {"scenario": sc, "strategy": st, "agents": n, "seed": s}
+            for sc in self.scenarios
+            for st in self.strategies
+            for n in self.agents
+            for s in self.seeds
+        ]
+
+
+def load_sweep_spec(path: str | Path) -> SweepSpec:
+    """Read and validate a sweep spec; every problem is reported as ``field: reason``."""
+    from .config import read_yaml
+
+    p = Path(path)
+    data = read_yaml(p)
+    if not isinstance(data, dict):
+        raise ScenarioError("(root): a sweep spec must be a mapping")
+    problems = [f"{k}: unknown key (known: {', '.join(sorted(_SPEC_KEYS))})" for k in data if k not in _SPEC_KEYS]
+
+    def str_list(key, required=False):
+        v = data.get(key)
+        if v is None:
+            if required:
+                problems.append(f"{key}: required field is missing")
+            return [None]
+        if isinstance(v, str):
+            v = [v]
+        if not isinstance(v, list) or not v or not all(isinstance(x, str) and x for x in v):
+            problems.append(f"{key}: must be a non-empty list of names, got {v!r}")
+            return [None]
+        return v
+
+    scenarios = str_list("scenarios", required=True)
+    strategies = str_list("strategies")
+    agents_raw = data.get("agents")
+    agents: list[int | None] = [None]
+    if agents_raw is not None:
+        if isinstance(agents_raw, int) and not isinstance(agents_raw, bool):
+            agents_raw = [agents_raw]
+        if not isinstance(agents_raw, list) or not agents_raw or not all(
+            isinstance(a, int) and not isinstance(a, bool) and a >= 1 for a in agents_raw
+        ):
+            problems.append(f"agents: must be a list of integers >= 1, got {agents_raw!r}")
+        else:
+            agents = list(agents_raw)
+    seeds_raw = data.get("seeds", 1)
+    seeds: list[int] = [0]
+    if isinstance(seeds_raw, int) and not isinstance(seeds_raw, bool):
+        if seeds_raw < 1:
+            problems.append(f"seeds: a count must be >= 1, got {seeds_raw}")
+        else:
+            seeds = list(range(seeds_raw))
+    elif isinstance(seeds_raw, list) and seeds_raw and all(
+        isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds_raw
+    ):
+        seeds = list(seeds_raw)
+    else:
+        problems.append(f"seeds: must be a count or a list of integers >= 0, got {seeds_raw!r}")
+    overrides: list[str] = []
+    raw_set = data.get("set") or {}
+    if isinstance(raw_set, dict):
+        import yaml
+
+        for k, v in raw_set.items():
+            overrides.append(f"{k}={yaml.safe_dump(v, default_flow_style=True).strip().removesuffix('...').strip()}")
+    elif isinstance(raw_set, list) and all(isinstance(s, str) and "=" in s for s in raw_set):
+        overrides = list(raw_set)
+    else:
+        problems.append("set: must be a mapping of dotted keys to values or a list of KEY=VALUE")
+    if data.get("max_time") is not None:
+        overrides.append(f"run.max_time={data['max_time']}")
+    workers = data.get("workers", min(2, os.cpu_count() or 1))
+    if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
+        problems.append(f"workers: must be an integer >= 1, got {workers!r}")
+        workers = 1
+    out = data.get("out")
+    if out is not None and not isinstance(out, str):
+        problems.append(f"out: must be a file path, got {out!r}")
+        out = None
+    out_path = (p.parent / out) if out else p.with_suffix(".parquet")
+    if problems:
+        raise ScenarioError(problems)
+    spec = SweepSpec(scenarios, strategies, agents, seeds, overrides, workers, out_path)
+    # validate every scenario (and overrides) up front
+    from .scenarios import load_scenario
+
+    for sc in scenarios:
+        try:
+            load_scenario(sc, overrides)
+        except ScenarioError as err:
+            problems += [f"scenarios[{sc}]: {q}" for q in err.problems]
+    if problems:
+        raise ScenarioError(problems)
+    return spec
+
+
+def run_cell(cell: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
+    """Run one sweep cell; returns its table row (with ``error`` set on failure)."""
+    from .scenarios import load_scenario
+    from .sim import Simulation
+    from .start import with_agent_count
+
+    row: dict[str, Any] = dict(cell)
+    try:
+        scenario = load_scenario(cell["scenario"], overrides)
+        if cell["agents"] is not None and cell["agents"] != scenario.swarm.count:
+            scenario = with_agent_count(scenario, int(cell["agents"]))
+        result = Simulation(scenario, cell["strategy"], seed=cell["seed"]).run()
+        row.update(result.summary)
+        row["scenario"] = cell["scenario"]
+        row["error"] = None
+    except SwarmshapeError as err:
+        row["error"] = str(err).replace("\n", "; ")
+    except Exception as err:  # a failing cell is recorded and the sweep goes on
+        row["error"] = f"{type(err).__name__}: {err} | {traceback.format_exc(limit=3).splitlines()[-1]}"
+    row["strategy"] = row.get("strategy") or cell["strategy"]
+    row["agents"] = row.get("agents") or cell["agents"]
+    row["status"] = "ok" if row["error"] is None else "error"
+    return row
+
+
+def _cell_key(row) -> tuple:
+    return (str(row["scenario"]), str(row["strategy"]), str(row["agents"]), int(row["seed"]))
+
+
+def _write_table(rows: list[dict[str, Any]], out: Path) -> None:
+    df = pd.DataFrame(rows)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
+    df.to_parquet(tmp, index=False)
+    os.replace(tmp, out)
+
+
+def run_sweep(
+    spec: SweepSpec,
+    retry_failed: bool = False,
+    on_row: Callable[[dict[str, Any], int, int], None] | None = None,
+) -> pd.DataFrame:
+    """Run every unfinished cell of ``spec`` and return the whole table."""
+    rows: list[dict[str, Any]] = []
+    done: set[tuple] = set()
+    if spec.out.exists():
+        old = pd.read_parquet(spec.out)
+        for r in old.to_dict("records"):
+            if retry_failed and r.get("status") != "ok":
+                continue
+            rows.append(r)
+    todo = []
+    from .scenarios import load_scenario
+
+    defaults: dict[str, tuple[str, int]] = {}
+    for sc in spec.scenarios:
+        s = load_scenario(sc, spec.overrides)
+        defaults[sc] = (s.controller.kind, s.swarm.count)
+    for cell in spec.cells():
+        kind, count = defaults[cell["scenario"]]
+        cell = dict(cell, strategy=cell["strategy"] or kind, agents=cell["agents"] or count)
+        todo.append(cell)
+    done = {_cell_key(r) for r in rows}
+    todo = [c for c in todo if _cell_key(c) not in done]
+    total = len(todo)
+    if total == 0:
+        return pd.DataFrame(rows)
+    if spec.workers <= 1:
+        for k, cell in enumerate(todo):
+            row = run_cell(cell, spec.overrides)
+            rows.append(row)
+            _write_table(rows, spec.out)
+            if on_row:
+                on_row(row, k + 1, total)
+    else:
+        with ProcessPoolExecutor(max_workers=spec.workers) as pool:
+            futures = [pool.submit(run_cell, cell, spec.overrides) for cell in todo]
+            for k, fut in enumerate(as_completed(futures)):
+                row = fut.result()
+                rows.append(row)
+                _write_table(rows, spec.out)
+                if on_row:
+                    on_row(row, k + 1, total)
+    df = pd.DataFrame(rows).sort_values(["scenario", "strategy", "agents", "seed"], kind="stable")
+    _write_table(df.to_dict("records"), spec.out)
+    return df.reset_index(drop=True)
+
+
+def describe(values) -> dict[str, float]:
+    """Mean, std, COV, Q1, Q3, IQR, median, max, min of the finite values (Tables 6.2/6.3)."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if len(v) == 0:
+        return {k: float("nan") for k in ("n", "mean", "std", "cov", "q1", "q3", "iqr", "median", "max", "min")}
+    q1, med, q3 = np.percentile(v, [25, 50, 75])
+    mean = float(v.mean())
+    std = float(v.std(ddof=1)) if len(v) > 1 else 0.0
+    return {
+        "n": float(len(v)),
+        "mean": mean,
+        "std": std,
+        "cov": std / mean if mean != 0 else float("nan"),
+        "q1": float(q1),
+        "q3": float(q3),
+        "iqr": float(q3 - q1),
+        "median": float(med),
+        "max": float(v.max()),
+        "min": float(v.min()),
+    }
+
+
+DEFAULT_STATS_METRICS = ["success", "mission_time", "wall_time", "structural_density_mean", "path_length_mean"]
+
+
+def stats_table(df: pd.DataFrame, by: list[str] | None = None, metrics: list[str] | None = None) -> pd.DataFrame:
+    """One row per group × metric with :func:`describe`'s statistics."""
+    by = by or ["scenario", "strategy", "agents"]
+    metrics = metrics or [m for m in DEFAULT_STATS_METRICS if m in df.columns]
+    problems = [f"--by: no column {c!r}" for c in by if c not in df.columns]
+    problems += [f"--metric: no column {m!r}" for m in metrics if m not in df.columns]
+    if problems:
+        raise ScenarioError(problems)
+    ok = df[df["status"] == "ok"] if "status" in df.columns else df
+    out = []
+    for key, grp in ok.groupby(by, sort=True, dropna=False):
+        key = key if isinstance(key, tuple) else (key,)
+        for m in metrics:
+            vals = pd.to_numeric(grp[m], errors="coerce").astype("float64")
+            row = dict(zip(by, key, strict=True))
+            row["metric"] = m
+            row.update(describe(vals.to_numpy(dtype=float)))
+            out.append(row)
+    return pd.DataFrame(out)

@@ -1,0 +1,262 @@
+"""Thesis metrics as pure functions over arrays (DESIGN §7).
+
+Positions are ``(N, 2)`` arrays; pair counts use a KD-tree, so every metric
+is O(N log N) in the number of agents (``lambda_min`` excepted, see there).
+The three structural densities of the thesis differ and are kept apart:
+
+============================  =========================  ==============
+function                      cohesive pair              equation
+============================  =========================  ==============
+``structural_density_4_50``   ``R_s <= x < 2 R_s``       Eq. 4.50
+``structural_density_5_13``   ``2 r_s < x <= 4 r_s``     Eq. 5.13/5.14
+``structural_density_6_25``   ``x <= 2 r_s``             Eq. 6.25
+============================  =========================  ==============
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+__all__ = [
+    "pair_count_within",
+    "pair_fraction_between",
+    "structural_density_4_50",
+    "structural_density_5_13",
+    "structural_density_6_25",
+    "STRUCTURAL_DENSITIES",
+    "formation_error_4_22",
+    "formation_error_7_1",
+    "cohesion_index",
+    "cohesion_reference_distance",
+    "coefficient_of_variation",
+    "distance_matrix_lambda_min",
+    "obstacle_sensing_counts",
+    "obstacle_sensing_index",
+    "travel_variance_index",
+    "unused_area",
+    "ellipse_area",
+    "success_rate",
+    "agent_collision_pairs",
+    "min_pair_distance",
+    "path_lengths",
+]
+
+
+def pair_count_within(positions: np.ndarray, r: float, strict: bool = False) -> int:
+    """Number of unordered pairs ``i < j`` with ``|x_ij| <= r`` (``< r`` if ``strict``)."""
+    x = np.asarray(positions, dtype=float)
+    n = len(x)
+    if n < 2 or r < 0:
+        return 0
+    if strict:
+        r = float(np.nextafter(r, -np.inf))
+        if r < 0:
+            return 0
+    tree = cKDTree(x)
+    ordered = int(tree.count_neighbors(tree, r))  # includes the n self-pairs
+    return (ordered - n) // 2
+
+
+def pair_fraction_between(
+    positions: np.ndarray,
+    lo: float,
+    hi: float,
+    lo_inclusive: bool = True,
+    hi_inclusive: bool = True,
+) -> float:
+    """Fraction of the ``N (N - 1)`` ordered pairs whose distance lies in the interval."""
+    x = np.asarray(positions, dtype=float)
+    n = len(x)
+    if n < 2:
+        return 0.0
+    upper = pair_count_within(x, hi, strict=not hi_inclusive)
+    lower = pair_count_within(x, lo, strict=lo_inclusive)
+    return 2.0 * (upper - lower) / (n * (n - 1))
+
+
+def structural_density_4_50(positions: np.ndarray, R_s: float) -> float:
+    """Structural density of Eq. 4.50: pairs with ``R_s <= |x_ij| < 2 R_s``.
+
+    ``R_s = sqrt(a b / N)`` is the cohesion radius of Eq. 4.45.
+    """
+    return pair_fraction_between(positions, R_s, 2 * R_s, lo_inclusive=True, hi_inclusive=False)
+
+
+def structural_density_5_13(positions: np.ndarray, r_s: float) -> float:
+    """Structural density of Eqs. 5.13–5.14: pairs with ``2 r_s < |x_ij| <= 4 r_s``."""
+    return pair_fraction_between(positions, 2 * r_s, 4 * r_s, lo_inclusive=False, hi_inclusive=True)
+
+
+def structural_density_6_25(positions: np.ndarray, r_s: float) -> float:
+    """Structural density of Eq. 6.25: pairs with ``|x_ij| <= 2 r_s``."""
+    return pair_fraction_between(positions, 0.0, 2 * r_s, lo_inclusive=True, hi_inclusive=True)
+
+
+#: name → (function, which radius it takes: "R_s" or "r_s")
+STRUCTURAL_DENSITIES = {
+    "4.50": (structural_density_4_50, "R_s"),
+    "5.13": (structural_density_5_13, "r_s"),
+    "6.25": (structural_density_6_25, "r_s"),
+}
+
+
+def formation_error_4_22(positions: np.ndarray, i: np.ndarray, j: np.ndarray, desired: np.ndarray) -> float:
+    """Formation error of Eq. 4.22: ``Σ_i Σ_{j in N_i} ((ρ∘Δ)_ij² - |x_ij|²)²``.
+
+    Parameters
+    ----------
+    positions
+        ``(N, 2)`` agent positions.
+    i, j
+        Edges of the desired formation graph, each unordered edge once; the
+        double sum of Eq. 4.22 visits each edge from both ends, so the sum
+        over edges is doubled.
+    desired
+        ``(E,)`` desired distances ``(ρ∘Δ)_ij`` of the edges.
+    """
+    x = np.asarray(positions, dtype=float)
+    diff = x[np.asarray(i)] - x[np.asarray(j)]
+    d2 = np.einsum("ij,ij->i", diff, diff)
+    return float(2.0 * np.sum((np.asarray(desired, float) ** 2 - d2) ** 2))
+
+
+def formation_error_7_1(positions: np.ndarray, r_s: float) -> float:
+    """Formation error of Eq. 7.1: ``1 -`` fraction of pairs with ``2 r_s <= |x_ij| <= 3 r_s``.
+
+    The thesis prints the empty interval ``2r^s >= x >= 3r^s``; its text means
+    ``2r^s <= x <= 3r^s`` (docs/interpretation.md). 0 is best, 1 worst.
+    """
+    if len(positions) < 2:
+        return 0.0
+    return 1.0 - pair_fraction_between(positions, 2 * r_s, 3 * r_s)
+
+
+def cohesion_reference_distance(n: int, r_s: float) -> float:
+    """Mean distance to the centroid of ``n`` agents hex-packed at spacing ``2 r_s``.
+
+    The packed agents fill a disc of area ``n (2 r_s)² sqrt(3) / 2``; the mean
+    distance of a uniform disc of radius ``R`` to its centre is ``2R/3``.
+    """
+    area = n * (2.0 * r_s) ** 2 * np.sqrt(3.0) / 2.0
+    return float(2.0 / 3.0 * np.sqrt(area / np.pi))
+
+
+def cohesion_index(positions: np.ndarray, r_s: float) -> float:
+    """Cohesion index CI in ``[0, 1]`` (Table 3.5, Sec. 3.8.2).
+
+    The thesis derives CI from "the mean distance of all agents with respect to
+    the group centroid" without a formula; we use
+    ``CI = min(1, d_ref / d_mean)`` with ``d_ref`` the same mean distance for a
+    tight hexagonal packing at spacing ``2 r_s``
+    (:func:`cohesion_reference_distance`): 1 for a swarm as compact as a
+    force-balanced formation (Theorem 1), falling as it spreads out.
+    """
+    x = np.asarray(positions, dtype=float)
+    if len(x) < 2:
+        return 1.0
+    d_mean = float(np.mean(np.linalg.norm(x - x.mean(axis=0), axis=1)))
+    if d_mean <= 0:
+        return 1.0
+    return float(min(1.0, cohesion_reference_distance(len(x), r_s) / d_mean))
+
+
+def coefficient_of_variation(values) -> float:
+    """COV = standard deviation / mean (population std); ``nan`` for an empty or zero-mean set."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if len(v) == 0 or np.mean(v) == 0:
+        return float("nan")
+    return float(np.std(v) / np.mean(v))
+
+
+def distance_matrix_lambda_min(positions: np.ndarray, r_s: float) -> float:
+    """Smallest eigenvalue of the neighbour distance matrix ``F`` (Eqs. 3.26–3.27).
+
+    ``F_ij = |x_ij|`` for neighbours with ``|x_ij| <= 2 r_s`` and 0 otherwise
+    (symmetric, zero diagonal). Dense ``O(N³)``: meant for the small swarms of
+    Chapter 3; the recorder skips it above a few hundred agents.
+    """
+    x = np.asarray(positions, dtype=float)
+    if len(x) < 2:
+        return 0.0
+    d = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=-1)
+    f = np.where(d <= 2 * r_s, d, 0.0)
+    np.fill_diagonal(f, 0.0)
+    return float(np.linalg.eigvalsh(f)[0])
+
+
+def obstacle_sensing_counts(hit_ids: np.ndarray, n_obstacles: int) -> np.ndarray:
+    """``SO(t)`` of Eq. 4.48: robots that sensed each obstacle ``(U,)``.
+
+    ``hit_ids`` is ``(N, m)`` obstacle ids per ray, ``-1`` for no hit; a robot
+    counts once per obstacle however many of its rays hit it.
+    """
+    ids = np.asarray(hit_ids)
+    n = ids.shape[0]
+    agent = np.repeat(np.arange(n), ids.shape[1])
+    flat = ids.reshape(-1)
+    keep = flat >= 0
+    if not np.any(keep) or n_obstacles <= 0:
+        return np.zeros(max(n_obstacles, 0), dtype=np.int64)
+    pairs = np.unique(agent[keep] * n_obstacles + flat[keep])
+    return np.bincount(pairs % n_obstacles, minlength=n_obstacles)
+
+
+def obstacle_sensing_index(hit_ids: np.ndarray, n_obstacles: int) -> float:
+    """``SOI(t) = max(SO) / Σ SO`` (Eq. 4.49); 0 when nothing is sensed."""
+    so = obstacle_sensing_counts(hit_ids, n_obstacles)
+    total = so.sum()
+    return float(so.max() / total) if total > 0 else 0.0
+
+
+def travel_variance_index(lengths) -> float:
+    """Travel variance index ``L_V = (Σ l_i)² / (N Σ l_i²)`` (Eq. 4.51), in ``[1/N, 1]``.
+
+    1 when every agent travelled the same distance; 1 also when none moved.
+    """
+    v = np.asarray(lengths, dtype=float)
+    if len(v) == 0:
+        return float("nan")
+    sq = float(np.sum(v * v))
+    if sq == 0:
+        return 1.0
+    return float(np.sum(v) ** 2 / (len(v) * sq))
+
+
+def unused_area(area: float, n: int, r_s: float) -> float:
+    """Unused area ``UA = A_Φ - N π r_s²`` (Eq. 5.12)."""
+    return float(area - n * np.pi * r_s * r_s)
+
+
+def ellipse_area(a: float, b: float) -> float:
+    """Area ``π a b`` of an ellipse with semi-axes ``a``, ``b``."""
+    return float(np.pi * a * b)
+
+
+def success_rate(successes) -> float:
+    """Fraction of successful runs."""
+    s = np.asarray(successes, dtype=bool)
+    return float(s.mean()) if len(s) else float("nan")
+
+
+def agent_collision_pairs(positions: np.ndarray, body_radius: float) -> int:
+    """Pairs of bodies that overlap: ``|x_ij| < 2 body_radius``."""
+    return pair_count_within(positions, 2 * body_radius, strict=True)
+
+
+def min_pair_distance(positions: np.ndarray) -> float:
+    """Smallest distance between two agents (``inf`` for fewer than two)."""
+    x = np.asarray(positions, dtype=float)
+    if len(x) < 2:
+        return float("inf")
+    d, _ = cKDTree(x).query(x, k=2)
+    return float(d[:, 1].min())
+
+
+def path_lengths(trajectory: np.ndarray) -> np.ndarray:
+    """Path length of each agent ``(N,)`` from a trajectory ``(T, N, 2)``."""
+    t = np.asarray(trajectory, dtype=float)
+    if len(t) < 2:
+        return np.zeros(t.shape[1] if t.ndim == 3 else 0)
+    return np.sum(np.linalg.norm(np.diff(t, axis=0), axis=-1), axis=0)

@@ -1,0 +1,68 @@
+"""Neighbour search with a cutoff (DESIGN §8): KD-tree pairs, O(N log N).
+
+Pair terms of the local controllers decay exponentially; they are evaluated
+only for pairs closer than a cutoff where the term has fallen to ~1e-3 of its
+peak, found with :class:`scipy.spatial.cKDTree`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+__all__ = ["neighbor_pairs", "pair_sum", "nearest_distance"]
+
+
+def neighbor_pairs(positions: np.ndarray, cutoff: float, mask: np.ndarray | None = None):
+    """Unordered pairs ``(i, j)``, ``i < j``, with ``|x_i - x_j| <= cutoff``.
+
+    Parameters
+    ----------
+    positions
+        ``(N, 2)`` agent positions.
+    cutoff
+        Pair distance limit.
+    mask
+        Optional ``(N,)`` bool; only agents with ``mask`` take part.
+
+    Returns
+    -------
+    i, j : numpy.ndarray
+        Integer arrays of equal length, indices into ``positions``.
+    """
+    positions = np.asarray(positions, dtype=float)
+    idx = np.arange(len(positions)) if mask is None else np.flatnonzero(mask)
+    if len(idx) < 2:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty
+    tree = cKDTree(positions[idx])
+    pairs = tree.query_pairs(cutoff, output_type="ndarray")
+    if len(pairs) == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty
+    return idx[pairs[:, 0]], idx[pairs[:, 1]]
+
+
+def pair_sum(n: int, i: np.ndarray, j: np.ndarray, vec: np.ndarray) -> np.ndarray:
+    """Antisymmetric accumulation: agent ``i`` gets ``+vec``, agent ``j`` gets ``-vec``.
+
+    ``vec`` is ``(P, 2)``; returns ``(n, 2)``.
+    """
+    out = np.empty((n, 2))
+    for k in range(2):
+        out[:, k] = np.bincount(i, weights=vec[:, k], minlength=n) - np.bincount(
+            j, weights=vec[:, k], minlength=n
+        )
+    return out
+
+
+def nearest_distance(positions: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+    """Distance from each agent to its nearest other agent ``(N,)`` (``inf`` if alone)."""
+    positions = np.asarray(positions, dtype=float)
+    out = np.full(len(positions), np.inf)
+    idx = np.arange(len(positions)) if mask is None else np.flatnonzero(mask)
+    if len(idx) < 2:
+        return out
+    d, _ = cKDTree(positions[idx]).query(positions[idx], k=2)
+    out[idx] = d[:, 1]
+    return out

@@ -1,0 +1,271 @@
+"""Recording, run results and the run-directory contract (DESIGN §5).
+
+A run directory holds ``summary.json``, ``timeseries.parquet``,
+``trajectory.npz``, ``events.jsonl``, the resolved ``scenario.yaml`` and the
+figures. It is written to a temporary sibling and renamed into place, so a
+failure never leaves a half-written directory.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from . import metrics as M
+
+__all__ = ["Recorder", "RunResult", "write_run", "load_run", "RUN_FILES"]
+
+RUN_FILES = ("summary.json", "timeseries.parquet", "trajectory.npz", "events.jsonl", "scenario.yaml")
+REGION_FIELDS = ("cx", "cy", "a", "b", "theta")
+LAMBDA_MIN_MAX_AGENTS = 300
+
+
+class Recorder:
+    """Collects decimated float32 frames and per-frame metrics.
+
+    Parameters
+    ----------
+    n
+        Number of agents.
+    r_s
+        Region of repulsion ``r^s`` used by the pair metrics.
+    n_obstacles
+        Obstacle count for the obstacle-sensing index (Eq. 4.49).
+    density_kind
+        Which structural density the summary reports (``4.50``, ``5.13``, ``6.25``).
+    """
+
+    def __init__(self, *, n: int, r_s: float, n_obstacles: int, density_kind: str):
+        self.n = n
+        self.r_s = r_s
+        self.n_obstacles = n_obstacles
+        self.density_kind = density_kind
+        self._rows: list[dict[str, Any]] = []
+        self._t: list[float] = []
+        self._pos: list[np.ndarray] = []
+        self._alive: list[np.ndarray] = []
+        self._reached: list[np.ndarray] = []
+        self._group: list[np.ndarray] = []
+        self._regions: list[np.ndarray] = []
+        self._leaders: list[np.ndarray] = []
+        self._moving: list[np.ndarray] = []
+
+    def record(self, t, state, plan, reading, path, working, reached, obstacle_collisions, agent_collisions, world=None):
+        """Store one frame and its metrics row."""
+        x = state.positions
+        xw = x[working] if np.any(working) else x[:0]
+        regions = plan.regions if plan is not None else []
+        reg = np.full((max(1, len(regions)), 5), np.nan, dtype=np.float32)
+        for k, r in enumerate(regions):
+            reg[k] = (r.center[0], r.center[1], r.a, r.b, r.theta)
+        row: dict[str, Any] = {
+            "t": float(t),
+            "working": int(np.sum(working)),
+            "reached_fraction": float(reached[working].mean()) if np.any(working) else 0.0,
+        }
+        area = float(sum(r.area for r in regions)) if regions else float("nan")
+        if regions:
+            n_w = max(1, len(xw))
+            R_s = math.sqrt(regions[0].a * regions[0].b / n_w)  # Eq. 4.45
+        else:
+            R_s = self.r_s
+        row["structural_density_4_50"] = M.structural_density_4_50(xw, R_s)
+        row["structural_density_5_13"] = M.structural_density_5_13(xw, self.r_s)
+        row["structural_density_6_25"] = M.structural_density_6_25(xw, self.r_s)
+        row["cohesion_index"] = M.cohesion_index(xw, self.r_s)
+        row["formation_error_7_1"] = M.formation_error_7_1(xw, self.r_s)
+        row["lambda_min"] = (
+            M.distance_matrix_lambda_min(xw, self.r_s) if len(xw) <= LAMBDA_MIN_MAX_AGENTS else float("nan")
+        )
+        row["soi"] = M.obstacle_sensing_index(reading.hit_ids, self.n_obstacles) if reading is not None else 0.0
+        row["sensed_fraction"] = float(np.mean(np.any(np.isfinite(reading.ranges), axis=1))) if reading is not None else 0.0
+        row["min_agent_distance"] = M.min_pair_distance(x)
+        row["obstacle_collisions"] = int(obstacle_collisions)
+        row["agent_collisions"] = int(agent_collisions)
+        row["path_length_mean"] = float(path[working].mean()) if np.any(working) else float("nan")
+        row["tvi"] = M.travel_variance_index(path[working]) if np.any(working) else float("nan")
+        row["n_regions"] = len(regions)
+        row["region_area"] = area
+        for k, name in enumerate(REGION_FIELDS):
+            row[f"region_{name}"] = float(reg[0, k])
+        row["unused_area"] = M.unused_area(area, len(xw), self.r_s) if regions else float("nan")
+        if plan is not None:
+            for key, value in plan.info.items():
+                row[key] = float(value)
+        self._rows.append(row)
+        self._t.append(float(t))
+        self._pos.append(x.astype(np.float32))
+        self._alive.append(np.asarray(working, dtype=bool).copy())
+        self._reached.append(np.asarray(reached, dtype=bool).copy())
+        group = plan.group if plan is not None else np.zeros(self.n, dtype=np.int64)
+        self._group.append(np.asarray(group, dtype=np.int16))
+        self._regions.append(reg)
+        leaders = plan.leaders if plan is not None else np.array([-1])
+        self._leaders.append(np.asarray(leaders, dtype=np.int32))
+        if world is not None and world.moving:
+            self._moving.append(np.array([m.ref for m in world.moving], dtype=np.float32))
+
+    def timeseries(self) -> pd.DataFrame:
+        return pd.DataFrame(self._rows)
+
+    def frames(self) -> dict[str, np.ndarray]:
+        f = len(self._t)
+        rmax = max((len(r) for r in self._regions), default=1)
+        regions = np.full((f, rmax, 5), np.nan, dtype=np.float32)
+        leaders = np.full((f, rmax), -1, dtype=np.int32)
+        for k, (r, ld) in enumerate(zip(self._regions, self._leaders, strict=True)):
+            regions[k, : len(r)] = r
+            leaders[k, : len(ld)] = ld[:rmax]
+        out = {
+            "t": np.asarray(self._t, dtype=np.float64),
+            "positions": np.stack(self._pos) if f else np.zeros((0, self.n, 2), np.float32),
+            "alive": np.stack(self._alive) if f else np.zeros((0, self.n), bool),
+            "reached": np.stack(self._reached) if f else np.zeros((0, self.n), bool),
+            "group": np.stack(self._group) if f else np.zeros((0, self.n), np.int16),
+            "regions": regions,
+            "leaders": leaders,
+        }
+        if self._moving:
+            out["moving_refs"] = np.stack(self._moving)
+        return out
+
+
+@dataclass
+class RunResult:
+    """The result of one run: summary, per-frame metrics, frames and events."""
+
+    summary: dict[str, Any]
+    timeseries: pd.DataFrame
+    frames: dict[str, np.ndarray]
+    events: list[dict[str, Any]]
+    scenario: Any = None
+    world_polygons: list[np.ndarray] | None = None
+    moving_shapes: list[np.ndarray] | None = None
+    path_lengths: np.ndarray | None = None
+
+    def to_dataframe(self) -> pd.DataFrame:
+        """Per-recorded-step metrics and region parameters."""
+        return self.timeseries
+
+    def plot(self, kind: str = "trajectory", path: str | Path | None = None, **kw):
+        """Draw a figure (``trajectory`` or ``metrics``); matplotlib is imported here only."""
+        from .viz import figures
+
+        if kind == "trajectory":
+            fig = figures.trajectory_figure(self, **kw)
+        elif kind == "metrics":
+            fig = figures.metrics_figure(self, **kw)
+        else:
+            raise ValueError(f"unknown figure kind {kind!r}; expected 'trajectory' or 'metrics'")
+        if path is not None:
+            fig.savefig(path, dpi=130)
+        return fig
+
+    def save(self, out_dir: str | Path, plot: bool = True) -> Path:
+        """Write the run directory (see :func:`write_run`)."""
+        return write_run(self, out_dir, plot=plot)
+
+
+def _json_default(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def _looks_like_run(path: Path) -> bool:
+    return (path / "summary.json").is_file() or not any(path.iterdir())
+
+
+def write_run(result: RunResult, out_dir: str | Path, plot: bool = True) -> Path:
+    """Write a run directory atomically.
+
+    An existing ``out_dir`` is replaced only if it is an earlier run directory
+    (has ``summary.json``) or empty; anything else is refused, so no user data
+    is ever overwritten.
+    """
+    import yaml
+
+    out = Path(out_dir)
+    if out.exists() and (not out.is_dir() or not _looks_like_run(out)):
+        raise FileExistsError(f"--out: {out} exists and is not a swarmshape run directory")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    try:
+        with open(tmp / "summary.json", "w", encoding="utf-8") as fh:
+            json.dump(result.summary, fh, indent=2, default=_json_default)
+            fh.write("\n")
+        result.timeseries.to_parquet(tmp / "timeseries.parquet", index=False)
+        arrays = dict(result.frames)
+        arrays["events"] = np.array([json.dumps(e, default=_json_default) for e in result.events], dtype=str)
+        if result.path_lengths is not None:
+            arrays["path_lengths"] = np.asarray(result.path_lengths, dtype=np.float32)
+        np.savez_compressed(tmp / "trajectory.npz", **arrays)
+        with open(tmp / "events.jsonl", "w", encoding="utf-8") as fh:
+            for e in result.events:
+                fh.write(json.dumps(e, default=_json_default) + "\n")
+        if result.scenario is not None:
+            with open(tmp / "scenario.yaml", "w", encoding="utf-8") as fh:
+                yaml.safe_dump(_plain(result.scenario.model_dump(mode="json", exclude_none=True)), fh, sort_keys=False)
+        if plot:
+            import matplotlib
+
+            matplotlib.use("Agg", force=True)
+            import matplotlib.pyplot as plt
+
+            for kind in ("trajectory", "metrics"):
+                fig = result.plot(kind)
+                fig.savefig(tmp / f"{kind}.png", dpi=130)
+                plt.close(fig)
+        if out.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+            os.replace(out, old / "run")
+            os.replace(tmp, out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out
+
+
+def _plain(obj):
+    if isinstance(obj, dict):
+        return {k: _plain(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_plain(v) for v in obj]
+    return obj
+
+
+def load_run(run_dir: str | Path) -> RunResult:
+    """Read a run directory back into a :class:`RunResult`."""
+    from .config import parse_scenario, read_yaml
+
+    d = Path(run_dir)
+    summary = json.loads((d / "summary.json").read_text(encoding="utf-8"))
+    series = pd.read_parquet(d / "timeseries.parquet")
+    with np.load(d / "trajectory.npz") as z:
+        arrays = {k: z[k] for k in z.files}
+    events = [json.loads(s) for s in arrays.pop("events", np.array([], dtype=str)).tolist()]
+    path_lengths = arrays.pop("path_lengths", None)
+    scenario = parse_scenario(read_yaml(d / "scenario.yaml")) if (d / "scenario.yaml").exists() else None
+    polys = None
+    moving = None
+    if scenario is not None:
+        from .world import World
+
+        w = World(scenario)
+        polys = w.static_polygons
+        moving = [m.base for m in w.moving] or None
+    return RunResult(summary, series, arrays, events, scenario, polys, moving, path_lengths)

@@ -1,0 +1,147 @@
+"""Initial placement of the swarm and rescaling for ``--agents``.
+
+Agents are drawn from a jittered hexagonal lattice inside the start region,
+away from obstacles, so no two bodies ever start overlapping and placement is
+O(N) for any swarm size.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .config import Scenario
+from .errors import ScenarioError
+
+__all__ = ["start_spacing", "start_positions", "with_agent_count"]
+
+
+def start_spacing(scenario: Scenario) -> float:
+    """Lattice spacing of the start placement (>= 2.5 body radii and >= r^s)."""
+    sw = scenario.swarm
+    return max(2.5 * sw.body_radius, sw.repulsion_radius)
+
+
+def _lattice(lo: np.ndarray, hi: np.ndarray, s: float) -> np.ndarray:
+    dy = s * math.sqrt(3) / 2
+    ys = np.arange(lo[1], hi[1] + 1e-9, dy)
+    xs = np.arange(lo[0], hi[0] + 1e-9, s)
+    gx, gy = np.meshgrid(xs, ys)
+    gx = gx + (np.arange(len(ys)) % 2)[:, None] * (s / 2)
+    return np.stack([gx.ravel(), gy.ravel()], axis=1)
+
+
+def start_positions(scenario: Scenario, world, rng: np.random.Generator) -> np.ndarray:
+    """Initial positions ``(N, 2)`` for the scenario's ``swarm.start``.
+
+    Raises
+    ------
+    ScenarioError
+        If the start region cannot hold ``swarm.count`` non-overlapping agents
+        clear of the obstacles.
+    """
+    sw = scenario.swarm
+    n = sw.count
+    st = sw.start
+    r = sw.body_radius
+    if st.positions is not None:
+        pos = np.asarray(st.positions, dtype=float)
+        problems = []
+        blocked = np.flatnonzero(~world.free_mask(pos, r))
+        if len(blocked):
+            problems.append(f"swarm.start.positions: agents {blocked[:10].tolist()} overlap an obstacle")
+        if n > 1:
+            from .metrics import agent_collision_pairs
+
+            if agent_collision_pairs(pos, r) > 0:
+                problems.append("swarm.start.positions: some agents start overlapping each other")
+        if problems:
+            raise ScenarioError(problems)
+        return pos
+    s = start_spacing(scenario)
+    if st.disc is not None:
+        c = np.asarray(st.disc.center, dtype=float)
+        rad = st.disc.radius
+        lo, hi = c - rad, c + rad
+        pts = _lattice(lo, hi, s)
+        pts = pts[np.linalg.norm(pts - c, axis=1) <= rad]
+        where = "swarm.start.disc"
+    else:
+        lo = np.asarray(st.rectangle.min, dtype=float)
+        hi = np.asarray(st.rectangle.max, dtype=float)
+        pts = _lattice(lo, hi, s)
+        pts = pts[np.all((pts >= lo) & (pts <= hi), axis=1)]
+        where = "swarm.start.rectangle"
+    jitter = max(0.0, (s - 2.2 * r) / 2.0)
+    if len(pts):
+        inside = (
+            (pts[:, 0] >= r) & (pts[:, 1] >= r)
+            & (pts[:, 0] <= world.width - r) & (pts[:, 1] <= world.height - r)
+        )
+        pts = pts[inside]
+    if len(pts):
+        pts = pts[world.free_mask(pts, r + jitter)]
+    if len(pts) < n:
+        raise ScenarioError(
+            f"{where}: room for only {len(pts)} of {n} agents at spacing {s:.3g} clear of obstacles; "
+            "enlarge the start region"
+        )
+    chosen = pts[rng.choice(len(pts), size=n, replace=False)]
+    if jitter > 0:
+        ang = rng.uniform(0, 2 * np.pi, n)
+        rad = jitter * np.sqrt(rng.uniform(0, 1, n))
+        chosen = chosen + np.stack([rad * np.cos(ang), rad * np.sin(ang)], axis=1)
+    return chosen
+
+
+def with_agent_count(scenario: Scenario, n: int) -> Scenario:
+    """The scenario with ``swarm.count = n`` and its start region rescaled.
+
+    The region grows (never shrinks below the original) so ``n`` agents fit on
+    the start lattice with room to spare: area ``>= 1.6 n`` lattice cells.
+    Explicit ``positions`` become a disc around their centroid.
+    """
+    if n < 1:
+        raise ScenarioError(f"--agents: must be >= 1, got {n}")
+    data = scenario.model_dump(mode="python")
+    n0 = scenario.swarm.count
+    s = start_spacing(scenario)
+    cell = s * s * math.sqrt(3) / 2
+    need_area = 1.6 * n * cell
+    st = data["swarm"]["start"]
+    if st.get("positions") is not None:
+        pos = np.asarray(st["positions"], dtype=float)
+        centre = pos.mean(axis=0)
+        rad0 = float(np.max(np.linalg.norm(pos - centre, axis=1))) + s
+        st = {"disc": {"center": tuple(centre.tolist()), "radius": rad0}, "rectangle": None, "positions": None}
+    if st.get("disc") is not None:
+        rad0 = st["disc"]["radius"]
+        rad = max(rad0 * math.sqrt(n / n0), math.sqrt(need_area / math.pi) + s, rad0 if n >= n0 else 0)
+        st["disc"]["radius"] = rad
+    else:
+        (x0, y0), (x1, y1) = st["rectangle"]["min"], st["rectangle"]["max"]
+        w, h = x1 - x0, y1 - y0
+        k = max(math.sqrt(n / n0), math.sqrt(need_area / (w * h)))
+        cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+        st["rectangle"]["min"] = (cx - k * w / 2, cy - k * h / 2)
+        st["rectangle"]["max"] = (cx + k * w / 2, cy + k * h / 2)
+    data["swarm"]["start"] = st
+    data["swarm"]["count"] = n
+    data["faults"] = [
+        f for f in data["faults"] if not (f.get("agents") and max(f["agents"]) >= n)
+    ]
+    for f in data["faults"]:
+        if f.get("count") is not None and f["count"] > n:
+            f["count"] = n
+    from .config import parse_scenario
+
+    return parse_scenario(_drop_none(data))
+
+
+def _drop_none(d):
+    if isinstance(d, dict):
+        return {k: _drop_none(v) for k, v in d.items() if v is not None}
+    if isinstance(d, list):
+        return [_drop_none(v) for v in d]
+    return d

@@ -1,0 +1,163 @@
+"""Thesis-style static figures: trajectories (Figs. 3.11–3.14, 4.9) and metrics over time.
+
+matplotlib is imported inside the functions, so importing swarmshape never
+pulls it in.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["trajectory_figure", "metrics_figure", "draw_world"]
+
+
+def _plt():
+    import matplotlib
+
+    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "ps", "cairo"):
+        matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def draw_world(ax, result) -> None:
+    """Obstacles (black), arena walls (magenta) and targets (green crosses)."""
+    from matplotlib.patches import Polygon as MplPolygon
+
+    sc = result.scenario
+    for poly in result.world_polygons or []:
+        ax.add_patch(MplPolygon(poly, closed=True, facecolor="0.25", edgecolor="black", lw=1.0))
+    if sc is not None:
+        w, h = sc.arena.width, sc.arena.height
+        if sc.arena.walls:
+            ax.plot([0, w, w, 0, 0], [0, 0, h, h, 0], color="magenta", lw=2.0)
+        tg = np.asarray(sc.targets)
+        ax.plot(tg[:, 0], tg[:, 1], "x", color="green", ms=12, mew=3, label="target")
+        ax.set_xlim(-0.02 * w, 1.02 * w)
+        ax.set_ylim(-0.02 * h, 1.02 * h)
+        unit = sc.units
+        ax.set_xlabel(f"x [{unit}]")
+        ax.set_ylabel(f"y [{unit}]")
+    ax.set_aspect("equal")
+
+
+def _stations(n_frames: int, k: int) -> np.ndarray:
+    if n_frames <= 0:
+        return np.zeros(0, dtype=int)
+    return np.unique(np.linspace(0, n_frames - 1, min(k, n_frames)).round().astype(int))
+
+
+def trajectory_figure(result, stations: int = 5, trails: bool = True, ax=None):
+    """Trajectory figure: start crosses, agents at numbered stations, regions, target.
+
+    Parameters
+    ----------
+    result
+        A :class:`~swarmshape.record.RunResult`.
+    stations
+        Number of instants at which agents (and regions) are drawn.
+    trails
+        Draw each agent's path as a thin line.
+    """
+    plt = _plt()
+    from matplotlib.patches import Ellipse, Polygon as MplPolygon
+
+    fr = result.frames
+    pos = fr["positions"]
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(7, 7))
+    else:
+        fig = ax.figure
+    draw_world(ax, result)
+    if len(pos) == 0:
+        return fig
+    if trails and pos.shape[1] <= 2000:
+        ax.plot(pos[:, :, 0], pos[:, :, 1], color="tab:blue", lw=0.4, alpha=0.35)
+    ax.plot(pos[0, :, 0], pos[0, :, 1], "x", color="blue", ms=5, label="start")
+    idx = _stations(len(pos), stations)
+    cmap = plt.get_cmap("viridis")
+    moving = fr.get("moving_refs")
+    groups = fr.get("group")
+    for k, f in enumerate(idx):
+        colour = cmap(k / max(1, len(idx) - 1))
+        alive = fr["alive"][f]
+        p = pos[f]
+        if groups is not None and np.max(groups[f], initial=0) > 0:
+            ax.scatter(p[alive, 0], p[alive, 1], c=groups[f][alive], cmap="tab10", marker="*", s=40, zorder=3)
+        else:
+            ax.plot(p[alive, 0], p[alive, 1], "*", color=colour, ms=6, zorder=3)
+        if np.any(~alive):
+            ax.plot(p[~alive, 0], p[~alive, 1], "s", color="red", ms=4, zorder=3)
+        c = p[alive].mean(axis=0) if np.any(alive) else p.mean(axis=0)
+        ax.annotate(str(k + 1), c, xytext=(6, 6), textcoords="offset points", fontsize=11, weight="bold")
+        for reg in fr["regions"][f]:
+            if not np.all(np.isfinite(reg)):
+                continue
+            cx, cy, a, b, th = (float(v) for v in reg)
+            ax.add_patch(
+                Ellipse((cx, cy), 2 * a, 2 * b, angle=np.degrees(th), fill=False, edgecolor="red", lw=1.2)
+            )
+        leaders = fr.get("leaders")
+        if leaders is not None:
+            ld = leaders[f][leaders[f] >= 0]
+            if len(ld):
+                ax.plot(p[ld, 0], p[ld, 1], "o", mfc="none", mec="magenta", ms=9, mew=1.5)
+        if moving is not None and result.moving_shapes:
+            for shape, ref in zip(result.moving_shapes, moving[f], strict=False):
+                ax.add_patch(
+                    MplPolygon(shape + ref, closed=True, facecolor="none", edgecolor="red", lw=1.0)
+                )
+                ax.annotate(str(k + 1), ref, color="red", fontsize=8, ha="center", va="center")
+    s = result.summary
+    ax.set_title(
+        f"{s.get('scenario')} · {s.get('strategy')} · N={s.get('agents')} · seed {s.get('seed')}"
+        f" · {'success' if s.get('success') else 'no success'}"
+        + (f" at t={s['mission_time']:.1f}s" if s.get("mission_time") else "")
+    )
+    ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+_METRIC_PANELS = (
+    ("reached_fraction", "reached fraction"),
+    ("cohesion_index", "cohesion index CI"),
+    ("structural_density_6_25", "structural density"),
+    ("formation_error_7_1", "formation error (7.1)"),
+    ("min_agent_distance", "min agent distance"),
+    ("soi", "obstacle-sensing index (4.49)"),
+    ("region_area", "region area"),
+    ("region_a", "region semi-axes"),
+)
+
+
+def metrics_figure(result, columns=None):
+    """Metric-over-time panels from the timeseries (region panels only when present)."""
+    plt = _plt()
+    ts = result.timeseries
+    panels = []
+    for col, label in _METRIC_PANELS if columns is None else [(c, c) for c in columns]:
+        if col in ts and ts[col].notna().any():
+            panels.append((col, label))
+    ncol = 2
+    nrow = max(1, int(np.ceil(len(panels) / ncol)))
+    fig, axes = plt.subplots(nrow, ncol, figsize=(10, 2.4 * nrow), sharex=True, squeeze=False)
+    for ax, (col, label) in zip(axes.ravel(), panels, strict=False):
+        ax.plot(ts["t"], ts[col], lw=1.2)
+        if col == "region_a" and "region_b" in ts:
+            ax.plot(ts["t"], ts["region_b"], lw=1.2)
+            ax.legend(["a (major)", "b (minor)"], fontsize=8)
+        if col == "structural_density_6_25":
+            for other in ("structural_density_4_50", "structural_density_5_13"):
+                if other in ts:
+                    ax.plot(ts["t"], ts[other], lw=0.8, alpha=0.7)
+            ax.legend(["Eq. 6.25", "Eq. 4.50", "Eq. 5.13"], fontsize=7)
+        ax.set_title(label, fontsize=9)
+        ax.grid(alpha=0.3)
+    for ax in axes.ravel()[len(panels):]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    fig.tight_layout()
+    return fig

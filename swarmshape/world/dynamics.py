@@ -1,0 +1,247 @@
+"""Agent dynamics models and the no-tunnelling motion resolver.
+
+A model turns a command into the *intended* next state; :func:`resolve_motion`
+then stops each agent at the first obstacle surface its body would touch, so
+no agent passes through an obstacle however large the step.
+
+Command kinds
+-------------
+``velocity``      desired velocity ``(N, 2)`` (single integrator, Eq. 4.1)
+``acceleration``  acceleration ``(N, 2)`` (double integrator, Eq. 3.1)
+``wheels``        left/right wheel speeds ``(N, 2)`` (differential drive)
+
+Every model accepts every kind, converting where needed, so a strategy never
+needs to know which robot it drives.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geometry import swept_contact_fraction
+
+__all__ = [
+    "AgentState",
+    "SingleIntegrator",
+    "DoubleIntegrator",
+    "Unicycle",
+    "make_dynamics",
+    "resolve_motion",
+    "clip_norm",
+]
+
+COMMAND_KINDS = ("velocity", "acceleration", "wheels")
+
+
+def clip_norm(v: np.ndarray, vmax: float) -> np.ndarray:
+    """Scale rows of ``v`` ``(N, 2)`` down to norm ``<= vmax``."""
+    n = np.sqrt(np.einsum("ij,ij->i", v, v))
+    scale = np.where(n > vmax, vmax / np.where(n > 0, n, 1.0), 1.0)
+    return v * scale[:, None]
+
+
+def wrap_angle(a: np.ndarray) -> np.ndarray:
+    """Wrap angles to ``(-pi, pi]``."""
+    return np.arctan2(np.sin(a), np.cos(a))
+
+
+@dataclass
+class AgentState:
+    """Kinematic state of all agents (agent axis first)."""
+
+    positions: np.ndarray  # (N, 2)
+    velocities: np.ndarray  # (N, 2)
+    headings: np.ndarray  # (N,)
+
+    def copy(self) -> AgentState:
+        return AgentState(self.positions.copy(), self.velocities.copy(), self.headings.copy())
+
+
+def _heading_from_velocity(v: np.ndarray, old: np.ndarray, eps: float = 1e-6) -> np.ndarray:
+    speed = np.sqrt(np.einsum("ij,ij->i", v, v))
+    return np.where(speed > eps, np.arctan2(v[:, 1], v[:, 0]), old)
+
+
+class SingleIntegrator:
+    """``x' = u`` with ``|u| <= max_speed`` (Eq. 4.1).
+
+    Acceleration commands are integrated into the velocity first; wheel
+    commands are read as (forward speed, turn rate) of a point robot.
+    """
+
+    name = "single_integrator"
+
+    def __init__(self, *, max_speed: float, max_accel: float = np.inf, wheel_base: float = 0.15):
+        self.max_speed = max_speed
+        self.max_accel = max_accel
+        self.wheel_base = wheel_base
+
+    def intend(self, state: AgentState, command: np.ndarray, kind: str, dt: float) -> AgentState:
+        if kind == "velocity":
+            v = clip_norm(command, self.max_speed)
+        elif kind == "acceleration":
+            v = clip_norm(state.velocities + clip_norm(command, self.max_accel) * dt, self.max_speed)
+        elif kind == "wheels":
+            fwd = 0.5 * (command[:, 0] + command[:, 1])
+            v = clip_norm(fwd[:, None] * np.stack([np.cos(state.headings), np.sin(state.headings)], 1), self.max_speed)
+        else:
+            raise ValueError(f"unknown command kind {kind!r}; expected one of {COMMAND_KINDS}")
+        return AgentState(state.positions + v * dt, v, _heading_from_velocity(v, state.headings))
+
+
+class DoubleIntegrator:
+    """``x' = v, v' = u`` with ``|u| <= max_accel`` and ``|v| <= max_speed`` (Eq. 3.1).
+
+    Velocity commands are tracked with acceleration ``(v_cmd - v) / dt``
+    (saturated), the fastest the acceleration limit allows.
+    """
+
+    name = "double_integrator"
+
+    def __init__(self, *, max_speed: float, max_accel: float, wheel_base: float = 0.15):
+        self.max_speed = max_speed
+        self.max_accel = max_accel
+        self.wheel_base = wheel_base
+
+    def intend(self, state: AgentState, command: np.ndarray, kind: str, dt: float) -> AgentState:
+        if kind == "acceleration":
+            a = command
+        elif kind == "velocity":
+            a = (clip_norm(command, self.max_speed) - state.velocities) / dt
+        elif kind == "wheels":
+            fwd = 0.5 * (command[:, 0] + command[:, 1])
+            target = fwd[:, None] * np.stack([np.cos(state.headings), np.sin(state.headings)], 1)
+            a = (clip_norm(target, self.max_speed) - state.velocities) / dt
+        else:
+            raise ValueError(f"unknown command kind {kind!r}; expected one of {COMMAND_KINDS}")
+        a = clip_norm(a, self.max_accel)
+        v = clip_norm(state.velocities + a * dt, self.max_speed)
+        x = state.positions + v * dt
+        return AgentState(x, v, _heading_from_velocity(v, state.headings))
+
+
+class Unicycle:
+    """Differential-drive robot: ``x' = v cos(theta), y' = v sin(theta), theta' = omega``.
+
+    Wheel speeds ``(v_l, v_r)`` map to ``v = (v_l + v_r) / 2`` and
+    ``omega = (v_r - v_l) / L`` with wheel base ``L``; each wheel is limited
+    to ``max_speed``. A velocity command ``u`` is tracked by turning toward
+    its bearing (``omega = k (angle(u) - theta)``, saturated at
+    ``max_turn_rate``) while driving forward at ``|u| cos(error)`` (never
+    backwards), the usual single-integrator-to-unicycle mapping.
+    """
+
+    name = "unicycle"
+
+    def __init__(
+        self,
+        *,
+        max_speed: float,
+        max_accel: float = np.inf,
+        wheel_base: float = 0.15,
+        max_turn_rate: float = 4.0,
+        turn_gain: float = 4.0,
+    ):
+        self.max_speed = max_speed
+        self.max_accel = max_accel
+        self.wheel_base = wheel_base
+        self.max_turn_rate = max_turn_rate
+        self.turn_gain = turn_gain
+
+    def velocity_to_wheels(self, headings: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Wheel speeds ``(N, 2)`` that track the desired velocity ``u`` ``(N, 2)``."""
+        speed = np.sqrt(np.einsum("ij,ij->i", u, u))
+        err = wrap_angle(np.arctan2(u[:, 1], u[:, 0]) - headings)
+        err = np.where(speed > 1e-9, err, 0.0)
+        fwd = np.minimum(speed, self.max_speed) * np.maximum(np.cos(err), 0.0)
+        omega = np.clip(self.turn_gain * err, -self.max_turn_rate, self.max_turn_rate)
+        half = 0.5 * omega * self.wheel_base
+        return np.stack([fwd - half, fwd + half], axis=1)
+
+    def intend(self, state: AgentState, command: np.ndarray, kind: str, dt: float) -> AgentState:
+        if kind == "wheels":
+            wheels = command
+        elif kind == "velocity":
+            wheels = self.velocity_to_wheels(state.headings, command)
+        elif kind == "acceleration":
+            u = clip_norm(state.velocities + clip_norm(command, self.max_accel) * dt, self.max_speed)
+            wheels = self.velocity_to_wheels(state.headings, u)
+        else:
+            raise ValueError(f"unknown command kind {kind!r}; expected one of {COMMAND_KINDS}")
+        wheels = np.clip(wheels, -self.max_speed, self.max_speed)
+        v = 0.5 * (wheels[:, 0] + wheels[:, 1])
+        omega = (wheels[:, 1] - wheels[:, 0]) / self.wheel_base
+        th0 = state.headings
+        th1 = th0 + omega * dt
+        # exact integration of a constant (v, omega) arc
+        small = np.abs(omega) < 1e-9
+        w = np.where(small, 1.0, omega)
+        dx = np.where(small, v * np.cos(th0) * dt, v / w * (np.sin(th1) - np.sin(th0)))
+        dy = np.where(small, v * np.sin(th0) * dt, -v / w * (np.cos(th1) - np.cos(th0)))
+        disp = np.stack([dx, dy], axis=1)
+        vel = disp / dt
+        return AgentState(state.positions + disp, vel, wrap_angle(th1))
+
+
+def make_dynamics(swarm) -> SingleIntegrator | DoubleIntegrator | Unicycle:
+    """Build the dynamics model named by a scenario's ``swarm`` block."""
+    kw = dict(max_speed=swarm.max_speed, max_accel=swarm.max_accel, wheel_base=swarm.wheel_base)
+    if swarm.dynamics == "single_integrator":
+        return SingleIntegrator(**kw)
+    if swarm.dynamics == "double_integrator":
+        return DoubleIntegrator(**kw)
+    if swarm.dynamics == "unicycle":
+        return Unicycle(**kw, max_turn_rate=swarm.max_turn_rate)
+    raise ValueError(f"swarm.dynamics: unknown model {swarm.dynamics!r}")
+
+
+def resolve_motion(
+    world, start: np.ndarray, end: np.ndarray, body_radius: float, dt: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Stop each agent where its body first touches an obstacle.
+
+    Parameters
+    ----------
+    world
+        The :class:`~swarmshape.world.world.World` (obstacles at the start of
+        the step; moving obstacles are handled in their own frame, using the
+        relative displacement over ``dt``).
+    start, end
+        Positions ``(N, 2)`` before and after the intended move.
+    body_radius
+        Physical radius of each agent.
+
+    Returns
+    -------
+    positions : numpy.ndarray
+        ``(N, 2)`` resolved positions.
+    blocked : numpy.ndarray
+        ``(N,)`` bool, agents whose move was cut short by contact.
+    """
+    delta = end - start
+    step = np.sqrt(np.einsum("ij,ij->i", delta, delta))
+    reach = float(step.max(initial=0.0)) + body_radius + 1e-9
+    n_static = len(world.static_segments)
+    moving_vel = world.moving_velocities()
+    # moving obstacles may close in on still agents, so they are queried over
+    # their own travel as well
+    mv_speed = float(np.max(np.linalg.norm(moving_vel, axis=1), initial=0.0))
+    pi, si = world.query_segments(start, reach + mv_speed * dt)
+    frac = np.ones(len(start))
+    blocked = np.zeros(len(start), dtype=bool)
+    if len(pi):
+        segs, _ = world.segments()
+        rel = delta[pi].copy()
+        is_mv = si >= n_static
+        if np.any(is_mv):
+            rel[is_mv] -= moving_vel[si[is_mv] - n_static] * dt
+        s = swept_contact_fraction(start[pi], rel, segs[si, 0], segs[si, 1], body_radius)
+        hit = np.isfinite(s)
+        if np.any(hit):
+            np.minimum.at(frac, pi[hit], s[hit])
+            blocked = frac < 1.0
+    # back off a hair so the body rests just outside the surface
+    safe = np.where(blocked, np.maximum(frac - 1e-6 / np.maximum(step, 1e-12), 0.0), 1.0)
+    return start + delta * safe[:, None], blocked

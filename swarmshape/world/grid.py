@@ -1,0 +1,109 @@
+"""Uniform-grid index of static segments for radius queries (DESIGN §8).
+
+Each cell stores every segment whose bounding box comes within ``reach`` of
+the cell, deduplicated at build time, so a query is one cell lookup per point
+followed by an exact distance filter. Query cost grows with the segments near
+the points, not with all segments of the world.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .geometry import point_segment_distance
+
+__all__ = ["SegmentGrid", "expand_csr"]
+
+
+def expand_csr(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Expand per-row ``(start, count)`` spans into flat (row, position) arrays.
+
+    Returns ``rows`` (the index of the row each element came from) and
+    ``positions`` (``starts[row] + k`` for ``k < counts[row]``), both of length
+    ``counts.sum()``.
+    """
+    counts = np.asarray(counts, dtype=np.int64)
+    total = int(counts.sum())
+    rows = np.repeat(np.arange(len(counts)), counts)
+    if total == 0:
+        return rows, np.zeros(0, dtype=np.int64)
+    offsets = np.cumsum(counts) - counts
+    within = np.arange(total) - np.repeat(offsets, counts)
+    return rows, np.repeat(np.asarray(starts, dtype=np.int64), counts) + within
+
+
+class SegmentGrid:
+    """Cell lists of segments for queries of radius up to ``reach``.
+
+    Parameters
+    ----------
+    segments
+        ``(S, 2, 2)`` segment end points.
+    reach
+        Largest query radius supported by a single cell lookup.
+    bounds
+        ``(xmin, ymin, xmax, ymax)`` of the region queried; points outside it
+        fall back to the border cells, which still hold every segment within
+        ``reach`` of them as long as they stay within ``reach`` of the bounds.
+    cell
+        Cell size; defaults to ``reach``.
+    """
+
+    def __init__(self, segments: np.ndarray, reach: float, bounds, cell: float | None = None):
+        self.segments = np.asarray(segments, dtype=float).reshape(-1, 2, 2)
+        self.reach = float(reach)
+        self.cell = float(cell if cell is not None else reach)
+        xmin, ymin, xmax, ymax = bounds
+        pad = self.reach
+        self.origin = np.array([xmin - pad, ymin - pad])
+        self.shape = (
+            max(1, int(np.ceil((xmax - xmin + 2 * pad) / self.cell))),
+            max(1, int(np.ceil((ymax - ymin + 2 * pad) / self.cell))),
+        )
+        nx, ny = self.shape
+        per_cell: list[list[int]] = [[] for _ in range(nx * ny)]
+        for s, seg in enumerate(self.segments):
+            lo = seg.min(axis=0) - self.reach - self.origin
+            hi = seg.max(axis=0) + self.reach - self.origin
+            i0, j0 = np.clip(np.floor(lo / self.cell).astype(int), 0, [nx - 1, ny - 1])
+            i1, j1 = np.clip(np.floor(hi / self.cell).astype(int), 0, [nx - 1, ny - 1])
+            for i in range(i0, i1 + 1):
+                for j in range(j0, j1 + 1):
+                    per_cell[i * ny + j].append(s)
+        self.counts = np.array([len(c) for c in per_cell], dtype=np.int64)
+        self.starts = np.cumsum(self.counts) - self.counts
+        flat = [s for c in per_cell for s in c]
+        self.flat = np.array(flat, dtype=np.int64)
+
+    def cells_of(self, points: np.ndarray) -> np.ndarray:
+        """Flat cell index of each point ``(N,)``."""
+        nx, ny = self.shape
+        ij = np.floor((points - self.origin) / self.cell).astype(np.int64)
+        i = np.clip(ij[:, 0], 0, nx - 1)
+        j = np.clip(ij[:, 1], 0, ny - 1)
+        return i * ny + j
+
+    def candidates(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """All (point, segment) pairs that may lie within ``reach`` (unfiltered)."""
+        cells = self.cells_of(points)
+        rows, pos = expand_csr(self.starts[cells], self.counts[cells])
+        return rows, self.flat[pos]
+
+    def query(self, points: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+        """Pairs ``(point_index, segment_index)`` with distance ``<= radius``.
+
+        Pairs come grouped by point index in increasing order.
+        """
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        if len(self.segments) == 0 or len(points) == 0:
+            empty = np.zeros(0, dtype=np.int64)
+            return empty, empty
+        if radius > self.reach + 1e-12:
+            rows = np.repeat(np.arange(len(points)), len(self.segments))
+            segs = np.tile(np.arange(len(self.segments)), len(points))
+        else:
+            rows, segs = self.candidates(points)
+        seg = self.segments[segs]
+        d = point_segment_distance(points[rows], seg[:, 0], seg[:, 1])
+        keep = d <= radius
+        return rows[keep], segs[keep]

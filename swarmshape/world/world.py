@@ -1,0 +1,288 @@
+"""The arena and its obstacles: static polygons, walls and moving obstacles.
+
+Obstacles are held as vertex rings (for plotting and shapely geometry) and as
+segment arrays (for ray casting, distance queries and the no-tunnelling
+integrator). Obstacle ids: static obstacles ``0..K-1`` in file order, the arena
+walls ``K`` (when present), then moving obstacles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..config import Scenario
+from .geometry import circle_polygon, point_segment_distance, polygon_segments
+from .grid import SegmentGrid
+
+__all__ = ["World", "MovingObstacle", "shape_vertices"]
+
+
+def shape_vertices(kind: str, spec, sides: int = 32) -> np.ndarray:
+    """Vertex ring ``(V, 2)`` of a scenario shape (rectangle, polygon, circle)."""
+    if kind == "rectangle":
+        (x0, y0), (x1, y1) = spec.min, spec.max
+        return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=float)
+    if kind == "circle":
+        return circle_polygon(spec.center, spec.radius, sides)
+    if kind == "polygon":
+        return np.asarray(spec, dtype=float)
+    raise ValueError(f"unknown shape {kind!r}")
+
+
+@dataclass
+class MovingObstacle:
+    """A rigid obstacle translating with constant velocity or along waypoints.
+
+    Constant-velocity obstacles bounce off the arena border; waypoint
+    obstacles move at ``speed`` along the polyline, looping back to the first
+    waypoint when ``loop`` is true and stopping at the last otherwise.
+    """
+
+    base: np.ndarray  # (V, 2) vertices relative to the reference point
+    ref: np.ndarray  # (2,) reference point (shape centroid)
+    velocity: np.ndarray | None = None
+    waypoints: np.ndarray | None = None
+    speed: float = 0.0
+    loop: bool = True
+    is_circle: bool = False
+    radius: float = 0.0
+    _next: int = field(default=1, repr=False)
+
+    @property
+    def vertices(self) -> np.ndarray:
+        return self.base + self.ref
+
+    @property
+    def bound_radius(self) -> float:
+        return float(np.max(np.linalg.norm(self.base, axis=1)))
+
+    def current_velocity(self) -> np.ndarray:
+        if self.velocity is not None:
+            return self.velocity.copy()
+        if self.waypoints is None or self._next >= len(self.waypoints):
+            return np.zeros(2)
+        d = self.waypoints[self._next] - self.ref
+        n = np.linalg.norm(d)
+        return d / n * self.speed if n > 0 else np.zeros(2)
+
+    def step(self, dt: float, bounds: tuple[float, float, float, float]) -> None:
+        """Advance by ``dt`` seconds."""
+        if self.velocity is not None:
+            self.ref = self.ref + self.velocity * dt
+            lo = self.vertices.min(axis=0)
+            hi = self.vertices.max(axis=0)
+            for k, (blo, bhi) in enumerate(((bounds[0], bounds[2]), (bounds[1], bounds[3]))):
+                if lo[k] < blo and self.velocity[k] < 0:
+                    self.velocity[k] = -self.velocity[k]
+                    self.ref[k] += 2 * (blo - lo[k])
+                elif hi[k] > bhi and self.velocity[k] > 0:
+                    self.velocity[k] = -self.velocity[k]
+                    self.ref[k] -= 2 * (hi[k] - bhi)
+            return
+        budget = self.speed * dt
+        while budget > 1e-12 and self.waypoints is not None:
+            if self._next >= len(self.waypoints):
+                if not self.loop:
+                    return
+                self._next = 0
+            d = self.waypoints[self._next] - self.ref
+            n = float(np.linalg.norm(d))
+            if n <= budget:
+                self.ref = self.waypoints[self._next].astype(float).copy()
+                budget -= n
+                self._next += 1
+            else:
+                self.ref = self.ref + d / n * budget
+                budget = 0.0
+
+
+class World:
+    """Arena, static obstacles and moving obstacles of a scenario.
+
+    Parameters
+    ----------
+    scenario
+        A validated scenario.
+    reach
+        Largest radius used in segment queries (ray length, one step of travel
+        plus a body radius); sets the cell size of the segment grid.
+    """
+
+    def __init__(self, scenario: Scenario, reach: float | None = None):
+        self.width = float(scenario.arena.width)
+        self.height = float(scenario.arena.height)
+        self.bounds = (0.0, 0.0, self.width, self.height)
+        self.walls = bool(scenario.arena.walls)
+        self.static_polygons: list[np.ndarray] = []
+        self.moving: list[MovingObstacle] = []
+        for item in scenario.obstacles:
+            if item.moving is not None:
+                kind, spec = item.moving.shape()
+                verts = shape_vertices(kind, spec)
+                ref = verts.mean(axis=0) if kind != "circle" else np.asarray(spec.center, float)
+                mv = item.moving
+                self.moving.append(
+                    MovingObstacle(
+                        base=verts - ref,
+                        ref=ref.astype(float),
+                        velocity=None if mv.velocity is None else np.asarray(mv.velocity, float),
+                        waypoints=None if mv.waypoints is None else np.asarray(mv.waypoints, float),
+                        speed=float(mv.speed or 0.0),
+                        loop=bool(mv.loop),
+                        is_circle=kind == "circle",
+                        radius=float(spec.radius) if kind == "circle" else 0.0,
+                    )
+                )
+            else:
+                kind, spec = item.shape()
+                self.static_polygons.append(shape_vertices(kind, spec))
+        segs, owner = [], []
+        for k, poly in enumerate(self.static_polygons):
+            s = polygon_segments(poly)
+            segs.append(s)
+            owner.append(np.full(len(s), k))
+        self.wall_id = len(self.static_polygons) if self.walls else -1
+        if self.walls:
+            w, h = self.width, self.height
+            border = np.array([[0, 0], [w, 0], [w, h], [0, h]], dtype=float)
+            s = polygon_segments(border)
+            segs.append(s)
+            owner.append(np.full(len(s), self.wall_id))
+        self.static_segments = np.concatenate(segs) if segs else np.zeros((0, 2, 2))
+        self.static_owner = np.concatenate(owner).astype(np.int64) if owner else np.zeros(0, np.int64)
+        n_static_ids = len(self.static_polygons) + (1 if self.walls else 0)
+        self.moving_ids = np.arange(n_static_ids, n_static_ids + len(self.moving))
+        self.n_obstacles = n_static_ids + len(self.moving)
+        diag = float(np.hypot(self.width, self.height))
+        self.reach = float(reach) if reach is not None else min(5.0, diag)
+        self.grid = SegmentGrid(self.static_segments, self.reach, self.bounds)
+        self._moving_segments_cache: tuple[np.ndarray, np.ndarray] | None = None
+
+    # ------------------------------------------------------------------ state
+    def step(self, dt: float) -> None:
+        """Advance the moving obstacles by ``dt`` seconds."""
+        for mv in self.moving:
+            mv.step(dt, self.bounds)
+        self._moving_segments_cache = None
+
+    def moving_segments(self) -> tuple[np.ndarray, np.ndarray]:
+        """Current moving-obstacle segments ``(Sm, 2, 2)`` and their owner ids."""
+        if self._moving_segments_cache is None:
+            if self.moving:
+                segs = [polygon_segments(m.vertices) for m in self.moving]
+                owner = np.concatenate(
+                    [np.full(len(s), self.moving_ids[k]) for k, s in enumerate(segs)]
+                )
+                self._moving_segments_cache = (np.concatenate(segs), owner)
+            else:
+                self._moving_segments_cache = (np.zeros((0, 2, 2)), np.zeros(0, np.int64))
+        return self._moving_segments_cache
+
+    def moving_velocities(self) -> np.ndarray:
+        """Velocity ``(Sm, 2)`` of each moving segment."""
+        if not self.moving:
+            return np.zeros((0, 2))
+        return np.concatenate(
+            [np.repeat(m.current_velocity()[None], len(m.base), axis=0) for m in self.moving]
+        )
+
+    def segments(self) -> tuple[np.ndarray, np.ndarray]:
+        """All current segments ``(S, 2, 2)``: static first, then moving; and owners."""
+        ms, mo = self.moving_segments()
+        if len(ms) == 0:
+            return self.static_segments, self.static_owner
+        return (
+            np.concatenate([self.static_segments, ms]),
+            np.concatenate([self.static_owner, mo]),
+        )
+
+    # ---------------------------------------------------------------- queries
+    def query_segments(self, points: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+        """Pairs ``(point, segment)`` within ``radius``; segment ids index :meth:`segments`.
+
+        Static segments come from the grid; moving obstacles are culled by their
+        bounding circle first. Pairs are grouped by point index.
+        """
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        pi, si = self.grid.query(points, radius)
+        if not self.moving:
+            return pi, si
+        ms, _ = self.moving_segments()
+        rows_all, segs_all = [pi], [si]
+        offset = len(self.static_segments)
+        start = 0
+        for mv in self.moving:
+            nv = len(mv.base)
+            near = np.flatnonzero(
+                np.linalg.norm(points - mv.ref, axis=1) <= mv.bound_radius + radius
+            )
+            if len(near):
+                rows = np.repeat(near, nv)
+                segs = np.tile(np.arange(start, start + nv), len(near))
+                d = point_segment_distance(points[rows], ms[segs, 0], ms[segs, 1])
+                keep = d <= radius
+                rows_all.append(rows[keep])
+                segs_all.append(segs[keep] + offset)
+            start += nv
+        rows = np.concatenate(rows_all)
+        segs = np.concatenate(segs_all)
+        order = np.argsort(rows, kind="stable")
+        return rows[order], segs[order]
+
+    def clearance(self, points: np.ndarray, radius: float) -> np.ndarray:
+        """Distance from each point to the nearest obstacle, capped at ``radius`` (``inf`` beyond)."""
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        out = np.full(len(points), np.inf)
+        pi, si = self.query_segments(points, radius)
+        if len(pi):
+            segs, _ = self.segments()
+            d = point_segment_distance(points[pi], segs[si, 0], segs[si, 1])
+            np.minimum.at(out, pi, d)
+        return out
+
+    def inside_obstacle(self, points: np.ndarray, static: bool = True) -> np.ndarray:
+        """Whether each point lies inside an obstacle polygon or outside the walls ``(N,)``.
+
+        With ``static=False`` only moving obstacles and the walls are tested: the
+        no-tunnelling integrator keeps agents out of static polygons, so the
+        per-step collision count needs only these.
+        """
+        import shapely
+
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        inside = np.zeros(len(points), dtype=bool)
+        polys = list(self.static_polygons) if static else []
+        polys += [m.vertices for m in self.moving]
+        for verts in polys:
+            lo, hi = verts.min(axis=0), verts.max(axis=0)
+            cand = np.flatnonzero(np.all((points >= lo) & (points <= hi), axis=1))
+            if len(cand):
+                geom = shapely.Polygon(verts)
+                inside[cand] |= shapely.contains_xy(geom, points[cand, 0], points[cand, 1])
+        if self.walls:
+            outside = (
+                (points[:, 0] < 0)
+                | (points[:, 1] < 0)
+                | (points[:, 0] > self.width)
+                | (points[:, 1] > self.height)
+            )
+            inside |= outside
+        return inside
+
+    def overlap(self, points: np.ndarray, body_radius: float, static: bool = True) -> np.ndarray:
+        """Whether a body of ``body_radius`` at each point overlaps an obstacle ``(N,)``."""
+        d = self.clearance(points, body_radius)
+        return (d < body_radius - 1e-9) | self.inside_obstacle(points, static=static)
+
+    def free_mask(self, points: np.ndarray, clearance: float) -> np.ndarray:
+        """Points whose body of radius ``clearance`` is clear of every obstacle."""
+        d = self.clearance(points, clearance)
+        return (d >= clearance) & ~self.inside_obstacle(points)
+
+    def geometry(self):
+        """Static obstacles as a shapely ``MultiPolygon`` (moving ones excluded)."""
+        import shapely
+
+        return shapely.MultiPolygon([shapely.Polygon(p) for p in self.static_polygons])
