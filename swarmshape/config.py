@@ -152,7 +152,7 @@ class Start(_Model):
 
     @model_validator(mode="after")
     def _check(self) -> Start:
-        _exactly_one(self, ("disc", "rectangle", "positions"), "swarm.start")
+        _exactly_one(self, ("disc", "rectangle", "positions"), "the start region")
         return self
 
 
@@ -236,7 +236,7 @@ class Fault(_Model):
             if chosen:
                 raise ValueError("a leader fault takes no count | fraction | agents")
         elif len(chosen) != 1:
-            raise ValueError(f"a {self.kind} fault needs exactly one of count | fraction | agents")
+            raise ValueError(f"a fault of kind {self.kind!r} needs exactly one of count | fraction | agents")
         return self
 
 
@@ -324,7 +324,7 @@ class Scenario(_Model):
                 )
         st = self.swarm.start
         if st.disc is not None:
-            (cx, cy), r = st.disc.center, st.disc.radius
+            cx, cy = st.disc.center
             if not (0 <= cx <= w and 0 <= cy <= h):
                 problems.append(f"swarm.start.disc.center: [{cx}, {cy}] lies outside the arena")
         if st.positions is not None:

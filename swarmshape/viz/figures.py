@@ -61,7 +61,8 @@ def trajectory_figure(result, stations: int = 5, trails: bool = True, ax=None):
         Draw each agent's path as a thin line.
     """
     plt = _plt()
-    from matplotlib.patches import Ellipse, Polygon as MplPolygon
+    from matplotlib.patches import Ellipse
+    from matplotlib.patches import Polygon as MplPolygon
 
     fr = result.frames
     pos = fr["positions"]

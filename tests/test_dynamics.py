@@ -1,0 +1,107 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from swarmshape.world import (
+    AgentState,
+    DoubleIntegrator,
+    SingleIntegrator,
+    Unicycle,
+    resolve_motion,
+)
+from swarmshape.world.geometry import ray_segment_distance, swept_contact_fraction
+
+from .helpers import make_world
+
+THIN = [{"rectangle": {"min": [9.95, 2], "max": [10.05, 18]}}, {"circle": {"center": [15, 15], "radius": 1}}]
+vec = st.tuples(st.floats(-50, 50), st.floats(-50, 50))
+
+
+def state(n, pos=None):
+    pos = np.zeros((n, 2)) if pos is None else pos
+    return AgentState(pos, np.zeros((n, 2)), np.zeros(n))
+
+
+@settings(max_examples=60, deadline=None)
+@given(cmds=st.lists(vec, min_size=1, max_size=20), vmax=st.floats(0.1, 5), amax=st.floats(0.1, 10))
+def test_speed_limits(cmds, vmax, amax):
+    c = np.array(cmds, dtype=float)
+    n = len(c)
+    for model in (SingleIntegrator(max_speed=vmax), DoubleIntegrator(max_speed=vmax, max_accel=amax)):
+        for kind in ("velocity", "acceleration"):
+            s = model.intend(state(n), c, kind, 0.05)
+            assert np.all(np.linalg.norm(s.velocities, axis=1) <= vmax + 1e-9)
+    uni = Unicycle(max_speed=vmax, wheel_base=0.2)
+    s = uni.intend(state(n), c, "velocity", 0.05)
+    assert np.all(np.linalg.norm(s.velocities, axis=1) <= vmax + 1e-9)
+    s = uni.intend(state(n), c, "wheels", 0.05)
+    assert np.all(np.linalg.norm(s.velocities, axis=1) <= vmax + 1e-9)
+
+
+def test_double_integrator_accel_limit():
+    m = DoubleIntegrator(max_speed=10, max_accel=2)
+    s = m.intend(state(1), np.array([[100.0, 0]]), "acceleration", 0.1)
+    assert s.velocities[0, 0] == pytest.approx(0.2)
+
+
+def test_unicycle_arc_is_exact():
+    m = Unicycle(max_speed=1.0, wheel_base=0.5)
+    s = state(1)
+    wheels = np.array([[0.5, 1.0]])  # v = 0.75, omega = 1 rad/s
+    for _ in range(int(round(2 * np.pi / 0.01))):
+        s = m.intend(s, wheels, "wheels", 0.01)
+    # a full circle of radius v / omega returns to the start
+    assert np.linalg.norm(s.positions[0]) < 1e-2
+
+
+def test_unicycle_turns_toward_command():
+    m = Unicycle(max_speed=1.0, wheel_base=0.2, max_turn_rate=2.0)
+    s = state(1)
+    for _ in range(200):
+        s = m.intend(s, np.array([[0.0, 1.0]]), "velocity", 0.05)
+    assert abs(s.headings[0] - np.pi / 2) < 0.05 and s.positions[0, 1] > 5
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    y=st.floats(2.5, 17.5), x0=st.floats(1, 9.5), reach=st.floats(0.5, 40), angle=st.floats(-1.2, 1.2),
+    r=st.floats(0.05, 0.5),
+)
+def test_no_tunnelling(y, x0, reach, angle, r):
+    w = make_world(THIN)
+    start = np.array([[x0, y]])
+    if w.clearance(start, r)[0] < r:
+        return
+    end = start + reach * np.array([[np.cos(angle), np.sin(angle)]])
+    pos, blocked = resolve_motion(w, start, end, r, 0.05)
+    segs, _ = w.segments()
+    # the centre never crosses a segment and the body never ends inside one
+    delta = pos - start
+    L = np.linalg.norm(delta)
+    if L > 0:
+        t = ray_segment_distance(start[:, None, :], (delta / L)[:, None, :], segs[None, :, 0], segs[None, :, 1])
+        assert np.all(t >= L - 1e-9)
+    assert w.clearance(pos, r)[0] >= r - 1e-6
+    crosses = end[0, 0] > 9.95 - r
+    if crosses and abs(np.tan(angle) * (10 - x0) + y - 10) < 7:
+        assert blocked[0]
+
+
+def test_swept_contact_fraction_hand_case():
+    a = np.array([[5.0, -10.0]])
+    b = np.array([[5.0, 10.0]])
+    s = swept_contact_fraction(np.array([[0.0, 0.0]]), np.array([[10.0, 0.0]]), a, b, 1.0)
+    assert s[0] == pytest.approx(0.4)  # contact when the centre is at x = 4
+    s = swept_contact_fraction(np.array([[0.0, 0.0]]), np.array([[-10.0, 0.0]]), a, b, 1.0)
+    assert np.isinf(s[0])
+    # end-point contact: passing just past the tip
+    s = swept_contact_fraction(np.array([[0.0, 10.5]]), np.array([[10.0, 0.0]]), a, b, 1.0)
+    assert s[0] == pytest.approx((5 - np.sqrt(0.75)) / 10)
+
+
+def test_moving_obstacle_cannot_pass_through_agent():
+    w = make_world([{"moving": {"circle": {"center": [5, 10], "radius": 1}, "velocity": [30, 0]}}])
+    still = np.array([[6.2, 10.0]])
+    pos, blocked = resolve_motion(w, still, still.copy(), 0.2, 0.05)
+    assert blocked[0]

@@ -1,0 +1,112 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from swarmshape.world import SensorModel, cast_rays, ray_angles
+from swarmshape.world.geometry import point_segment_distance
+from swarmshape.world.grid import SegmentGrid
+
+from .helpers import make_world, reference_min_distance, reference_rays
+
+OBSTACLES = [
+    {"rectangle": {"min": [5, 5], "max": [7, 12]}},
+    {"polygon": [[12, 3], [16, 4], [14, 8]]},
+    {"circle": {"center": [13, 14], "radius": 2}},
+    {"moving": {"circle": {"center": [4, 16], "radius": 1}, "velocity": [0.5, 0]}},
+]
+
+
+@pytest.fixture(scope="module")
+def world():
+    return make_world(OBSTACLES)
+
+
+def test_vectorised_matches_loop(world):
+    rng = np.random.default_rng(0)
+    pts = rng.uniform(0.3, 19.7, size=(150, 2))
+    ang = ray_angles(rng.uniform(-np.pi, np.pi, 150), 8, np.pi / 4)
+    r, ids = cast_rays(world, pts, ang, 4.0)
+    rr, rids = reference_rays(world, pts, ang, 4.0)
+    np.testing.assert_allclose(r, rr, rtol=0, atol=1e-9)
+    assert np.array_equal(ids, rids)
+
+
+def test_moving_obstacle_is_seen_and_moves(world):
+    pts = np.array([[1.0, 16.0]])
+    ang = np.zeros((1, 1))
+    r0, ids0 = cast_rays(world, pts, ang, 5.0)
+    assert ids0[0, 0] == world.moving_ids[0]
+    w = make_world(OBSTACLES)
+    w.step(1.0)
+    r1, _ = cast_rays(w, pts, ang, 5.0)
+    assert r1[0, 0] == pytest.approx(r0[0, 0] + 0.5, abs=1e-6)
+
+
+def test_grid_query_matches_brute_force(world):
+    rng = np.random.default_rng(1)
+    pts = rng.uniform(-1, 21, size=(300, 2))
+    segs = world.static_segments
+    grid = SegmentGrid(segs, 3.0, world.bounds, cell=1.7)
+    pi, si = grid.query(pts, 3.0)
+    d = point_segment_distance(pts[:, None, :], segs[None, :, 0], segs[None, :, 1])
+    brute = {(i, s) for i, s in zip(*np.nonzero(d <= 3.0), strict=True)}
+    assert set(zip(pi.tolist(), si.tolist(), strict=True)) == brute
+
+
+def test_clearance_matches_loop(world):
+    rng = np.random.default_rng(2)
+    pts = rng.uniform(0.5, 19.5, size=(60, 2))
+    c = world.clearance(pts, 3.0)
+    for p, v in zip(pts, c, strict=True):
+        ref = reference_min_distance(world, p)
+        assert (v == np.inf and ref > 3.0) or v == pytest.approx(ref, abs=1e-9)
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    x=st.floats(0.3, 19.7), y=st.floats(0.3, 19.7), heading=st.floats(-np.pi, np.pi),
+    m=st.integers(1, 16), rmax=st.floats(0.5, 8.0),
+)
+def test_hits_lie_on_boundaries_within_range(x, y, heading, m, rmax):
+    w = make_world(OBSTACLES[:3])
+    model = SensorModel(count=m, spacing=2 * np.pi / m, range_max=rmax)
+    rd = model.sense(w, np.array([[x, y]]), np.array([heading]), np.random.default_rng(0))
+    assert not np.any(np.isnan(rd.ranges))
+    fin = np.isfinite(rd.ranges)
+    assert np.all(rd.ranges[fin] >= 0) and np.all(rd.ranges[fin] <= rmax + 1e-9)
+    assert np.all(np.isnan(rd.hit_points[~fin]))
+    segs, _ = w.segments()
+    for p in rd.hit_points[fin]:
+        d = point_segment_distance(p[None, :], segs[:, 0], segs[:, 1]).min()
+        assert d < 1e-7
+
+
+def test_noise_dropout_and_failures():
+    w = make_world(OBSTACLES[:1])
+    pos = np.full((200, 2), [4.0, 8.0])
+    heads = np.zeros(200)
+    clean = SensorModel(count=1, spacing=1.0, range_max=5.0).sense(w, pos, heads, np.random.default_rng(0))
+    assert np.allclose(clean.ranges, 1.0)
+    noisy = SensorModel(count=1, spacing=1.0, range_max=5.0, noise_std=0.1).sense(
+        w, pos, heads, np.random.default_rng(0)
+    )
+    assert 0.05 < np.std(noisy.ranges) < 0.15
+    drop = SensorModel(count=1, spacing=1.0, range_max=5.0, dropout=0.5).sense(
+        w, pos, heads, np.random.default_rng(0)
+    )
+    lost = np.isinf(drop.ranges).mean()
+    assert 0.35 < lost < 0.65
+    working = np.ones(200, dtype=bool)
+    working[:10] = False
+    dead = SensorModel(count=1, spacing=1.0, range_max=5.0).sense(w, pos, heads, np.random.default_rng(0), working)
+    assert np.all(np.isinf(dead.ranges[:10])) and np.all(np.isfinite(dead.ranges[10:]))
+
+
+def test_fan_of_five_sonars():
+    w = make_world([])
+    model = SensorModel(count=5, spacing=np.pi / 4, offset=-np.pi / 2, range_max=50)
+    rd = model.sense(w, np.array([[10.0, 10.0]]), np.array([0.0]), np.random.default_rng(0))
+    # rays at -90, -45, 0, 45, 90 degrees: the walls are 10 m away straight ahead and to the sides
+    np.testing.assert_allclose(rd.ranges[0, [0, 2, 4]], 10.0)
+    np.testing.assert_allclose(rd.ranges[0, [1, 3]], 10.0 * np.sqrt(2))

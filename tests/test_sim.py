@@ -1,0 +1,176 @@
+import copy
+import json
+
+import numpy as np
+import pytest
+
+from swarmshape import Simulation, load_scenario, parse_scenario, strategies
+from swarmshape.control import Observation, Plan, Strategy
+from swarmshape.errors import ParameterError, ScenarioError
+from swarmshape.neighbors import neighbor_pairs, pair_sum
+from swarmshape.scenarios import builtin_names
+from swarmshape.sim import SimulationError
+from swarmshape.start import start_positions, with_agent_count
+from swarmshape.world import World
+
+
+@pytest.mark.parametrize("strategy", strategies.names())
+@pytest.mark.parametrize("name", builtin_names())
+def test_every_builtin_runs_a_few_steps(name, strategy):
+    sc = load_scenario(name, ["run.max_time=1.0"])
+    res = Simulation(sc, strategy, seed=1).run()
+    s = res.summary
+    assert s["steps"] == 20 and s["agents"] == sc.swarm.count
+    assert len(res.timeseries) >= 1
+    assert np.all(np.isfinite(res.frames["positions"]))
+
+
+def test_same_seed_same_summary(tiny_scenario_dict):
+    sc = parse_scenario(tiny_scenario_dict)
+    a = Simulation(sc, "apf", seed=5).run().summary
+    b = Simulation(sc, "apf", seed=5).run().summary
+    a.pop("wall_time"), b.pop("wall_time")
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+    c = Simulation(sc, "apf", seed=6).run().summary
+    c.pop("wall_time")
+    assert c != a
+
+
+def test_apf_reaches_target_on_ch3_open_40():
+    res = Simulation(load_scenario("ch3-open-40"), "apf", seed=0).run()
+    s = res.summary
+    assert s["success"] and s["reached_fraction"] == 1.0
+    assert s["obstacle_collisions"] == 0 and s["agent_collisions"] == 0
+    assert s["mission_time"] < 200
+
+
+def test_start_positions_never_overlap():
+    sc = load_scenario("ch4-maze-80")
+    w = World(sc)
+    for seed in range(3):
+        p = start_positions(sc, w, np.random.default_rng(seed))
+        d = np.linalg.norm(p[:, None] - p[None], axis=-1) + np.eye(len(p)) * 1e9
+        assert d.min() >= 2 * sc.swarm.body_radius
+        assert np.all(w.free_mask(p, sc.swarm.body_radius))
+
+
+def test_agent_rescaling_fits():
+    sc = load_scenario("ch4-six")
+    big = with_agent_count(sc, 300)
+    assert big.swarm.count == 300 and big.swarm.start.disc.radius > sc.swarm.start.disc.radius
+    p = start_positions(big, World(big), np.random.default_rng(0))
+    assert len(p) == 300
+
+
+def test_start_region_too_small(tiny_scenario_dict):
+    d = copy.deepcopy(tiny_scenario_dict)
+    d["swarm"]["count"] = 500
+    with pytest.raises(ScenarioError, match="swarm.start.disc"):
+        Simulation(parse_scenario(d), "apf").run()
+
+
+def test_actuator_fault_stops_agents(tiny_scenario_dict):
+    d = copy.deepcopy(tiny_scenario_dict)
+    d["faults"] = [{"at": 0.5, "kind": "actuator", "agents": [1]}, {"at": 0.0, "kind": "sensor", "count": 2}]
+    res = Simulation(parse_scenario(d), "apf", seed=0).run()
+    pos = res.frames["positions"]
+    t = res.frames["t"]
+    after = t > 0.6
+    assert np.ptp(pos[after, 1], axis=0).max() < 1e-6  # agent 1 no longer moves
+    assert res.summary["failed_agents"] == 1
+    kinds = [(e["kind"], e["fault"]) for e in res.events]
+    assert ("fault_injected", "actuator") in kinds and ("fault_injected", "sensor") in kinds
+    assert not res.frames["alive"][-1, 1]
+
+
+def test_unknown_params_rejected(tiny_scenario_dict):
+    d = copy.deepcopy(tiny_scenario_dict)
+    d["controller"]["params"] = {"k_a": -1, "bogus": 3}
+    with pytest.raises(ParameterError) as exc:
+        Simulation(parse_scenario(d))
+    assert any(p.startswith("controller.params.bogus: unknown parameter") for p in exc.value.problems)
+    d["controller"]["params"] = {"k_a": -1}
+    with pytest.raises(ParameterError) as exc:
+        Simulation(parse_scenario(d))
+    assert exc.value.problems == ["controller.params.k_a: must be >= 0, got -1"]
+    d["controller"] = {"kind": "nope"}
+    with pytest.raises(ScenarioError, match="controller.kind"):
+        Simulation(parse_scenario(d))
+
+
+class _Still(Strategy):
+    name = "still"
+
+    def __init__(self, *, bad: bool = False):
+        self.bad = bad
+
+    def plan(self, obs: Observation) -> Plan:
+        return Plan([], np.zeros(obs.n, int), obs.positions.copy(), np.array([-1]))
+
+    def act(self, obs, plan):
+        out = np.zeros((obs.n, 2))
+        if self.bad:
+            out[0, 0] = np.nan
+        return out
+
+
+def test_user_registered_strategy(tiny_scenario_dict):
+    strategies.register("test-still", _Still, overwrite=True)
+    sc = parse_scenario(tiny_scenario_dict)
+    res = Simulation(sc, "test-still").run()
+    assert res.summary["path_length_mean"] == 0.0
+    with pytest.raises(SimulationError, match="non-finite"):
+        Simulation(sc, _Still(bad=True)).run()
+
+
+def test_pair_sum_matches_loop():
+    rng = np.random.default_rng(0)
+    x = rng.uniform(0, 10, (80, 2))
+    i, j = neighbor_pairs(x, 2.0)
+    vec = x[i] - x[j]
+    fast = pair_sum(len(x), i, j, vec)
+    slow = np.zeros_like(x)
+    for a in range(len(x)):
+        for b in range(len(x)):
+            if a != b and np.linalg.norm(x[a] - x[b]) <= 2.0:
+                slow[a] += x[a] - x[b]
+    np.testing.assert_allclose(fast, slow, atol=1e-9)
+
+
+def test_apf_vectorised_matches_loop():
+    from swarmshape.control.apf import apf_control
+
+    rng = np.random.default_rng(3)
+    n, m = 12, 8
+    x = rng.uniform(0, 6, (n, 2))
+    v = rng.normal(0, 0.3, (n, 2))
+    hits = x[:, None, :] + rng.uniform(0.3, 2, (n, m, 1)) * rng.normal(size=(n, m, 2))
+    hits[rng.random((n, m)) < 0.5] = np.nan
+    alive = np.ones(n, bool)
+    T = np.array([20.0, 20.0])
+    kw = dict(k_a=1.0, k_v=0.5, k_r=4.0, k_oa=10.0, k_g=2.0, delta=4.0, r_s=1.0, goal_speed=0.7,
+              goal_slow_radius=3.0, neighbor_radius=50.0, oa_range=50.0)
+    u = apf_control(x, v, alive, hits, T, **kw)
+    xbar = x.mean(axis=0)
+    for i in range(n):
+        nb = [j for j in range(n) if j != i]
+        vbar = np.mean([v[j] for j in nb], axis=0)
+        ua = kw["k_a"] * (x[i] - xbar) + kw["k_v"] * (v[i] - vbar)
+        ur = sum(kw["k_r"] * np.exp(-np.sum((x[i] - x[j]) ** 2) / 4.0) * (x[i] - x[j]) for j in nb)
+        uoa = np.zeros(2)
+        best, normal = np.inf, None
+        for k in range(m):
+            if np.isnan(hits[i, k, 0]):
+                continue
+            rel = x[i] - hits[i, k]
+            d = np.linalg.norm(rel)
+            uoa += kw["k_oa"] * np.exp(-d * d) * rel / d
+            if d < best:
+                best, normal = d, rel / d
+        g = T - x[i]
+        gd = np.linalg.norm(g)
+        vdes = g / gd * 0.7 * min(1, gd / 3.0)
+        if normal is not None and vdes @ normal < 0:
+            vdes = vdes - (vdes @ normal) * normal
+        ug = kw["k_g"] * (vdes - v[i])
+        np.testing.assert_allclose(u[i], -ua + ur + uoa + ug, atol=1e-9)
