@@ -35,7 +35,7 @@ def neighbor_pairs(positions: np.ndarray, cutoff: float, mask: np.ndarray | None
     if len(idx) < 2:
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty
-    tree = cKDTree(positions[idx])
+    tree = cKDTree(positions[idx], balanced_tree=False, compact_nodes=False)
     pairs = tree.query_pairs(cutoff, output_type="ndarray")
     if len(pairs) == 0:
         empty = np.zeros(0, dtype=np.int64)

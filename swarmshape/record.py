@@ -86,7 +86,11 @@ class Recorder:
         row["lambda_min"] = (
             M.distance_matrix_lambda_min(xw, self.r_s) if len(xw) <= LAMBDA_MIN_MAX_AGENTS else float("nan")
         )
-        row["soi"] = M.obstacle_sensing_index(reading.hit_ids, self.n_obstacles) if reading is not None else 0.0
+        row["soi"] = (
+            M.obstacle_sensing_index(reading.hit_ids, self.n_obstacles)
+            if reading is not None and reading.hit_ids is not None
+            else float("nan")
+        )
         row["sensed_fraction"] = float(np.mean(np.any(np.isfinite(reading.ranges), axis=1))) if reading is not None else 0.0
         row["min_agent_distance"] = M.min_pair_distance(x)
         row["obstacle_collisions"] = int(obstacle_collisions)

@@ -140,7 +140,10 @@ class Simulation:
             t = step * dt
             leaders = plan.leaders if plan is not None else None
             events.extend(faults.apply(t, leaders))
-            reading = self.sensors.sense(world, state.positions, state.headings, rng_sense, faults.sensor_ok)
+            reading = self.sensors.sense(
+                world, state.positions, state.headings, rng_sense, faults.sensor_ok,
+                with_ids=step % record_every == 0,
+            )
             obs = Observation(
                 t=t,
                 positions=state.positions,

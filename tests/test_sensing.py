@@ -24,8 +24,9 @@ def world():
 
 def test_vectorised_matches_loop(world):
     rng = np.random.default_rng(0)
-    pts = rng.uniform(0.3, 19.7, size=(150, 2))
-    ang = ray_angles(rng.uniform(-np.pi, np.pi, 150), 8, np.pi / 4)
+    pts = rng.uniform(0.3, 19.7, size=(400, 2))
+    pts = pts[~world.inside_obstacle(pts)][:150]  # agents never sit inside obstacles
+    ang = ray_angles(rng.uniform(-np.pi, np.pi, len(pts)), 8, np.pi / 4)
     r, ids = cast_rays(world, pts, ang, 4.0)
     rr, rids = reference_rays(world, pts, ang, 4.0)
     np.testing.assert_allclose(r, rr, rtol=0, atol=1e-9)

@@ -94,27 +94,31 @@ def apf_control(
 
     attraction = k_a * (x - xbar) + k_v * (v - vbar)  # Eq. 3.3
 
-    # obstacle avoidance (3.21) from each sensed point (3.20)
-    rel = x[:, None, :] - hit_points  # (N, m, 2)
-    dist = np.sqrt(np.einsum("nmk,nmk->nm", rel, rel))
-    seen = np.isfinite(dist) & (dist <= oa_range)
-    dsafe = np.where(seen, np.maximum(dist, 1e-9), 1.0)
-    weight = np.where(seen, k_oa * np.exp(-(dsafe**2) / (r_s * r_s)) / dsafe, 0.0)
-    rel0 = np.where(seen[..., None], rel, 0.0)
-    avoid = np.einsum("nm,nmk->nk", weight, rel0)
+    # obstacle avoidance (3.21) from each sensed point (3.20), over the finite hits only
+    ag, ray = np.nonzero(np.isfinite(hit_points[..., 0]))
+    rel = x[ag] - hit_points[ag, ray]
+    dist = np.sqrt(np.einsum("ij,ij->i", rel, rel))
+    keep = dist <= oa_range
+    ag, rel, dist = ag[keep], rel[keep], dist[keep]
+    dsafe = np.maximum(dist, 1e-9)
+    weight = k_oa * np.exp(-(dsafe**2) / (r_s * r_s)) / dsafe
+    avoid = np.stack(
+        [np.bincount(ag, weights=weight * rel[:, k], minlength=n) for k in range(2)], axis=1
+    )
 
     # goal term with sliding along the nearest sensed obstacle
     to_goal = np.broadcast_to(target, x.shape) - x
     gdist = np.sqrt(np.einsum("ij,ij->i", to_goal, to_goal))
     gdir = to_goal / np.maximum(gdist, 1e-9)[:, None]
     v_des = gdir * (goal_speed * np.minimum(1.0, gdist / goal_slow_radius))[:, None]
-    near = np.where(seen, dist, np.inf)
-    k_near = np.argmin(near, axis=1)
-    dmin = near[np.arange(n), k_near]
-    normal = rel0[np.arange(n), k_near] / np.where(np.isfinite(dmin), dmin, 1.0)[:, None]
-    into = np.einsum("ij,ij->i", v_des, normal)
-    close = np.isfinite(dmin) & (dmin < oa_range) & (into < 0)
-    v_des = np.where(close[:, None], v_des - into[:, None] * normal, v_des)
+    if len(ag):
+        order = np.lexsort((dist, ag))
+        first = order[np.r_[True, ag[order][1:] != ag[order][:-1]]]
+        who = ag[first]
+        normal = rel[first] / dsafe[first][:, None]
+        into = np.einsum("ij,ij->i", v_des[who], normal)
+        slide = into < 0
+        v_des[who[slide]] -= into[slide, None] * normal[slide]
     goal = k_g * (v_des - v)
 
     u = -attraction + rep + avoid + goal  # Eq. 3.2 / 3.5 with 3.21 and the goal term

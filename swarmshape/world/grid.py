@@ -74,6 +74,22 @@ class SegmentGrid:
         self.starts = np.cumsum(self.counts) - self.counts
         flat = [s for c in per_cell for s in c]
         self.flat = np.array(flat, dtype=np.int64)
+        self.lo = self.segments.min(axis=1) if len(self.segments) else np.zeros((0, 2))
+        self.hi = self.segments.max(axis=1) if len(self.segments) else np.zeros((0, 2))
+        self._boxes: dict[float, tuple[np.ndarray, ...]] = {}
+
+    def grown_boxes(self, radius: float) -> tuple[np.ndarray, ...]:
+        """Segment bounding boxes grown by ``radius``: ``(xmin, ymin, xmax, ymax)``, cached."""
+        cached = self._boxes.get(radius)
+        if cached is None:
+            cached = (
+                self.lo[:, 0] - radius, self.lo[:, 1] - radius,
+                self.hi[:, 0] + radius, self.hi[:, 1] + radius,
+            )
+            if len(self._boxes) > 8:
+                self._boxes.clear()
+            self._boxes[radius] = cached
+        return cached
 
     def cells_of(self, points: np.ndarray) -> np.ndarray:
         """Flat cell index of each point ``(N,)``."""
@@ -89,10 +105,13 @@ class SegmentGrid:
         rows, pos = expand_csr(self.starts[cells], self.counts[cells])
         return rows, self.flat[pos]
 
-    def query(self, points: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    def query(self, points: np.ndarray, radius: float, exact: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """Pairs ``(point_index, segment_index)`` with distance ``<= radius``.
 
-        Pairs come grouped by point index in increasing order.
+        With ``exact=False`` the pairs are those whose segment bounding box,
+        grown by ``radius``, holds the point: a superset of the exact pairs that
+        is cheaper to find (enough for ray casting, whose hits are range-checked
+        anyway). Pairs come grouped by point index in increasing order.
         """
         points = np.asarray(points, dtype=float).reshape(-1, 2)
         if len(self.segments) == 0 or len(points) == 0:
@@ -103,6 +122,13 @@ class SegmentGrid:
             segs = np.tile(np.arange(len(self.segments)), len(points))
         else:
             rows, segs = self.candidates(points)
+        px = points[rows, 0]
+        py = points[rows, 1]
+        lo = self.grown_boxes(radius)
+        keep = (px >= lo[0][segs]) & (px <= lo[2][segs]) & (py >= lo[1][segs]) & (py <= lo[3][segs])
+        rows, segs = rows[keep], segs[keep]
+        if not exact:
+            return rows, segs
         seg = self.segments[segs]
         d = point_segment_distance(points[rows], seg[:, 0], seg[:, 1])
         keep = d <= radius

@@ -12,8 +12,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import ray_segment_distance
-
 __all__ = ["ray_angles", "cast_rays", "SensorModel", "Reading"]
 
 
@@ -34,7 +32,9 @@ def ray_angles(headings: np.ndarray, count: int, spacing: float, offset: float =
     return headings[:, None] + offset + spacing * np.arange(count)[None, :]
 
 
-def cast_rays(world, origins: np.ndarray, angles: np.ndarray, range_max: float):
+def cast_rays(
+    world, origins: np.ndarray, angles: np.ndarray, range_max: float, directions=None, with_ids: bool = True
+):
     """Cast every ray against every obstacle segment near its origin.
 
     Parameters
@@ -47,34 +47,58 @@ def cast_rays(world, origins: np.ndarray, angles: np.ndarray, range_max: float):
         Ray angles ``(N, m)``, radians.
     range_max
         Longest distance reported; farther hits read ``inf``.
+    directions
+        Optional precomputed ``(cos(angles), sin(angles))``.
+    with_ids
+        Also find which obstacle each ray hit (skipped when not needed, e.g.
+        on steps that are not recorded).
 
     Returns
     -------
     ranges : numpy.ndarray
         ``(N, m)`` distance to the first obstacle along each ray, ``inf`` if none.
-    hit_ids : numpy.ndarray
-        ``(N, m)`` id of the obstacle hit, ``-1`` if none.
+        Origins inside an obstacle see out through its far side only (edges
+        facing away are culled); the integrator never lets agents in.
+    hit_ids : numpy.ndarray or None
+        ``(N, m)`` id of the obstacle hit, ``-1`` if none; ``None`` unless ``with_ids``.
     """
     origins = np.asarray(origins, dtype=float).reshape(-1, 2)
     n, m = angles.shape
     ranges = np.full((n, m), np.inf)
-    hit_ids = np.full((n, m), -1, dtype=np.int64)
-    pi, si = world.query_segments(origins, range_max)
+    hit_ids = np.full((n, m), -1, dtype=np.int64) if with_ids else None
+    pi, si = world.query_segments(origins, range_max, exact=False)
     if len(pi) == 0:
         return ranges, hit_ids
-    segs, owner = world.segments()
-    dirs = np.stack([np.cos(angles[pi]), np.sin(angles[pi])], axis=-1)  # (P, m, 2)
-    seg = segs[si]
-    t = ray_segment_distance(origins[pi][:, None, :], dirs, seg[:, None, 0], seg[:, None, 1])
-    t = np.where(t <= range_max, t, np.inf)
+    sax, say, sex, sey, owner = world.segment_components()
+    # back-face culling: obstacle rings are counter-clockwise (walls clockwise),
+    # so a ray from outside first meets an edge whose right side holds the origin
+    facing = sex[si] * (origins[pi, 1] - say[si]) - sey[si] * (origins[pi, 0] - sax[si]) <= 0
+    pi, si = pi[facing], si[facing]
+    if len(pi) == 0:
+        return ranges, hit_ids
+    ex = sex[si][:, None]
+    ey = sey[si][:, None]
+    wx = (sax[si] - origins[pi, 0])[:, None]
+    wy = (say[si] - origins[pi, 1])[:, None]
+    cos, sin = directions if directions is not None else (np.cos(angles), np.sin(angles))
+    dx = cos[pi]
+    dy = sin[pi]
+    # p + t d = a + s e  (Eqs. 5.4 / 6.2 rays against segments), vectorised over (pair, ray)
+    den = dx * ey - dy * ex
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (wx * ey - wy * ex) / den
+        u = (wx * dy - wy * dx) / den
+    hit = (np.abs(den) > 1e-12) & (t >= 0.0) & (t <= range_max) & (u >= -1e-12) & (u <= 1.0 + 1e-12)
+    t = np.where(hit, t, np.inf)
     starts = np.flatnonzero(np.r_[True, pi[1:] != pi[:-1]])
     agents = pi[starts]
     tmin = np.minimum.reduceat(t, starts, axis=0)
-    group = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, len(pi)]))
-    best = (t == tmin[group]) & np.isfinite(t)
-    ids = np.where(best, owner[si][:, None], -1)
     ranges[agents] = tmin
-    hit_ids[agents] = np.maximum.reduceat(ids, starts, axis=0)
+    if with_ids:
+        group = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, len(pi)]))
+        best = (t == tmin[group]) & hit
+        ids = np.where(best, owner[si][:, None], -1)
+        hit_ids[agents] = np.maximum.reduceat(ids, starts, axis=0)
     return ranges, hit_ids
 
 
@@ -84,7 +108,7 @@ class Reading:
 
     ranges: np.ndarray  # (N, m), inf where nothing was read
     hit_points: np.ndarray  # (N, m, 2), nan where nothing was read
-    hit_ids: np.ndarray  # (N, m), obstacle id of each true hit (ground truth), -1 if none
+    hit_ids: np.ndarray | None  # (N, m) obstacle id of each hit (ground truth), -1 if none
     angles: np.ndarray  # (N, m) world-frame ray angles
 
 
@@ -144,25 +168,35 @@ class SensorModel:
         headings: np.ndarray,
         rng: np.random.Generator,
         working: np.ndarray | None = None,
+        with_ids: bool = True,
     ) -> Reading:
         """Read all sensors of all agents.
 
         ``working`` (``(N,)`` bool) marks agents whose sensors work; failed
-        sensors read nothing.
+        sensors read nothing. ``with_ids`` also reports the (ground-truth)
+        obstacle each reading came from, for the metrics.
         """
         angles = ray_angles(headings, self.count, self.spacing, self.offset)
-        ranges, ids = cast_rays(world, positions, angles, self.range_max)
+        cos, sin = np.cos(angles), np.sin(angles)
+        ranges, ids = cast_rays(
+            world, positions, angles, self.range_max, directions=(cos, sin), with_ids=with_ids
+        )
         if self.noise_std > 0:
-            noisy = ranges + self.noise_std * rng.standard_normal(ranges.shape)
-            noisy = np.maximum(noisy, 0.0)
-            ranges = np.where(np.isfinite(ranges) & (noisy <= self.range_max), noisy, np.inf)
+            fin = np.isfinite(ranges)
+            noisy = np.maximum(ranges[fin] + self.noise_std * rng.standard_normal(int(fin.sum())), 0.0)
+            noisy[noisy > self.range_max] = np.inf
+            ranges[fin] = noisy
         if self.dropout > 0:
             lost = rng.random(ranges.shape) < self.dropout
-            ranges = np.where(lost, np.inf, ranges)
+            ranges[lost] = np.inf
         if working is not None and not np.all(working):
-            ranges = np.where(working[:, None], ranges, np.inf)
-        ids = np.where(np.isfinite(ranges), ids, -1)
+            ranges[~working] = np.inf
         finite = np.isfinite(ranges)
-        r = np.where(finite, ranges, np.nan)
-        hits = positions[:, None, :] + r[..., None] * np.stack([np.cos(angles), np.sin(angles)], -1)
+        if ids is not None:
+            ids[~finite] = -1
+        hits = np.full(ranges.shape + (2,), np.nan)
+        r = ranges[finite]
+        rows = np.nonzero(finite)[0]
+        hits[finite, 0] = positions[rows, 0] + r * cos[finite]
+        hits[finite, 1] = positions[rows, 1] + r * sin[finite]
         return Reading(ranges=ranges, hit_points=hits, hit_ids=ids, angles=angles)

@@ -19,16 +19,28 @@ from .grid import SegmentGrid
 __all__ = ["World", "MovingObstacle", "shape_vertices"]
 
 
+def signed_area(verts: np.ndarray) -> float:
+    """Shoelace signed area of a vertex ring (positive when counter-clockwise)."""
+    x, y = verts[:, 0], verts[:, 1]
+    return float(0.5 * (np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+
 def shape_vertices(kind: str, spec, sides: int = 32) -> np.ndarray:
-    """Vertex ring ``(V, 2)`` of a scenario shape (rectangle, polygon, circle)."""
+    """Counter-clockwise vertex ring ``(V, 2)`` of a scenario shape.
+
+    Every obstacle ring is counter-clockwise, so the outside of each edge is
+    on its right; ray casting uses this to skip edges facing away.
+    """
     if kind == "rectangle":
         (x0, y0), (x1, y1) = spec.min, spec.max
-        return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=float)
-    if kind == "circle":
-        return circle_polygon(spec.center, spec.radius, sides)
-    if kind == "polygon":
-        return np.asarray(spec, dtype=float)
-    raise ValueError(f"unknown shape {kind!r}")
+        verts = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=float)
+    elif kind == "circle":
+        verts = circle_polygon(spec.center, spec.radius, sides)
+    elif kind == "polygon":
+        verts = np.asarray(spec, dtype=float)
+    else:
+        raise ValueError(f"unknown shape {kind!r}")
+    return verts if signed_area(verts) > 0 else verts[::-1].copy()
 
 
 @dataclass
@@ -146,7 +158,8 @@ class World:
         self.wall_id = len(self.static_polygons) if self.walls else -1
         if self.walls:
             w, h = self.width, self.height
-            border = np.array([[0, 0], [w, 0], [w, h], [0, h]], dtype=float)
+            # clockwise: the free side of the walls (the arena) is on their right
+            border = np.array([[0, 0], [0, h], [w, h], [w, 0]], dtype=float)
             s = polygon_segments(border)
             segs.append(s)
             owner.append(np.full(len(s), self.wall_id))
@@ -157,15 +170,19 @@ class World:
         self.n_obstacles = n_static_ids + len(self.moving)
         diag = float(np.hypot(self.width, self.height))
         self.reach = float(reach) if reach is not None else min(5.0, diag)
-        self.grid = SegmentGrid(self.static_segments, self.reach, self.bounds)
+        self.grid = SegmentGrid(self.static_segments, self.reach, self.bounds, cell=0.5 * self.reach)
+        self._fine_grid: SegmentGrid | None = None
         self._moving_segments_cache: tuple[np.ndarray, np.ndarray] | None = None
+        self._components_cache: tuple[np.ndarray, ...] | None = None
 
     # ------------------------------------------------------------------ state
     def step(self, dt: float) -> None:
         """Advance the moving obstacles by ``dt`` seconds."""
         for mv in self.moving:
             mv.step(dt, self.bounds)
-        self._moving_segments_cache = None
+        if self.moving:
+            self._moving_segments_cache = None
+            self._components_cache = None
 
     def moving_segments(self) -> tuple[np.ndarray, np.ndarray]:
         """Current moving-obstacle segments ``(Sm, 2, 2)`` and their owner ids."""
@@ -188,6 +205,25 @@ class World:
             [np.repeat(m.current_velocity()[None], len(m.base), axis=0) for m in self.moving]
         )
 
+    def segment_components(self) -> tuple[np.ndarray, ...]:
+        """Current segments as flat arrays ``(ax, ay, ex, ey, owner)``, ``e = b - a``.
+
+        The cheap layout for vectorised ray casting; cached until the moving
+        obstacles move.
+        """
+        if self._components_cache is None:
+            segs, owner = self.segments()
+            a = segs[:, 0]
+            e = segs[:, 1] - segs[:, 0]
+            self._components_cache = (
+                np.ascontiguousarray(a[:, 0]),
+                np.ascontiguousarray(a[:, 1]),
+                np.ascontiguousarray(e[:, 0]),
+                np.ascontiguousarray(e[:, 1]),
+                owner,
+            )
+        return self._components_cache
+
     def segments(self) -> tuple[np.ndarray, np.ndarray]:
         """All current segments ``(S, 2, 2)``: static first, then moving; and owners."""
         ms, mo = self.moving_segments()
@@ -199,14 +235,28 @@ class World:
         )
 
     # ---------------------------------------------------------------- queries
-    def query_segments(self, points: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    FINE_REACH = 1.0
+
+    def _grid_for(self, radius: float) -> SegmentGrid:
+        """The coarse grid (sensing range) or, for short queries, a finer one."""
+        if radius <= self.FINE_REACH < self.reach:
+            if self._fine_grid is None:
+                self._fine_grid = SegmentGrid(self.static_segments, self.FINE_REACH, self.bounds)
+            return self._fine_grid
+        return self.grid
+
+    def query_segments(
+        self, points: np.ndarray, radius: float, exact: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Pairs ``(point, segment)`` within ``radius``; segment ids index :meth:`segments`.
 
-        Static segments come from the grid; moving obstacles are culled by their
-        bounding circle first. Pairs are grouped by point index.
+        Static segments come from a grid; moving obstacles are culled by their
+        bounding circle first. With ``exact=False`` the pairs are a cheap
+        superset (bounding boxes grown by ``radius``). Pairs are grouped by
+        point index.
         """
         points = np.asarray(points, dtype=float).reshape(-1, 2)
-        pi, si = self.grid.query(points, radius)
+        pi, si = self._grid_for(radius).query(points, radius, exact=exact)
         if not self.moving:
             return pi, si
         ms, _ = self.moving_segments()
@@ -215,17 +265,20 @@ class World:
         start = 0
         for mv in self.moving:
             nv = len(mv.base)
-            near = np.flatnonzero(
-                np.linalg.norm(points - mv.ref, axis=1) <= mv.bound_radius + radius
-            )
+            dx = points[:, 0] - mv.ref[0]
+            dy = points[:, 1] - mv.ref[1]
+            near = np.flatnonzero(dx * dx + dy * dy <= (mv.bound_radius + radius) ** 2)
             if len(near):
                 rows = np.repeat(near, nv)
                 segs = np.tile(np.arange(start, start + nv), len(near))
-                d = point_segment_distance(points[rows], ms[segs, 0], ms[segs, 1])
-                keep = d <= radius
-                rows_all.append(rows[keep])
-                segs_all.append(segs[keep] + offset)
+                if exact:
+                    d = point_segment_distance(points[rows], ms[segs, 0], ms[segs, 1])
+                    rows, segs = rows[d <= radius], segs[d <= radius]
+                rows_all.append(rows)
+                segs_all.append(segs + offset)
             start += nv
+        if len(rows_all) == 1:
+            return pi, si
         rows = np.concatenate(rows_all)
         segs = np.concatenate(segs_all)
         order = np.argsort(rows, kind="stable")
