@@ -8,7 +8,9 @@ Usage::
 Runs :class:`swarmshape.Simulation` end to end (sensing, ``apf``, dynamics,
 no-tunnelling, collision and goal bookkeeping, decimated float32 recording of
 frames and metrics) on the benchmark world of ``bench_step.py`` and reports
-wall time per step and the process's peak resident memory.
+wall time per step and the process's peak resident memory. The agents drift
+slowly toward the target without centroid attraction, so the density stays
+that of the benchmark world throughout.
 """
 
 from __future__ import annotations
@@ -33,6 +35,9 @@ def main() -> None:
     data["swarm"]["count"] = args.agents
     data["swarm"]["start"] = {"rectangle": {"min": [2, 2], "max": [198, 90]}}
     data["run"] = {"dt": 0.05, "replan_period": 0.25, "max_time": args.steps * 0.05}
+    # a slow drift without centroid attraction keeps the density of the
+    # benchmark world (Eq. 3.3's pull toward the mean would pile 10,000 agents up)
+    data["controller"] = {"kind": "apf", "params": {"k_a": 0.0, "goal_speed": 0.1}}
     scenario = parse_scenario(data)
     t0 = time.perf_counter()
     res = Simulation(scenario, "apf", seed=0, max_frames=args.frames).run()

@@ -20,6 +20,8 @@ from scipy.spatial import cKDTree
 
 __all__ = [
     "pair_count_within",
+    "pair_counts",
+    "pair_metrics",
     "pair_fraction_between",
     "structural_density_4_50",
     "structural_density_5_13",
@@ -39,23 +41,67 @@ __all__ = [
     "success_rate",
     "agent_collision_pairs",
     "min_pair_distance",
+    "close_pair_distances",
     "path_lengths",
 ]
 
 
+def _tree(x: np.ndarray) -> cKDTree:
+    return cKDTree(x, balanced_tree=False, compact_nodes=False)
+
+
+def pair_counts(positions: np.ndarray, radii, strict=False, tree: cKDTree | None = None) -> np.ndarray:
+    """Unordered pair counts ``|x_ij| <= r`` for every ``r`` in ``radii`` in one tree traversal.
+
+    ``strict`` (a bool or one bool per radius) counts ``< r`` instead.
+    """
+    x = np.asarray(positions, dtype=float)
+    r = np.atleast_1d(np.asarray(radii, dtype=float)).copy()
+    strict = np.broadcast_to(np.asarray(strict, dtype=bool), r.shape)
+    r[strict] = np.nextafter(r[strict], -np.inf)
+    n = len(x)
+    out = np.zeros(len(r), dtype=np.int64)
+    valid = r >= 0
+    if n < 2 or not np.any(valid):
+        return out
+    tree = tree if tree is not None else _tree(x)
+    order = np.argsort(r[valid])
+    counts = np.asarray(tree.count_neighbors(tree, r[valid][order]), dtype=np.int64)
+    res = np.empty_like(counts)
+    res[order] = counts
+    out[valid] = (res - n) // 2  # drop the n self-pairs, halve the ordered pairs
+    return out
+
+
 def pair_count_within(positions: np.ndarray, r: float, strict: bool = False) -> int:
     """Number of unordered pairs ``i < j`` with ``|x_ij| <= r`` (``< r`` if ``strict``)."""
+    return int(pair_counts(positions, [r], strict)[0])
+
+
+def pair_metrics(positions: np.ndarray, r_s: float, R_s: float) -> dict[str, float]:
+    """The pair-count metrics of one frame from a single KD-tree traversal.
+
+    Returns ``structural_density_4_50``, ``structural_density_5_13``,
+    ``structural_density_6_25`` and ``formation_error_7_1`` (see their
+    functions); equal to calling each of them.
+    """
     x = np.asarray(positions, dtype=float)
     n = len(x)
-    if n < 2 or r < 0:
-        return 0
-    if strict:
-        r = float(np.nextafter(r, -np.inf))
-        if r < 0:
-            return 0
-    tree = cKDTree(x)
-    ordered = int(tree.count_neighbors(tree, r))  # includes the n self-pairs
-    return (ordered - n) // 2
+    if n < 2:
+        return {
+            "structural_density_4_50": 0.0, "structural_density_5_13": 0.0,
+            "structural_density_6_25": 0.0, "formation_error_7_1": 0.0,
+        }
+    radii = [R_s, 2 * R_s, 2 * r_s, 4 * r_s, 2 * r_s, 3 * r_s]
+    strict = [True, True, False, False, True, False]
+    c = pair_counts(x, radii, strict)
+    scale = 2.0 / (n * (n - 1))
+    return {
+        "structural_density_4_50": scale * (c[1] - c[0]),
+        "structural_density_5_13": scale * (c[3] - c[2]),
+        "structural_density_6_25": scale * c[2],
+        "formation_error_7_1": 1.0 - scale * (c[5] - c[4]),
+    }
 
 
 def pair_fraction_between(
@@ -245,12 +291,34 @@ def agent_collision_pairs(positions: np.ndarray, body_radius: float) -> int:
     return pair_count_within(positions, 2 * body_radius, strict=True)
 
 
-def min_pair_distance(positions: np.ndarray) -> float:
-    """Smallest distance between two agents (``inf`` for fewer than two)."""
+def close_pair_distances(positions: np.ndarray, bound: float) -> np.ndarray:
+    """Distances ``(P,)`` of all pairs closer than a finite ``bound``.
+
+    One KD-tree pair query that returns few pairs when the bound is small; the
+    simulator uses it for the running minimum distance and the collision count
+    (pairs closer than two body radii).
+    """
+    x = np.asarray(positions, dtype=float)
+    if len(x) < 2:
+        return np.zeros(0)
+    pairs = _tree(x).query_pairs(float(bound), output_type="ndarray")
+    if len(pairs) == 0:
+        return np.zeros(0)
+    diff = x[pairs[:, 0]] - x[pairs[:, 1]]
+    return np.sqrt(np.einsum("ij,ij->i", diff, diff))
+
+
+def min_pair_distance(positions: np.ndarray, upper: float = np.inf, tree: cKDTree | None = None) -> float:
+    """Smallest distance between two agents (``inf`` for fewer than two).
+
+    With ``upper`` only pairs closer than it are looked for (``inf`` is
+    returned when there are none), which is much faster when few are.
+    """
     x = np.asarray(positions, dtype=float)
     if len(x) < 2:
         return float("inf")
-    d, _ = cKDTree(x).query(x, k=2)
+    tree = tree if tree is not None else _tree(x)
+    d, _ = tree.query(x, k=2, distance_upper_bound=upper)
     return float(d[:, 1].min())
 
 

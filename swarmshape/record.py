@@ -78,11 +78,8 @@ class Recorder:
             R_s = math.sqrt(regions[0].a * regions[0].b / n_w)  # Eq. 4.45
         else:
             R_s = self.r_s
-        row["structural_density_4_50"] = M.structural_density_4_50(xw, R_s)
-        row["structural_density_5_13"] = M.structural_density_5_13(xw, self.r_s)
-        row["structural_density_6_25"] = M.structural_density_6_25(xw, self.r_s)
+        row.update(M.pair_metrics(xw, self.r_s, R_s))
         row["cohesion_index"] = M.cohesion_index(xw, self.r_s)
-        row["formation_error_7_1"] = M.formation_error_7_1(xw, self.r_s)
         row["lambda_min"] = (
             M.distance_matrix_lambda_min(xw, self.r_s) if len(xw) <= LAMBDA_MIN_MAX_AGENTS else float("nan")
         )
@@ -92,7 +89,8 @@ class Recorder:
             else float("nan")
         )
         row["sensed_fraction"] = float(np.mean(np.any(np.isfinite(reading.ranges), axis=1))) if reading is not None else 0.0
-        row["min_agent_distance"] = M.min_pair_distance(x)
+        # nearest pair of the frame, looked for within 4 r_s (NaN when none is that close)
+        row["min_agent_distance"] = M.min_pair_distance(x, upper=4 * self.r_s)
         row["obstacle_collisions"] = int(obstacle_collisions)
         row["agent_collisions"] = int(agent_collisions)
         row["path_length_mean"] = float(path[working].mean()) if np.any(working) else float("nan")

@@ -189,8 +189,14 @@ class Simulation:
 
             overlap = world.overlap(state.positions, body_r, static=False)
             obstacle_collisions += int(overlap.sum())
-            agent_collisions += M.agent_collision_pairs(state.positions, body_r)
-            min_dist = min(min_dist, M.min_pair_distance(state.positions))
+            # only pairs closer than the running minimum, or touching, matter here
+            if not math.isfinite(min_dist):
+                min_dist = M.min_pair_distance(state.positions)
+            bound = max(min_dist, 2 * body_r) if math.isfinite(min_dist) else 2 * body_r
+            close_d = M.close_pair_distances(state.positions, bound)
+            if len(close_d):
+                min_dist = min(min_dist, float(close_d.min()))
+                agent_collisions += int(np.count_nonzero(close_d < 2 * body_r))
             reached = goal_status(state.positions)
             working = faults.actuator_ok
             done = bool(np.any(working)) and bool(np.all(reached[working]))

@@ -83,3 +83,26 @@ def test_collisions_and_distances():
     assert M.min_pair_distance(SQUARE) == pytest.approx(1.0)
     traj = np.array([SQUARE, SQUARE + [3, 4]])
     np.testing.assert_allclose(M.path_lengths(traj), 5.0)
+
+
+def test_pair_metrics_match_individual_functions():
+    rng = np.random.default_rng(0)
+    x = rng.uniform(0, 10, (300, 2))
+    got = M.pair_metrics(x, 0.5, 0.7)
+    assert got["structural_density_4_50"] == pytest.approx(M.structural_density_4_50(x, 0.7))
+    assert got["structural_density_5_13"] == pytest.approx(M.structural_density_5_13(x, 0.5))
+    assert got["structural_density_6_25"] == pytest.approx(M.structural_density_6_25(x, 0.5))
+    assert got["formation_error_7_1"] == pytest.approx(M.formation_error_7_1(x, 0.5))
+    # against a brute-force count
+    d = np.linalg.norm(x[:, None] - x[None], axis=-1)[np.triu_indices(300, 1)]
+    assert M.pair_counts(x, [1.0, 0.5], [False, True]).tolist() == [int((d <= 1).sum()), int((d < 0.5).sum())]
+    assert M.min_pair_distance(x) == pytest.approx(d.min())
+    assert M.min_pair_distance(x, upper=d.min() / 2) == np.inf
+
+
+def test_close_pair_distances():
+    rng = np.random.default_rng(1)
+    x = rng.uniform(0, 10, (200, 2))
+    d = np.linalg.norm(x[:, None] - x[None], axis=-1)[np.triu_indices(200, 1)]
+    got = np.sort(M.close_pair_distances(x, 0.3))
+    np.testing.assert_allclose(got, np.sort(d[d <= 0.3]))

@@ -85,7 +85,7 @@ def cast_rays(
     dy = sin[pi]
     # p + t d = a + s e  (Eqs. 5.4 / 6.2 rays against segments), vectorised over (pair, ray)
     den = dx * ey - dy * ex
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t = (wx * ey - wy * ex) / den
         u = (wx * dy - wy * dx) / den
     hit = (np.abs(den) > 1e-12) & (t >= 0.0) & (t <= range_max) & (u >= -1e-12) & (u <= 1.0 + 1e-12)
