@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["neighbor_pairs", "pair_sum", "nearest_distance"]
+__all__ = ["neighbor_pairs", "pair_sum", "scatter_add", "nearest_distance"]
 
 
 def neighbor_pairs(positions: np.ndarray, cutoff: float, mask: np.ndarray | None = None):
@@ -48,11 +48,14 @@ def pair_sum(n: int, i: np.ndarray, j: np.ndarray, vec: np.ndarray) -> np.ndarra
 
     ``vec`` is ``(P, 2)``; returns ``(n, 2)``.
     """
+    return scatter_add(n, np.concatenate([i, j]), np.concatenate([vec, -vec]))
+
+
+def scatter_add(n: int, idx: np.ndarray, vec: np.ndarray) -> np.ndarray:
+    """Sum rows of ``vec`` ``(P, 2)`` into ``(n, 2)`` bins given by ``idx``."""
     out = np.empty((n, 2))
-    for k in range(2):
-        out[:, k] = np.bincount(i, weights=vec[:, k], minlength=n) - np.bincount(
-            j, weights=vec[:, k], minlength=n
-        )
+    out[:, 0] = np.bincount(idx, weights=vec[:, 0], minlength=n)
+    out[:, 1] = np.bincount(idx, weights=vec[:, 1], minlength=n)
     return out
 
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..neighbors import neighbor_pairs, pair_sum
+from ..neighbors import neighbor_pairs, pair_sum, scatter_add
 from .base import Observation, Plan, Strategy, positive
 
 __all__ = ["APFStrategy", "apf_control"]
@@ -85,11 +85,7 @@ def apf_control(
     d2 = np.einsum("ij,ij->i", diff, diff)
     rep = pair_sum(n, i, j, (k_r * np.exp(-d2 / (delta * r_s * r_s)))[:, None] * diff)
     deg = np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
-    vsum = np.empty((n, 2))
-    for k in range(2):
-        vsum[:, k] = np.bincount(i, weights=v[j, k], minlength=n) + np.bincount(
-            j, weights=v[i, k], minlength=n
-        )
+    vsum = scatter_add(n, np.concatenate([i, j]), np.concatenate([v[j], v[i]]))
     vbar = np.where(deg[:, None] > 0, vsum / np.maximum(deg, 1)[:, None], v)
 
     attraction = k_a * (x - xbar) + k_v * (v - vbar)  # Eq. 3.3
@@ -102,9 +98,7 @@ def apf_control(
     ag, rel, dist = ag[keep], rel[keep], dist[keep]
     dsafe = np.maximum(dist, 1e-9)
     weight = k_oa * np.exp(-(dsafe**2) / (r_s * r_s)) / dsafe
-    avoid = np.stack(
-        [np.bincount(ag, weights=weight * rel[:, k], minlength=n) for k in range(2)], axis=1
-    )
+    avoid = scatter_add(n, ag, weight[:, None] * rel)
 
     # goal term with sliding along the nearest sensed obstacle
     to_goal = np.broadcast_to(target, x.shape) - x
