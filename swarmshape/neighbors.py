@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["neighbor_pairs", "pair_sum", "scatter_add", "nearest_distance"]
+__all__ = ["NeighborList", "neighbor_pairs", "pair_sum", "scatter_add", "nearest_distance"]
 
 
 def neighbor_pairs(positions: np.ndarray, cutoff: float, mask: np.ndarray | None = None):
@@ -41,6 +41,52 @@ def neighbor_pairs(positions: np.ndarray, cutoff: float, mask: np.ndarray | None
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty
     return idx[pairs[:, 0]], idx[pairs[:, 1]]
+
+
+class NeighborList:
+    """Verlet neighbour list: KD-tree pairs within ``cutoff + skin``, reused between steps.
+
+    The list is rebuilt only when some agent has moved more than ``skin / 2``
+    since it was built (or the mask changed), so it always holds every pair
+    within ``cutoff``; :meth:`pairs` filters it to the exact cutoff.
+
+    Parameters
+    ----------
+    cutoff
+        Pair distance limit.
+    skin
+        Extra margin of the stored list; default 20 % of the cutoff.
+    """
+
+    def __init__(self, cutoff: float, skin: float | None = None):
+        self.cutoff = float(cutoff)
+        self.skin = float(0.2 * cutoff if skin is None else skin)
+        self._ref: np.ndarray | None = None
+        self._mask: np.ndarray | None = None
+        self._i = self._j = np.zeros(0, dtype=np.int64)
+        self.rebuilds_ = 0
+
+    def pairs(self, positions: np.ndarray, mask: np.ndarray | None = None):
+        """Pairs ``(i, j, diff, d2)`` with ``|x_i - x_j| <= cutoff``; ``diff = x_i - x_j``."""
+        x = np.asarray(positions, dtype=float)
+        stale = (
+            self._ref is None
+            or self._ref.shape != x.shape
+            or (mask is None) != (self._mask is None)
+            or (mask is not None and not np.array_equal(mask, self._mask))
+        )
+        if not stale:
+            d = x - self._ref
+            stale = float(np.max(np.einsum("ij,ij->i", d, d), initial=0.0)) > (0.5 * self.skin) ** 2
+        if stale:
+            self._i, self._j = neighbor_pairs(x, self.cutoff + self.skin, mask)
+            self._ref = x.copy()
+            self._mask = None if mask is None else np.asarray(mask).copy()
+            self.rebuilds_ += 1
+        diff = x[self._i] - x[self._j]
+        d2 = np.einsum("ij,ij->i", diff, diff)
+        keep = d2 <= self.cutoff * self.cutoff
+        return self._i[keep], self._j[keep], diff[keep], d2[keep]
 
 
 def pair_sum(n: int, i: np.ndarray, j: np.ndarray, vec: np.ndarray) -> np.ndarray:

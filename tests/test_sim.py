@@ -174,3 +174,35 @@ def test_apf_vectorised_matches_loop():
             vdes = vdes - (vdes @ normal) * normal
         ug = kw["k_g"] * (vdes - v[i])
         np.testing.assert_allclose(u[i], -ua + ur + uoa + ug, atol=1e-9)
+
+
+def test_neighbor_list_matches_fresh_query():
+    from swarmshape.neighbors import NeighborList
+
+    rng = np.random.default_rng(4)
+    x = rng.uniform(0, 20, (300, 2))
+    nl = NeighborList(1.5)
+    for _ in range(30):
+        x = x + rng.normal(0, 0.05, x.shape)
+        i, j, diff, d2 = nl.pairs(x)
+        fi, fj = neighbor_pairs(x, 1.5)
+        assert set(zip(i.tolist(), j.tolist(), strict=True)) == set(zip(fi.tolist(), fj.tolist(), strict=True))
+        np.testing.assert_allclose(d2, np.einsum("ij,ij->i", diff, diff))
+    assert nl.rebuilds_ < 30
+
+
+def test_sensing_verlet_list_matches_fresh_world():
+    from swarmshape.world import cast_rays, ray_angles
+
+    sc = load_scenario("ch4-maze-80")
+    w_cached, w_fresh = World(sc), World(sc)
+    rng = np.random.default_rng(0)
+    x = rng.uniform(1, 79, (400, 2))
+    x = x[~w_fresh.inside_obstacle(x)]
+    ang = ray_angles(np.zeros(len(x)), 8, np.pi / 4)
+    for _ in range(15):
+        x = x + rng.normal(0, 0.05, x.shape)
+        a, _ = cast_rays(w_cached, x, ang, 5.0)
+        w_fresh._verlet.clear()
+        b, _ = cast_rays(w_fresh, x, ang, 5.0)
+        np.testing.assert_array_equal(a, b)

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..neighbors import neighbor_pairs, pair_sum, scatter_add
+from ..neighbors import NeighborList, pair_sum, scatter_add
 from .base import Observation, Plan, Strategy, positive
 
 __all__ = ["APFStrategy", "apf_control"]
@@ -45,6 +45,7 @@ def apf_control(
     goal_slow_radius: float,
     neighbor_radius: float,
     oa_range: float,
+    neighbors: NeighborList | None = None,
 ) -> np.ndarray:
     """Acceleration command ``(N, 2)`` of Eqs. 3.2–3.5 and 3.21 plus the goal term.
 
@@ -69,6 +70,9 @@ def apf_control(
         Radius of the neighbourhood ``N_i`` for ``v̄_i`` and the repulsion cutoff.
     oa_range
         Sensed points farther than this are ignored (Eq. 3.21 is < 1e-3 there).
+    neighbors
+        Optional :class:`~swarmshape.neighbors.NeighborList` (cutoff
+        ``neighbor_radius``) reused between calls; a fresh KD-tree otherwise.
     """
     n = len(positions)
     u = np.zeros((n, 2))
@@ -80,9 +84,9 @@ def apf_control(
     xbar = x[idx].mean(axis=0)
 
     # neighbour pairs within the cutoff (KD-tree), repulsion (3.4) and v̄_i
-    i, j = neighbor_pairs(x, neighbor_radius, alive)
-    diff = x[i] - x[j]
-    d2 = np.einsum("ij,ij->i", diff, diff)
+    if neighbors is None:
+        neighbors = NeighborList(neighbor_radius, skin=0.0)
+    i, j, diff, d2 = neighbors.pairs(x, alive)
     rep = pair_sum(n, i, j, (k_r * np.exp(-d2 / (delta * r_s * r_s)))[:, None] * diff)
     deg = np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
     vsum = scatter_add(n, np.concatenate([i, j]), np.concatenate([v[j], v[i]]))
@@ -188,6 +192,7 @@ class APFStrategy(Strategy):
         self.neighbor_radius_ = float(self.neighbor_radius or cutoff) * self.r_s_
         self.oa_range_ = float(np.sqrt(np.log(1e3))) * self.r_s_ * 1.5
         self.oa_range_ = max(self.oa_range_, 2.0 * float(scenario.swarm.body_radius))
+        self.neighbors_ = NeighborList(self.neighbor_radius_)
 
     def plan(self, obs: Observation) -> Plan:
         n = obs.n
@@ -219,4 +224,5 @@ class APFStrategy(Strategy):
             goal_slow_radius=self.slow_,
             neighbor_radius=self.neighbor_radius_,
             oa_range=self.oa_range_,
+            neighbors=self.neighbors_,
         )

@@ -32,7 +32,7 @@ def circle_polygon(center, radius: float, sides: int = 32) -> np.ndarray:
 def polygon_segments(vertices: np.ndarray) -> np.ndarray:
     """Closed ring of vertices ``(V, 2)`` → its edges ``(V, 2, 2)``."""
     v = np.asarray(vertices, dtype=float)
-    if np.allclose(v[0], v[-1]):
+    if len(v) > 1 and v[0, 0] == v[-1, 0] and v[0, 1] == v[-1, 1]:
         v = v[:-1]
     return np.stack([v, np.roll(v, -1, axis=0)], axis=1)
 

@@ -61,6 +61,7 @@ class SegmentGrid:
             max(1, int(np.ceil((ymax - ymin + 2 * pad) / self.cell))),
         )
         nx, ny = self.shape
+        self._max_ij = np.array([nx - 1, ny - 1], dtype=np.int64)
         per_cell: list[list[int]] = [[] for _ in range(nx * ny)]
         for s, seg in enumerate(self.segments):
             lo = seg.min(axis=0) - self.reach - self.origin
@@ -93,11 +94,9 @@ class SegmentGrid:
 
     def cells_of(self, points: np.ndarray) -> np.ndarray:
         """Flat cell index of each point ``(N,)``."""
-        nx, ny = self.shape
-        ij = np.floor((points - self.origin) / self.cell).astype(np.int64)
-        i = np.clip(ij[:, 0], 0, nx - 1)
-        j = np.clip(ij[:, 1], 0, ny - 1)
-        return i * ny + j
+        ij = ((points - self.origin) * (1.0 / self.cell)).astype(np.int64)
+        np.clip(ij, 0, self._max_ij, out=ij)
+        return ij[:, 0] * self.shape[1] + ij[:, 1]
 
     def candidates(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """All (point, segment) pairs that may lie within ``reach`` (unfiltered)."""

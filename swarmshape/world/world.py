@@ -172,6 +172,7 @@ class World:
         self.reach = float(reach) if reach is not None else min(5.0, diag)
         self.grid = SegmentGrid(self.static_segments, self.reach, self.bounds, cell=0.5 * self.reach)
         self._fine_grid: SegmentGrid | None = None
+        self._verlet: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._moving_segments_cache: tuple[np.ndarray, np.ndarray] | None = None
         self._components_cache: tuple[np.ndarray, ...] | None = None
 
@@ -256,7 +257,10 @@ class World:
         point index.
         """
         points = np.asarray(points, dtype=float).reshape(-1, 2)
-        pi, si = self._grid_for(radius).query(points, radius, exact=exact)
+        if exact:
+            pi, si = self._grid_for(radius).query(points, radius, exact=True)
+        else:
+            pi, si = self._static_superset(points, radius)
         if not self.moving:
             return pi, si
         ms, _ = self.moving_segments()
@@ -283,6 +287,31 @@ class World:
         segs = np.concatenate(segs_all)
         order = np.argsort(rows, kind="stable")
         return rows[order], segs[order]
+
+    #: Verlet skin of the cached static-segment pair lists, in arena units
+    SKIN_FRACTION = 0.1
+
+    def _static_superset(self, points: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+        """A superset of the static pairs within ``radius``, from a Verlet list.
+
+        The pair list is built for ``radius + skin`` and reused while no point
+        has moved more than ``skin`` since it was built (so no pair within
+        ``radius`` can be missing); the skin is a tenth of the radius.
+        """
+        skin = self.SKIN_FRACTION * radius
+        entry = self._verlet.get(radius)
+        if entry is not None:
+            ref, pi, si = entry
+            if ref.shape == points.shape:
+                d = points - ref
+                if float(np.max(np.einsum("ij,ij->i", d, d), initial=0.0)) <= skin * skin:
+                    return pi, si
+        grid = self._grid_for(radius + skin)
+        pi, si = grid.query(points, radius + skin, exact=False)
+        if len(self._verlet) > 8:
+            self._verlet.clear()
+        self._verlet[radius] = (points.copy(), pi, si)
+        return pi, si
 
     def clearance(self, points: np.ndarray, radius: float) -> np.ndarray:
         """Distance from each point to the nearest obstacle, capped at ``radius`` (``inf`` beyond)."""
