@@ -16,7 +16,7 @@ import numpy as np
 from . import metrics as M
 from .config import Scenario
 from .control import Observation, Plan, Strategy, strategies
-from .errors import ScenarioError, SwarmshapeError
+from .errors import ParameterError, ScenarioError, SwarmshapeError
 from .faults import FaultInjector
 from .record import Recorder, RunResult
 from .start import start_positions
@@ -38,11 +38,15 @@ def make_strategy(scenario: Scenario, name: str | None = None) -> Strategy:
     kind = name or scenario.controller.kind
     params = scenario.controller.params if kind == scenario.controller.kind else {}
     try:
-        return strategies.make(kind, params, where="controller.params")
+        strategy = strategies.make(kind, params, where="controller.params")
     except ScenarioError as err:
         if kind not in strategies:
             raise ScenarioError(f"controller.kind: {err.problems[0]}") from None
         raise
+    problems = strategy.validate_for(scenario)
+    if problems:
+        raise ParameterError([f"controller.params.{p}" for p in problems])
+    return strategy
 
 
 class Simulation:

@@ -16,4 +16,10 @@ strategies.register(
     doc="Ch. 3 attraction-repulsion-obstacle-avoidance swarm, double integrator",
 )
 
+strategies.register(
+    "ellipse",
+    "swarmshape.control.ellipse:EllipseStrategy",
+    doc="Ch. 4 geometric virtual region: circle/ellipse through gaps, formations, failures",
+)
+
 __all__ = ["Observation", "Plan", "Strategy", "VirtualRegion", "strategies"]

@@ -118,6 +118,10 @@ class Strategy:
         """Problems with the parameters, as ``name: reason`` strings."""
         return []
 
+    def validate_for(self, scenario) -> list[str]:
+        """Problems of the parameters with this scenario (e.g. agent counts), ``name: reason``."""
+        return []
+
     def reset(self, scenario, rng: np.random.Generator) -> None:
         """Prepare for a run of ``scenario``."""
 

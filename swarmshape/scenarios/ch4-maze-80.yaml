@@ -1,19 +1,19 @@
 name: ch4-maze-80
-description: "Ch. 4 Fig. 4.10: 80x80, a chain of obstacles leading to a 6 m corridor, 50 agents to [70, 70]"
+description: "Ch. 4 Fig. 4.10: 80x80, a chain of obstacles funnelling into a 6 m x 10 m corridor, 50 agents to [70, 70]"
 seed: 0
 arena: {width: 80, height: 80, walls: true}
 obstacles:
-  - circle: {center: [20, 28], radius: 3}
-  - circle: {center: [28, 18], radius: 2.5}
-  - rectangle: {min: [24, 36], max: [30, 40]}
-  - polygon: [[30, 26], [34, 28], [32, 32]]
+  - circle: {center: [22, 30], radius: 3}
+  - circle: {center: [30, 22], radius: 2.5}
+  - circle: {center: [14, 30], radius: 2}
+  - circle: {center: [30, 12], radius: 2}
   - rectangle: {min: [36, 0], max: [46, 36]}
   - rectangle: {min: [36, 42], max: [46, 80]}
-  - circle: {center: [56, 48], radius: 3}
-  - rectangle: {min: [58, 58], max: [64, 62]}
+  - circle: {center: [58, 46], radius: 3}
+  - rectangle: {min: [60, 58], max: [66, 62]}
 targets:
   - [70, 70]
-goal_tolerance: 3.0
+goal_tolerance: 5.0
 swarm:
   count: 50
   start:
@@ -28,7 +28,7 @@ sensors:
   range_min: 0.5
   range_max: 5.0
 controller:
-  kind: apf  # the Chapter 4 strategy `ellipse` replaces this once it is registered
+  kind: ellipse
   params: {}
 run:
   dt: 0.05

@@ -26,8 +26,8 @@ sensors:
   range_min: 0.5
   range_max: 5.0
 controller:
-  kind: apf  # the Chapter 4 strategy `ellipse` replaces this once it is registered
-  params: {}
+  kind: ellipse
+  params: {formation: triangular, initial_radius: 2.5}
 run:
   dt: 0.05
   replan_period: 0.25

@@ -1,0 +1,490 @@
+"""Strategy ``ellipse``: geometric virtual-region control (Chapter 4).
+
+Global controller (every replan period, :meth:`EllipseStrategy.plan`):
+
+1. pool the sensed obstacle points of every agent believed alive, keep those
+   within the thresholds ``[d_thre-, d_thre+]`` and outside the region
+   (Eq. 4.26), drop points that coincide with agents (Eq. 4.28), stack them
+   (Eq. 4.29);
+2. find the free space ahead between the two nearest obstacle clusters by
+   2-means (Eq. 4.30);
+3. move the region (Eq. 4.31) toward the target with saturated speed
+   (Eq. 4.32), align its major axis through the gap (Eqs. 4.32–4.33), squeeze
+   the minor axis to the gap with a clearance margin and conserve the area
+   (Eqs. 4.34–4.35), relax back to a circle when the way is free; the region
+   never overlaps a sensed obstacle point and advances only while its members
+   keep up;
+4. hold when a moving obstacle closes the gap (Eqs. 4.36–4.37);
+5. detect agents whose error changes only with the region's motion
+   (Eq. 4.46), stop counting them and shrink the area (Eq. 4.47).
+
+Local controller (every step, :meth:`EllipseStrategy.act`): convergence to the
+region centre (Eq. 4.4, in the region's metric) plus the cohesion/formation
+term (Eq. 4.41 with ``R_s`` of Eq. 4.45), a boundary term that keeps members
+inside, and safety filters that keep hard minimum distances to every agent and
+sensed obstacle. See docs/interpretation.md for each reading of the thesis.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..neighbors import NeighborList, pair_sum
+from ..regions.ellipse import (
+    average_distance,
+    fit_to_gap,
+    free_space_gap,
+    initial_radius,
+    normalized_radius,
+    outside_region,
+    region_clear,
+)
+from ..world.dynamics import clip_norm
+from .base import Observation, Plan, Strategy, VirtualRegion, positive
+from .safety import keep_off_obstacles, separate_agents
+
+__all__ = ["EllipseStrategy", "region_metric", "ellipse_local_control"]
+
+
+def _wrap(a: float) -> float:
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+def region_metric(a: float, b: float, theta: float, r_c: float) -> np.ndarray:
+    """Gain matrix ``M = R diag((r_c/a)², (r_c/b)²) Rᵀ`` of the convergence term.
+
+    With ``u = -k_c M (x - O_e)`` the level sets of the pull are ellipses of the
+    region's shape, so agents settle in the ellipse instead of a circle;
+    ``M = I`` for a circle of radius ``r_c``.
+    """
+    c, s = math.cos(theta), math.sin(theta)
+    R = np.array([[c, -s], [s, c]])
+    return R @ np.diag([(r_c / a) ** 2, (r_c / b) ** 2]) @ R.T
+
+
+def ellipse_local_control(
+    positions: np.ndarray,
+    members: np.ndarray,
+    center: np.ndarray,
+    a: float,
+    b: float,
+    theta: float,
+    r_c: float,
+    *,
+    k_c: float,
+    k_f: float,
+    k_b: float,
+    R_s: float,
+    neighbors: NeighborList,
+    edges: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
+    """Desired velocities ``(N, 2)`` of the local controller (Eqs. 4.4, 4.5/4.41, 4.6).
+
+    Parameters
+    ----------
+    positions
+        ``(N, 2)`` agent positions.
+    members
+        ``(N,)`` agents driven into the region (others get 0).
+    center, a, b, theta, r_c
+        The region and the radius of the circle of equal area.
+    k_c, k_f, k_b
+        Convergence (4.4), formation/cohesion (4.5/4.41) and boundary gains.
+    R_s
+        Cohesion distance of Eq. 4.45.
+    neighbors
+        Verlet list for the cohesion pairs (cutoff a few ``R_s``).
+    edges
+        ``(i, j, rho)``: a formation graph ``ρ∘Δ``. When given, the formation
+        term acts on its edges (attracting beyond ``ρ_ij``, repelling inside,
+        Eq. 4.5 read as in docs/interpretation.md); otherwise Eq. 4.41 acts
+        on all pairs within the cutoff.
+    """
+    x = positions
+    n = len(x)
+    e = x - center
+    M = region_metric(a, b, theta, r_c)
+    me = e @ M.T
+    u = -k_c * me  # Eq. 4.4 in the region's metric
+    q = normalized_radius(x, center, a, b, theta)
+    norm_me = np.sqrt(np.einsum("ij,ij->i", me, me))
+    out = np.maximum(q - 0.9, 0.0)
+    u -= (k_b * out / np.maximum(norm_me, 1e-9))[:, None] * me * r_c  # keep members inside
+    if edges is not None:
+        i, j, rho = edges
+        diff = x[i] - x[j]
+        d = np.sqrt(np.maximum(np.einsum("ij,ij->i", diff, diff), 1e-18))
+        mag = k_f * np.exp(-d / rho) * (rho - d) / rho
+        u += pair_sum(n, i, j, (mag / d)[:, None] * diff)
+    else:
+        i, j, diff, d2 = neighbors.pairs(x, members)
+        d = np.sqrt(d2)
+        u += pair_sum(n, i, j, (k_f * np.exp(-d / R_s))[:, None] * diff)  # Eq. 4.41
+    u[~members] = 0.0
+    return u
+
+
+class EllipseStrategy(Strategy):
+    """Chapter 4 geometric virtual-region navigation (circle ↔ ellipse).
+
+    Parameters
+    ----------
+    k_c
+        Convergence gain of Eq. 4.4, 1/s.
+    k_f
+        Formation/cohesion gain of Eqs. 4.5/4.41, 1/s (Table 4.1: 5).
+    k_b
+        Boundary gain keeping members inside the region, 1/s.
+    k_v
+        Translation gain ``k_vcir`` of Eq. 4.32, 1/s (Table 4.1: 10).
+    region_speed
+        Saturation of the region speed as a fraction of ``swarm.max_speed``.
+    packing
+        Area fraction the agents' repulsion discs fill (initial area
+        ``N π r_s² / packing``).
+    initial_radius
+        Initial circle radius ``r_c``; default from ``packing``.
+    clearance
+        Margin between the region and the obstacles; default ``max(r_s, 2 body_radius)``.
+    lookahead
+        How far ahead of the region boundary obstacles are considered; default ``range_max``.
+    axis_rate
+        Fraction of the way to the target axes covered per replan (0 < rate <= 1).
+    follow
+        Fraction of the members that must be inside the region (grown by 30 %)
+        for it to advance at full speed.
+    failure_window
+        Replans over which an agent must not move while the region does to be
+        declared failed (Eq. 4.46).
+    wait_tolerance
+        Relative drop of the average distance AD (Eq. 4.36) that makes the region
+        wait for a moving obstacle.
+    formation
+        ``None`` (cohesion mode, Eq. 4.41) or a formation ``ρ∘Δ``: a built-in
+        name (``triangular``, ``pentagon``, ``line``, ``lattice``) or a mapping
+        ``{name | positions, spacing, adjacency}``; see :mod:`swarmshape.formation`.
+    max_trees
+        Bound ``K`` on the spanning trees scored by the shape matching (Algorithm 1).
+    """
+
+    name = "ellipse"
+    command_kind = "velocity"
+    structural_density = "4.50"
+
+    def __init__(
+        self,
+        *,
+        k_c: float = 0.6,
+        k_f: float = 2.0,
+        k_b: float = 3.0,
+        k_v: float = 10.0,
+        region_speed: float = 0.5,
+        packing: float = 0.68,
+        initial_radius: float | None = None,
+        clearance: float | None = None,
+        lookahead: float | None = None,
+        axis_rate: float = 0.5,
+        follow: float = 0.8,
+        failure_window: int = 6,
+        wait_tolerance: float = 0.05,
+        formation=None,
+        max_trees: int = 32,
+    ):
+        self.k_c = k_c
+        self.k_f = k_f
+        self.k_b = k_b
+        self.k_v = k_v
+        self.region_speed = region_speed
+        self.packing = packing
+        self.initial_radius = initial_radius
+        self.clearance = clearance
+        self.lookahead = lookahead
+        self.axis_rate = axis_rate
+        self.follow = follow
+        self.failure_window = failure_window
+        self.wait_tolerance = wait_tolerance
+        self.formation = formation
+        self.max_trees = max_trees
+
+    # ------------------------------------------------------------------ params
+    def validate(self) -> list[str]:
+        p = self.get_params()
+        problems = positive(p, ("k_c", "k_f", "k_b", "k_v", "region_speed", "packing", "axis_rate", "follow"))
+        problems += positive(p, ("wait_tolerance",), allow_zero=True)
+        for name in ("initial_radius", "clearance", "lookahead"):
+            if p[name] is not None:
+                problems += positive(p, (name,), allow_zero=(name == "clearance"))
+        for name, hi in (("region_speed", 1.0), ("packing", 0.907), ("axis_rate", 1.0), ("follow", 1.0)):
+            v = p[name]
+            if isinstance(v, int | float) and not isinstance(v, bool) and v > hi:
+                problems.append(f"{name}: must be <= {hi}, got {v}")
+        mt = p["max_trees"]
+        if isinstance(mt, bool) or not isinstance(mt, int) or mt < 1:
+            problems.append(f"max_trees: must be an integer >= 1, got {mt!r}")
+        fw = p["failure_window"]
+        if isinstance(fw, bool) or not isinstance(fw, int) or fw < 2:
+            problems.append(f"failure_window: must be an integer >= 2, got {fw!r}")
+        if p["formation"] is not None:
+            from ..formation import check_formation_spec
+
+            problems += [f"formation{q}" for q in check_formation_spec(p["formation"])]
+        return problems
+
+    def validate_for(self, scenario) -> list[str]:
+        if self.formation is None:
+            return []
+        from ..formation import check_formation_spec
+
+        return [f"formation{q}" for q in check_formation_spec(self.formation, scenario.swarm.count)]
+
+    # ------------------------------------------------------------------- reset
+    def reset(self, scenario, rng: np.random.Generator) -> None:
+        sw = scenario.swarm
+        self.n_ = sw.count
+        self.r_s_ = float(sw.repulsion_radius)
+        self.body_ = float(sw.body_radius)
+        self.vmax_ = float(sw.max_speed)
+        self.dt_ = float(scenario.run.dt)
+        self.period_ = float(scenario.run.replan_period)
+        self.range_ = (float(scenario.sensors.range_min), float(scenario.sensors.range_max))
+        self.targets_ = np.asarray(scenario.targets, dtype=float)
+        r_c = self.initial_radius or initial_radius(self.n_, self.r_s_, self.packing)
+        self.area0_ = math.pi * r_c * r_c
+        self.area_ = self.area0_
+        self.clear_ = float(self.clearance if self.clearance is not None else max(self.r_s_, 2 * self.body_))
+        self.look_ = float(self.lookahead if self.lookahead is not None else self.range_[1])
+        self.b_min_ = max(self.r_s_, 1.5 * self.body_)
+        self.center_: np.ndarray | None = None
+        self.a_ = self.b_ = r_c
+        self.theta_ = 0.0
+        self.history_: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self.cmd_travel_ = np.zeros((self.n_, 2))
+        self.failed_ = np.zeros(self.n_, dtype=bool)
+        self.prev_gap_: dict | None = None
+        self.prev_ad_: float | None = None
+        self.waiting_ = False
+        min_sep = 2.0 * self.body_ * 1.15
+        travel = 2.0 * self.vmax_ * self.dt_
+        self.min_sep_ = min_sep
+        self.safety_nl_ = NeighborList(min_sep + 4 * travel)
+        self.cohesion_nl_ = NeighborList(3.0 * self.r_s_ * 2.0)
+        self.gamma_ = 0.5 / self.dt_
+        self.formation_ = None
+        if self.formation is not None:
+            from ..formation import make_formation
+
+            self.formation_ = make_formation(self.formation, self.n_, 2.0 * self.r_s_)
+        self.base_formation_ = self.formation_
+        self.rng_ = rng
+
+    # -------------------------------------------------------------------- plan
+    @property
+    def r_c_(self) -> float:
+        return math.sqrt(self.area_ / math.pi)
+
+    def _obstacle_points(self, obs: Observation, members: np.ndarray) -> np.ndarray:
+        rng_lo, rng_hi = self.range_
+        ok = np.isfinite(obs.ranges) & (obs.ranges >= rng_lo) & (obs.ranges <= rng_hi)
+        ok &= members[:, None]
+        pts = obs.hit_points[ok]
+        if len(pts) and obs.n > 1:
+            # Eq. 4.28: drop readings that are really neighbouring agents
+            d, _ = cKDTree(obs.positions).query(pts)
+            pts = pts[d > self.body_ * 1.01]
+        return pts
+
+    def _detect_failures(self, obs: Observation, members: np.ndarray) -> list[int]:
+        """Eq. 4.46: agents whose error ``x_i - O_e`` changed only with the region.
+
+        An agent whose error margin changed by exactly ``-ΔO_e`` over the window
+        did not move. To tell a broken actuator from an agent that was simply
+        told to stay, it must also have been commanded to travel a fair
+        net distance (at least a quarter of what the region travelled, and
+        0.2 m) while covering less than a tenth of it.
+        """
+        self.history_.append((obs.positions.copy(), self.center_.copy(), self.cmd_travel_.copy()))
+        w = self.failure_window
+        if len(self.history_) > w:
+            self.history_.pop(0)
+        if len(self.history_) < w:
+            return []
+        (x0, o0, c0), (x1, o1, c1) = self.history_[0], self.history_[-1]
+        region_move = float(np.linalg.norm(o1 - o0))
+        commanded = np.linalg.norm(c1 - c0, axis=1)  # net commanded displacement
+        de = (x1 - o1) - (x0 - o0)  # change of the error margin (Eq. 4.46)
+        moved = np.linalg.norm(de + (o1 - o0), axis=1)
+        need = max(0.2, 0.25 * region_move)
+        stuck = (commanded >= need) & (moved < 0.1 * commanded)
+        new = np.flatnonzero(stuck & members & ~self.failed_)
+        return new.tolist()
+
+    def plan(self, obs: Observation) -> Plan:
+        members = obs.alive & ~self.failed_
+        x = obs.positions
+        events: list[dict] = []
+        if self.center_ is None:
+            self.center_ = x[members].mean(axis=0) if np.any(members) else x.mean(axis=0)
+            to_t = self.targets_[0] - self.center_
+            self.theta_ = math.atan2(to_t[1], to_t[0])
+        failed_now = self._detect_failures(obs, members)
+        if failed_now:
+            self.failed_[failed_now] = True
+            members = obs.alive & ~self.failed_
+            n_alive = int(members.sum())
+            self.area_ = self.area0_ * n_alive / self.n_  # Eq. 4.47
+            events.append(
+                {"kind": "failure_detected", "agents": failed_now, "area": self.area_,
+                 "working": n_alive}
+            )
+        oe = self.center_
+        target = self.targets_[np.argmin(np.linalg.norm(self.targets_ - oe, axis=1))]
+        to_t = target - oe
+        dist = float(np.linalg.norm(to_t))
+        heading = to_t / dist if dist > 1e-9 else np.array([math.cos(self.theta_), math.sin(self.theta_)])
+        pts_all = self._obstacle_points(obs, members)
+        outside = outside_region(pts_all, oe, self.a_, self.b_, self.theta_)
+        pts = pts_all[outside]
+        r_c = self.r_c_
+        # obstacles ahead within the look-ahead distance (Eq. 4.29 pooled)
+        gap = None
+        if len(pts):
+            rel = pts - oe
+            ahead = (np.linalg.norm(rel, axis=1) <= self.a_ + self.look_) & (rel @ heading > -self.b_)
+            gap = free_space_gap(pts[ahead], oe, heading)
+        b_fs = float("nan")
+        steer = heading
+        theta_t = math.atan2(heading[1], heading[0])
+        a_t = b_t = r_c
+        if gap is not None:
+            b_fs = gap["b_fs"]
+            mid_ahead = float((gap["mid"] - oe) @ gap["axis"]) > -self.a_
+            if b_fs < 2.0 * (r_c + self.clear_) and mid_ahead:
+                a_t, b_t = fit_to_gap(r_c, b_fs, self.clear_, self.b_min_, self.area_)
+                theta_t = math.atan2(gap["axis"][1], gap["axis"][0])
+                aim = gap["mid"] + gap["axis"] * a_t
+                d_aim = aim - oe
+                steer = d_aim / max(float(np.linalg.norm(d_aim)), 1e-9)
+        # Eqs. 4.36-4.37: wait while a moving obstacle closes the free space
+        self.waiting_ = False
+        if gap is not None and self.prev_gap_ is not None:
+            ad_now = average_distance(pts, self.prev_gap_["mid"])
+            if (
+                self.prev_ad_ is not None
+                and ad_now < self.prev_ad_ * (1 - self.wait_tolerance)
+                and gap["b_fs"] < self.prev_gap_["b_fs"] * (1 - self.wait_tolerance)
+            ):
+                self.waiting_ = True
+        if gap is not None:
+            self.prev_ad_ = average_distance(pts, gap["mid"])
+        self.prev_gap_ = gap
+        # axes (4.34-4.35) and orientation (4.32-4.33), relaxed at axis_rate per replan
+        b_new = self.b_ + self.axis_rate * (b_t - self.b_)
+        b_new = min(max(b_new, self.b_min_), r_c)
+        a_new = self.area_ / (math.pi * b_new)
+        th_new = self.theta_ + self.axis_rate * _wrap(theta_t - self.theta_)
+        # speed (4.32) saturated, slowed while the members lag behind
+        inside = normalized_radius(x[members], oe, 1.3 * self.a_, 1.3 * self.b_, self.theta_) <= 1.0
+        frac_in = float(inside.mean()) if len(inside) else 0.0
+        follow = min(1.0, frac_in / self.follow)
+        v = min(self.k_v * dist, self.region_speed * self.vmax_) * follow
+        if self.waiting_:
+            v = 0.0
+        step = v * self.period_
+        margin = self.clear_ * 0.5
+        chosen = None
+        across = np.array([-steer[1], steer[0]])
+        lateral_step = max(step, 0.25 * b_new)
+        shapes = [(a_new, b_new, th_new), (self.a_, self.b_, self.theta_)]
+        for da in (0.25, -0.25, 0.5, -0.5):
+            shapes.append((self.a_, self.b_, self.theta_ + da))
+        for scale in (1.0, 0.5):
+            for a_c, b_c, th_c in shapes:
+                for lateral in (0.0, 0.5, -0.5, 1.0, -1.0):
+                    cand = oe + steer * step * scale + across * lateral * lateral_step
+                    if step > 0 and region_clear(pts_all, cand, a_c, b_c, th_c, margin):
+                        chosen = (cand, a_c, b_c, th_c)
+                        break
+                if chosen:
+                    break
+            if chosen:
+                break
+        if chosen is None:
+            for a_c, b_c, th_c in shapes:
+                if region_clear(pts_all, oe, a_c, b_c, th_c, margin):
+                    chosen = (oe, a_c, b_c, th_c)
+                    break
+        if chosen is None:
+            # back away from the points that intrude into the region
+            loc = normalized_radius(pts_all, oe, self.a_ + margin, self.b_ + margin, self.theta_)
+            bad = pts_all[loc < 1.0]
+            push = np.sum((oe - bad) / np.maximum(np.linalg.norm(oe - bad, axis=1), 1e-9)[:, None], axis=0)
+            push = push / max(float(np.linalg.norm(push)), 1e-9) * max(step, 0.1 * self.b_)
+            chosen = (oe + push, a_new, b_new, th_new)
+        self.center_, self.a_, self.b_, self.theta_ = (
+            np.asarray(chosen[0], float), float(chosen[1]), float(chosen[2]), float(chosen[3])
+        )
+        info = {"b_fs": b_fs, "obstacle_points": float(len(pts_all)), "region_waiting": float(self.waiting_)}
+        if self.formation_ is not None:
+            events += self._update_formation(obs.t)
+            from ..metrics import formation_error_4_22
+
+            fi, fj, rho = self.formation_.edges()
+            info["formation_error_4_22"] = formation_error_4_22(x, fi, fj, rho)
+        region = VirtualRegion(self.center_.copy(), self.a_, self.b_, self.theta_,
+                               "circle" if abs(self.a_ - self.b_) < 1e-6 else "ellipse")
+        n = obs.n
+        group = np.where(members, 0, -1).astype(np.int64)
+        return Plan(
+            regions=[region],
+            group=group,
+            goals=np.repeat(self.center_[None], n, axis=0),
+            leaders=np.array([-1]),
+            formation=self.formation_,
+            events=events,
+            info=info,
+        )
+
+    def _update_formation(self, t: float) -> list[dict]:
+        """Algorithm 1: switch to the best spanning tree when the formation no longer fits."""
+        from ..formation import fits_region, shape_match
+
+        margin = 0.5 * self.r_s_
+        cur, base = self.formation_, self.base_formation_
+        if fits_region(cur.layout, self.a_, self.b_, margin):
+            if cur is not base and self.b_ >= 0.98 * self.r_c_ and fits_region(base.layout, self.a_, self.b_, margin):
+                self.formation_ = base
+                return [{"kind": "formation_switched", "formation": base.name, "reason": "restored"}]
+            return []
+        if self.b_ >= 0.98 * self.r_c_:
+            return []  # a circle: Algorithm 1 acts only on squeezed regions
+        new, info = shape_match(base, self.a_, self.b_, self.max_trees, self.rng_, margin)
+        if np.array_equal(new.adjacency, cur.adjacency):
+            return []
+        self.formation_ = new
+        return [{"kind": "formation_switched", "formation": new.name, "reason": "does not fit",
+                 "zeta": info["zeta"], "candidates": info["candidates"],
+                 "spanning_trees": info["spanning_trees"], "a": self.a_, "b": self.b_}]
+
+    # --------------------------------------------------------------------- act
+    def act(self, obs: Observation, plan: Plan) -> np.ndarray:
+        members = obs.alive & ~self.failed_
+        reg = plan.regions[0]
+        r_c = math.sqrt(reg.area / math.pi)
+        n_m = max(1, int(members.sum()))
+        R_s = math.sqrt(reg.a * reg.b / n_m)  # Eq. 4.45
+        edges = self.formation_.edges() if self.formation_ is not None else None
+        u = ellipse_local_control(
+            obs.positions, members, reg.center, reg.a, reg.b, reg.theta, r_c,
+            k_c=self.k_c, k_f=self.k_f, k_b=self.k_b, R_s=R_s,
+            neighbors=self.cohesion_nl_, edges=edges,
+        )
+        u = clip_norm(u, self.vmax_)
+        u = separate_agents(obs.positions, u, self.min_sep_, self.gamma_, self.safety_nl_)
+        u = keep_off_obstacles(obs.positions, u, obs.hit_points, self.body_ * 1.6, self.gamma_)
+        u = clip_norm(u, self.vmax_)
+        self.cmd_travel_ += u * self.dt_
+        return u
+

@@ -1,0 +1,91 @@
+"""Safety filters on velocity commands: hard minimum distances to agents and obstacles.
+
+A discrete barrier rule (in the spirit of the Robotarium's barrier
+certificates, without a QP): the closing speed of two bodies may not exceed
+``gamma · (distance - minimum)``. With ``gamma · dt <= 1`` the gap shrinks at
+most geometrically and never closes, whatever the other terms of the
+controller ask for. Pairs are handled in a few Jacobi sweeps, vectorised over
+all close pairs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..neighbors import NeighborList, scatter_add
+
+__all__ = ["separate_agents", "keep_off_obstacles"]
+
+
+def separate_agents(
+    positions: np.ndarray,
+    u: np.ndarray,
+    min_distance: float,
+    gamma: float,
+    neighbors: NeighborList,
+    sweeps: int = 3,
+) -> np.ndarray:
+    """Velocity commands ``(N, 2)`` with no pair closing faster than allowed.
+
+    Parameters
+    ----------
+    positions, u
+        ``(N, 2)`` positions and desired velocities.
+    min_distance
+        Smallest allowed centre distance (two body radii plus a margin).
+    gamma
+        Barrier rate, 1/s: allowed closing speed ``gamma (x_ij - min_distance)``.
+    neighbors
+        Verlet list whose cutoff covers the pairs that can come close in a step.
+    """
+    u = np.array(u, dtype=float, copy=True)
+    i, j, diff, d2 = neighbors.pairs(positions)
+    if len(i) == 0:
+        return u
+    d = np.sqrt(np.maximum(d2, 1e-24))
+    nrm = diff / d[:, None]  # from j to i
+    allowed = gamma * (d - min_distance)
+    for _ in range(sweeps):
+        closing = np.einsum("ij,ij->i", u[j] - u[i], nrm)
+        excess = closing - allowed
+        bad = excess > 0
+        if not np.any(bad):
+            break
+        push = 0.5 * excess[bad, None] * nrm[bad]
+        u += scatter_add(len(u), np.concatenate([i[bad], j[bad]]), np.concatenate([push, -push]))
+    return u
+
+
+def keep_off_obstacles(
+    positions: np.ndarray,
+    u: np.ndarray,
+    hit_points: np.ndarray,
+    min_distance: float,
+    gamma: float,
+) -> np.ndarray:
+    """Remove the part of each command that approaches a sensed obstacle point too fast.
+
+    ``hit_points`` is ``(N, m, 2)`` (``nan`` where nothing was sensed); for
+    each sensed point at distance ``d`` the approach speed is limited to
+    ``gamma (d - min_distance)`` (negative: the agent backs off).
+    """
+    u = np.array(u, dtype=float, copy=True)
+    ag, ray = np.nonzero(np.isfinite(hit_points[..., 0]))
+    if len(ag) == 0:
+        return u
+    rel = positions[ag] - hit_points[ag, ray]
+    d = np.sqrt(np.einsum("ij,ij->i", rel, rel))
+    near = d < min_distance + 5.0 * max(min_distance, 1e-9)
+    ag, rel, d = ag[near], rel[near], d[near]
+    if len(ag) == 0:
+        return u
+    nrm = rel / np.maximum(d, 1e-12)[:, None]
+    allowed = gamma * (d - min_distance)
+    for _ in range(2):
+        approach = -np.einsum("ij,ij->i", u[ag], nrm)
+        excess = approach - allowed
+        bad = excess > 0
+        if not np.any(bad):
+            break
+        u += scatter_add(len(u), ag[bad], excess[bad, None] * nrm[bad])
+    return u

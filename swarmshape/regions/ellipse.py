@@ -1,0 +1,180 @@
+"""Elliptical virtual regions: pure functions over arrays (Chapter 4, Eqs. 4.26–4.37).
+
+An ellipse is ``(center (2,), a, b, theta)`` with semi-axes ``a >= b`` and the
+major axis at angle ``theta``. A circle is ``a == b``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+__all__ = [
+    "to_local",
+    "normalized_radius",
+    "ellipse_polygon",
+    "outside_region",
+    "two_means",
+    "free_space_gap",
+    "fit_to_gap",
+    "region_clear",
+    "initial_radius",
+    "average_distance",
+]
+
+
+def to_local(points: np.ndarray, center, theta: float) -> np.ndarray:
+    """Coordinates ``(P, 2)`` of points in the ellipse frame (major axis along x)."""
+    c, s = np.cos(theta), np.sin(theta)
+    d = np.asarray(points, dtype=float) - np.asarray(center, dtype=float)
+    return np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1)
+
+
+def normalized_radius(points: np.ndarray, center, a: float, b: float, theta: float) -> np.ndarray:
+    """``sqrt((ξ/a)² + (η/b)²)`` of each point: < 1 inside, 1 on, > 1 outside the ellipse."""
+    loc = to_local(points, center, theta)
+    return np.sqrt((loc[:, 0] / a) ** 2 + (loc[:, 1] / b) ** 2)
+
+
+def ellipse_polygon(center, a: float, b: float, theta: float, k: int = 64) -> np.ndarray:
+    """``(k, 2)`` vertices of the ellipse boundary, counter-clockwise."""
+    s = np.linspace(0, 2 * np.pi, k, endpoint=False)
+    c, si = np.cos(theta), np.sin(theta)
+    x, y = a * np.cos(s), b * np.sin(s)
+    return np.asarray(center, float) + np.stack([c * x - si * y, si * x + c * y], axis=1)
+
+
+def outside_region(points: np.ndarray, center, a: float, b: float, theta: float) -> np.ndarray:
+    """Threshold rule of Eq. 4.26 for pooled points: keep points outside the region.
+
+    Eq. 4.26 keeps readings ``d >= r_c - |x_i - O_c|``, i.e. hits beyond the
+    region boundary as seen from the agent; for an ellipse the same test is
+    the point's normalised radius ``>= 1``.
+    """
+    if len(points) == 0:
+        return np.zeros(0, dtype=bool)
+    return normalized_radius(points, center, a, b, theta) >= 1.0
+
+
+def two_means(points: np.ndarray, split_dir: np.ndarray, iters: int = 20) -> np.ndarray:
+    """Deterministic 2-means labels ``(P,)`` of obstacle points (Eq. 4.30, Fig. 4.5).
+
+    Seeded by the sign of each point's coordinate along ``split_dir`` (the
+    direction across the swarm's heading), so the two clusters start as the
+    obstacles on either side of the path. Labels are 0/1; a cluster may end
+    up empty when all points lie on one side.
+    """
+    p = np.asarray(points, dtype=float)
+    if len(p) == 0:
+        return np.zeros(0, dtype=np.int64)
+    proj = (p - p.mean(axis=0)) @ split_dir
+    labels = (proj > 0).astype(np.int64)
+    if labels.min() == labels.max():
+        return labels
+    for _ in range(iters):
+        c0 = p[labels == 0].mean(axis=0)
+        c1 = p[labels == 1].mean(axis=0)
+        new = (np.sum((p - c1) ** 2, axis=1) < np.sum((p - c0) ** 2, axis=1)).astype(np.int64)
+        if new.min() == new.max() or np.array_equal(new, labels):
+            break
+        labels = new
+    return labels
+
+
+def free_space_gap(points: np.ndarray, center, heading: np.ndarray):
+    """The free space between the two nearest obstacle clusters (Eq. 4.30).
+
+    Parameters
+    ----------
+    points
+        Pooled obstacle points ahead of the region ``(P, 2)``.
+    center
+        Region centre ``O_e``.
+    heading
+        Unit vector of the intended motion.
+
+    Returns
+    -------
+    dict or None
+        ``b_fs`` (gap width), ``r1``, ``r2`` (the closest points of the two
+        clusters), ``mid`` (their midpoint), ``axis`` (unit passage direction,
+        across the gap, pointing along ``heading``), ``theta1``, ``theta2``
+        (bearings of ``r1``, ``r2`` from the centre); ``None`` when the points
+        do not form two clusters on either side of the path.
+
+    Notes
+    -----
+    The thesis measures ``b_fs`` between the two cluster *centres*; a long wall
+    puts its centre far from the gap, so we measure between the two closest
+    points of the clusters, which is the free space the swarm must pass.
+    """
+    p = np.asarray(points, dtype=float)
+    if len(p) < 2:
+        return None
+    heading = np.asarray(heading, dtype=float)
+    across = np.array([-heading[1], heading[0]])
+    labels = two_means(p, across)
+    if labels.min() == labels.max():
+        return None
+    p0, p1 = p[labels == 0], p[labels == 1]
+    d, k = cKDTree(p1).query(p0)
+    i = int(np.argmin(d))
+    r1, r2 = p0[i], p1[k[i]]
+    width = float(d[i])
+    # the clusters must lie on either side of the path through the gap
+    side1 = float((r1 - np.asarray(center)) @ across)
+    side2 = float((r2 - np.asarray(center)) @ across)
+    if side1 * side2 > 0 and min(abs(side1), abs(side2)) > 0.25 * width:
+        return None
+    gap = r2 - r1
+    axis = np.array([-gap[1], gap[0]]) / max(width, 1e-12)
+    if axis @ heading < 0:
+        axis = -axis
+    c = np.asarray(center, dtype=float)
+    return {
+        "b_fs": width,
+        "r1": r1,
+        "r2": r2,
+        "mid": 0.5 * (r1 + r2),
+        "axis": axis,
+        "theta1": float(np.arctan2(*(r1 - c)[::-1])),
+        "theta2": float(np.arctan2(*(r2 - c)[::-1])),
+    }
+
+
+def fit_to_gap(r_c: float, b_fs: float, clearance: float, b_min: float, area: float) -> tuple[float, float]:
+    """Semi-axes ``(a, b)`` of the region that fits a gap (Eqs. 4.34–4.35).
+
+    Eq. 4.34 compares the gap *width* ``b_fs`` with the radius; the region is
+    ``2 b`` wide, so the semi-minor axis is ``min(r_c, b_fs / 2 - clearance)``
+    (never below ``b_min``), and the area ``π a b`` is conserved (Eq. 4.35:
+    ``a = r_c² / b`` when ``area = π r_c²``).
+    """
+    b = min(r_c, 0.5 * b_fs - clearance)
+    b = max(b, b_min)
+    a = area / (np.pi * b)
+    return float(max(a, b)), float(min(a, b))
+
+
+def region_clear(points: np.ndarray, center, a: float, b: float, theta: float, margin: float) -> bool:
+    """True when no obstacle point lies inside the region grown by ``margin``."""
+    if len(points) == 0:
+        return True
+    return bool(np.all(normalized_radius(points, center, a + margin, b + margin, theta) >= 1.0))
+
+
+def initial_radius(n: int, r_s: float, packing: float) -> float:
+    """Radius of the circle that holds ``n`` agents of repulsion radius ``r_s``.
+
+    ``π r_c² = n π r_s² / packing``. With the default packing 0.68 this gives
+    57.8 unit² for 50 agents with ``r_s = 0.5`` — the thesis measures 57.65.
+    """
+    return float(r_s * np.sqrt(n / packing))
+
+
+def average_distance(points: np.ndarray, mid: np.ndarray) -> float:
+    """``AD`` of Eq. 4.36: mean distance of the sensed points to the gap midpoint."""
+    p = np.asarray(points, dtype=float)
+    if len(p) == 0:
+        return float("inf")
+    return float(np.mean(np.linalg.norm(p - np.asarray(mid), axis=1)))
