@@ -252,6 +252,7 @@ class Simulation:
             "merges": sum(1 for e in events if e.get("kind") == "merge"),
             "formation_switches": sum(1 for e in events if e.get("kind") == "formation_switched"),
             "region_area_mean": _mean(series, "region_area"),
+            "region_area_final": _last(series, "region_area"),
             "region_area_cov": M.coefficient_of_variation(series["region_area"]) if "region_area" in series and series["region_area"].notna().any() else None,
         }
         summary = {k: _clean(v) for k, v in summary.items()}
@@ -275,6 +276,13 @@ def _mean(series, col: str):
     v = series[col].to_numpy(dtype=float)
     v = v[np.isfinite(v)]
     return float(v.mean()) if len(v) else None
+
+
+def _last(series, col: str):
+    if col not in series or len(series) == 0:
+        return None
+    v = float(series[col].iloc[-1])
+    return v if math.isfinite(v) else None
 
 
 def _clean(v):

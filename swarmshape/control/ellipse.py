@@ -482,7 +482,7 @@ class EllipseStrategy(Strategy):
             neighbors=self.cohesion_nl_, edges=edges,
         )
         u = clip_norm(u, self.vmax_)
-        u = separate_agents(obs.positions, u, self.min_sep_, self.gamma_, self.safety_nl_)
+        u = separate_agents(obs.positions, u, obs.velocities, self.min_sep_, self.gamma_, self.safety_nl_)
         u = keep_off_obstacles(obs.positions, u, obs.hit_points, self.body_ * 1.6, self.gamma_)
         u = clip_norm(u, self.vmax_)
         self.cmd_travel_ += u * self.dt_

@@ -2,7 +2,9 @@
 
 A discrete barrier rule (in the spirit of the Robotarium's barrier
 certificates, without a QP): the closing speed of two bodies may not exceed
-``gamma · (distance - minimum)``. With ``gamma · dt <= 1`` the gap shrinks at
+``gamma · (distance - minimum)``. Each agent limits its own command against
+its neighbours' observed velocities, so the rule holds even when a neighbour
+does not comply. With ``gamma · dt <= 1`` the gap shrinks at
 most geometrically and never closes, whatever the other terms of the
 controller ask for. Pairs are handled in a few Jacobi sweeps, vectorised over
 all close pairs.
@@ -20,17 +22,24 @@ __all__ = ["separate_agents", "keep_off_obstacles"]
 def separate_agents(
     positions: np.ndarray,
     u: np.ndarray,
+    velocities: np.ndarray,
     min_distance: float,
     gamma: float,
     neighbors: NeighborList,
     sweeps: int = 3,
 ) -> np.ndarray:
-    """Velocity commands ``(N, 2)`` with no pair closing faster than allowed.
+    """Velocity commands ``(N, 2)`` with no agent closing on a neighbour faster than allowed.
+
+    Each agent limits its own command against every neighbour's *observed*
+    velocity (what a robot can measure), so the rule holds even when the
+    neighbour does not comply — a failed actuator, a real robot's lag.
 
     Parameters
     ----------
     positions, u
         ``(N, 2)`` positions and desired velocities.
+    velocities
+        ``(N, 2)`` observed velocities of the agents.
     min_distance
         Smallest allowed centre distance (two body radii plus a margin).
     gamma
@@ -45,14 +54,19 @@ def separate_agents(
     d = np.sqrt(np.maximum(d2, 1e-24))
     nrm = diff / d[:, None]  # from j to i
     allowed = gamma * (d - min_distance)
+    # both directions of every pair: agent `me` limited against neighbour `other`
+    me = np.concatenate([i, j])
+    other = np.concatenate([j, i])
+    n_away = np.concatenate([nrm, -nrm])  # unit vector from other to me
+    lim = np.concatenate([allowed, allowed])
+    v_other = velocities[other]
     for _ in range(sweeps):
-        closing = np.einsum("ij,ij->i", u[j] - u[i], nrm)
-        excess = closing - allowed
+        closing = np.einsum("ij,ij->i", v_other - u[me], n_away)
+        excess = closing - lim
         bad = excess > 0
         if not np.any(bad):
             break
-        push = 0.5 * excess[bad, None] * nrm[bad]
-        u += scatter_add(len(u), np.concatenate([i[bad], j[bad]]), np.concatenate([push, -push]))
+        u += scatter_add(len(u), me[bad], excess[bad, None] * n_away[bad])
     return u
 
 
