@@ -108,7 +108,13 @@ def ellipse_local_control(
     e = x - center
     M = region_metric(a, b, theta, r_c)
     me = e @ M.T
-    u = -k_c * me  # Eq. 4.4 in the region's metric
+    if edges is None:
+        u = -k_c * me  # Eq. 4.4 in the region's metric
+    else:
+        # with a formation, Eq. 4.4 pulls the formation's centroid to O_e so the
+        # formation term alone sets the inter-agent distances (Theorem 2, e_f -> 0)
+        centroid = x[members].mean(axis=0) if np.any(members) else center
+        u = np.repeat((-k_c * (centroid - center) @ M.T)[None], n, axis=0)
     q = normalized_radius(x, center, a, b, theta)
     norm_me = np.sqrt(np.einsum("ij,ij->i", me, me))
     out = np.maximum(q - 0.9, 0.0)
@@ -266,6 +272,7 @@ class EllipseStrategy(Strategy):
         self.prev_gap_: dict | None = None
         self.prev_ad_: float | None = None
         self.waiting_ = False
+        self.slide_side_ = 1.0
         min_sep = 2.0 * self.body_ * 1.15
         travel = 2.0 * self.vmax_ * self.dt_
         self.min_sep_ = min_sep
@@ -400,12 +407,19 @@ class EllipseStrategy(Strategy):
         shapes = [(a_new, b_new, th_new), (self.a_, self.b_, self.theta_)]
         for da in (0.25, -0.25, 0.5, -0.5):
             shapes.append((self.a_, self.b_, self.theta_ + da))
-        for scale in (1.0, 0.5):
+        side = self.slide_side_
+        laterals = (0.0, 0.5 * side, -0.5 * side, 1.0 * side, -1.0 * side)
+        for scale in (1.0, 0.5, 0.0):
             for a_c, b_c, th_c in shapes:
-                for lateral in (0.0, 0.5, -0.5, 1.0, -1.0):
+                for lateral in laterals:
+                    if scale == 0.0 and lateral == 0.0:
+                        continue
                     cand = oe + steer * step * scale + across * lateral * lateral_step
                     if step > 0 and region_clear(pts_all, cand, a_c, b_c, th_c, margin):
                         chosen = (cand, a_c, b_c, th_c)
+                        if scale == 0.0:
+                            # blocked ahead: keep sliding along the obstacle on the same side
+                            self.slide_side_ = 1.0 if lateral > 0 else -1.0
                         break
                 if chosen:
                     break

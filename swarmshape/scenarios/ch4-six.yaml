@@ -3,12 +3,12 @@ description: "Ch. 4 Table 4.1 / Fig. 4.9: 6 agents from a circle at [5, 5] (r 2.
 seed: 0
 arena: {width: 40, height: 40, walls: true}
 obstacles:
-  - rectangle: {min: [0, 12], max: [20, 14]}
-  - rectangle: {min: [27, 12], max: [40, 14]}
-  - rectangle: {min: [0, 24], max: [9, 26]}
-  - rectangle: {min: [16, 24], max: [40, 26]}
+  - rectangle: {min: [0, 12], max: [21, 14]}
+  - rectangle: {min: [25, 12], max: [40, 14]}
+  - rectangle: {min: [0, 24], max: [23, 26]}
+  - rectangle: {min: [30, 24], max: [40, 26]}
   - circle: {center: [30, 19], radius: 1.5}
-  - polygon: [[24, 30], [28, 31], [26, 34]]
+  - polygon: [[20, 30], [24, 31], [22, 34]]
 targets:
   - [35, 35]
 goal_tolerance: 3.0
@@ -27,7 +27,7 @@ sensors:
   range_max: 5.0
 controller:
   kind: ellipse
-  params: {formation: triangular, initial_radius: 2.5}
+  params: {formation: {name: triangular, spacing: 1.5}, initial_radius: 2.5}
 run:
   dt: 0.05
   replan_period: 0.25
