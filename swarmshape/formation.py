@@ -253,20 +253,29 @@ def embed_in_ellipse(
 ) -> np.ndarray:
     """Embed a tree with edge lengths ``ρ`` inside an axis-aligned ellipse ``(a, b)``.
 
-    Starts from the layout squeezed to the ellipse's aspect ratio and
-    alternates edge-length projections (each tree edge back to ``ρ_ij``) with
-    projections of outlying vertices onto the ellipse. Returns ``(N, 2)``
-    positions centred on the origin.
+    The tree is unfolded along its diameter (the longest path, laid on the
+    major axis; side branches alternate above and below it), then edge-length
+    projections (each tree edge back to ``ρ_ij``) alternate with projections
+    of outlying vertices onto the ellipse. Returns ``(N, 2)`` positions
+    centred on the origin.
     """
-    x = np.asarray(layout, dtype=float) - np.mean(layout, axis=0)
-    # principal axis of the layout along the major axis
-    if len(x) > 1:
-        _, _, vt = np.linalg.svd(x, full_matrices=False)
-        x = x @ vt.T
-    span = np.maximum(np.ptp(x, axis=0), 1e-9) / 2
-    x = x * np.array([max(1.0, a / span[0]) if span[0] < a else a / span[0], min(1.0, b / span[1])])
+    from scipy.sparse.csgraph import shortest_path
+
+    n = len(layout)
+    if n == 1:
+        return np.zeros((1, 2))
+    w = np.where(tree, rho, 0.0)
+    dist = shortest_path(csr_matrix(w), directed=False)
+    u = int(np.argmax(dist[0]))
+    v = int(np.argmax(dist[u]))
+    along = 0.5 * (dist[u] - dist[v])  # coordinate along the diameter
+    off = 0.5 * (dist[u] + dist[v] - dist[u, v])  # distance from the diameter path
+    sign = np.where(np.arange(n) % 2 == 0, 1.0, -1.0)
+    x = np.stack([along, sign * off], axis=1)
+    x -= x.mean(axis=0)
     i, j = np.nonzero(np.triu(tree, 1))
     target = rho[i, j]
+    deg = np.maximum(np.bincount(np.r_[i, j], minlength=n), 1)[:, None]
     for _ in range(iters):
         d = x[i] - x[j]
         L = np.maximum(np.linalg.norm(d, axis=1), 1e-9)
@@ -274,7 +283,6 @@ def embed_in_ellipse(
         delta = np.zeros_like(x)
         np.add.at(delta, i, -corr)
         np.add.at(delta, j, corr)
-        deg = np.maximum(np.bincount(np.r_[i, j], minlength=len(x)), 1)[:, None]
         x = x + delta / deg
         x -= x.mean(axis=0)
         q = np.sqrt((x[:, 0] / a) ** 2 + (x[:, 1] / b) ** 2)

@@ -43,10 +43,15 @@ def make_strategy(scenario: Scenario, name: str | None = None) -> Strategy:
         if kind not in strategies:
             raise ScenarioError(f"controller.kind: {err.problems[0]}") from None
         raise
-    problems = strategy.validate_for(scenario)
-    if problems:
-        raise ParameterError([f"controller.params.{p}" for p in problems])
+    check_strategy(strategy, scenario)
     return strategy
+
+
+def check_strategy(strategy: Strategy, scenario: Scenario) -> None:
+    """Raise :class:`ParameterError` for parameters invalid alone or with this scenario."""
+    problems = list(strategy.validate()) + list(strategy.validate_for(scenario))
+    if problems:
+        raise ParameterError([f"controller.params.{p}" for p in dict.fromkeys(problems)])
 
 
 class Simulation:
@@ -82,9 +87,11 @@ class Simulation:
         progress: Callable[[int, int, float, float], None] | None = None,
     ):
         self.scenario = scenario
-        self.strategy = (
-            strategy if isinstance(strategy, Strategy) else make_strategy(scenario, strategy)
-        )
+        if isinstance(strategy, Strategy):
+            check_strategy(strategy, scenario)
+            self.strategy = strategy
+        else:
+            self.strategy = make_strategy(scenario, strategy)
         self.seed = scenario.seed if seed is None else int(seed)
         sw = scenario.swarm
         step_travel = sw.max_speed * scenario.run.dt

@@ -1,0 +1,178 @@
+import math
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import MultiPoint
+
+from swarmshape import Simulation, load_scenario
+from swarmshape.control.ellipse import EllipseStrategy, ellipse_local_control, region_metric
+from swarmshape.errors import ParameterError
+from swarmshape.formation import (
+    FormationGraph,
+    candidate_trees,
+    check_formation_spec,
+    embed_in_ellipse,
+    make_formation,
+    mismatch_factor,
+    shape_match,
+    spanning_tree_count,
+)
+from swarmshape.neighbors import NeighborList
+from swarmshape.regions.ellipse import (
+    ellipse_polygon,
+    fit_to_gap,
+    free_space_gap,
+    initial_radius,
+    normalized_radius,
+    outside_region,
+    region_clear,
+    two_means,
+)
+
+
+def test_normalized_radius_and_threshold_rule():
+    c = np.array([1.0, 2.0])
+    pts = np.array([[3.0, 2.0], [1.0, 3.0], [1.0, 2.0], [5.0, 2.0]])
+    q = normalized_radius(pts, c, 2.0, 1.0, 0.0)
+    np.testing.assert_allclose(q, [1.0, 1.0, 0.0, 2.0])
+    rot = normalized_radius(np.array([[1.0, 4.0]]), c, 2.0, 1.0, math.pi / 2)
+    assert rot[0] == pytest.approx(1.0)
+    # Eq. 4.26: only points outside the region are obstacle readings
+    assert outside_region(pts, c, 2.0, 1.0, 0.0).tolist() == [True, True, False, True]
+
+
+def test_fit_to_gap_hand_case():
+    # Eq. 4.34/4.35: gap 4 m, clearance 0.5 → b = 1.5, area of r_c = 3 conserved
+    area = math.pi * 9
+    a, b = fit_to_gap(3.0, 4.0, 0.5, 0.4, area)
+    assert b == pytest.approx(1.5) and a == pytest.approx(6.0)
+    # a wide gap keeps the circle
+    assert fit_to_gap(3.0, 20.0, 0.5, 0.4, area) == pytest.approx((3.0, 3.0))
+    # never narrower than b_min
+    a, b = fit_to_gap(3.0, 0.5, 0.5, 0.4, area)
+    assert b == pytest.approx(0.4) and a * b == pytest.approx(9.0)
+
+
+def test_gap_between_two_walls():
+    # two walls across the heading (+y) with a 4 m gap between x = 8 and x = 12
+    left = np.stack([np.linspace(0, 8, 30), np.full(30, 10.0)], axis=1)
+    right = np.stack([np.linspace(12, 20, 30), np.full(30, 10.0)], axis=1)
+    pts = np.vstack([left, right])
+    gap = free_space_gap(pts, np.array([10.0, 5.0]), np.array([0.0, 1.0]))
+    assert gap["b_fs"] == pytest.approx(4.0)
+    np.testing.assert_allclose(gap["mid"], [10.0, 10.0])
+    np.testing.assert_allclose(gap["axis"], [0.0, 1.0], atol=1e-12)
+    labels = two_means(pts, np.array([1.0, 0.0]))
+    assert set(labels[:30]) == {labels[0]} and set(labels[30:]) == {1 - labels[0]}
+    # points on one side only do not make a gap
+    assert free_space_gap(left + [20, 0], np.array([10.0, 5.0]), np.array([0.0, 1.0])) is None
+
+
+def test_region_clear_and_initial_radius():
+    pts = np.array([[3.0, 0.0]])
+    assert region_clear(pts, np.zeros(2), 2.0, 1.0, 0.0, 0.5)
+    assert not region_clear(pts, np.zeros(2), 2.0, 1.0, 0.0, 1.5)
+    # 50 agents, r_s = 0.5: the thesis measures 57.65 unit² (Fig. 4.13)
+    r = initial_radius(50, 0.5, 0.68)
+    assert math.pi * r * r == pytest.approx(57.75, abs=0.1)
+
+
+def test_region_metric_shapes_the_pull():
+    M = region_metric(4.0, 1.0, 0.0, 2.0)
+    np.testing.assert_allclose(M, np.diag([0.25, 4.0]))
+    assert np.linalg.det(M) == pytest.approx(1.0)
+    np.testing.assert_allclose(region_metric(2.0, 2.0, 0.7, 2.0), np.eye(2), atol=1e-12)
+
+
+def test_local_controller_converges_into_ellipse():
+    rng = np.random.default_rng(0)
+    x = rng.uniform(-6, 6, (40, 2))
+    members = np.ones(40, bool)
+    a, b, th = 4.0, 1.6, 0.4
+    r_c = math.sqrt(a * b)
+    nl = NeighborList(3.0)
+    R_s = math.sqrt(a * b / 40)
+    for _ in range(600):
+        u = ellipse_local_control(x, members, np.zeros(2), a, b, th, r_c, k_c=0.6, k_f=2.0, k_b=3.0,
+                                  R_s=R_s, neighbors=nl)
+        n = np.linalg.norm(u, axis=1, keepdims=True)
+        x = x + 0.05 * u * np.minimum(1, 1 / np.maximum(n, 1e-9))
+    assert np.mean(normalized_radius(x, np.zeros(2), a, b, th) <= 1.05) >= 0.95
+
+
+def test_formations_and_spanning_trees():
+    f = make_formation("triangular", 6, 1.0)
+    assert f.n == 6 and f.adjacency.sum() == 2 * 9  # a 3-row triangle has 9 unit edges
+    i, j, rho = f.edges()
+    np.testing.assert_allclose(rho, 1.0)
+    K4 = ~np.eye(4, dtype=bool)
+    assert spanning_tree_count(K4) == pytest.approx(16.0)  # Cayley: 4^(4-2)
+    trees = candidate_trees(K4, 100, np.random.default_rng(0))
+    assert len(trees) == 16  # all of them, deduplicated
+    assert all(t.sum() == 2 * 3 for t in trees)
+    assert len(candidate_trees(K4, 5, np.random.default_rng(0))) == 5  # bounded
+    for name in ("pentagon", "line", "lattice"):
+        g = make_formation(name, 7, 1.0)
+        assert g.n == 7 and np.all(g.adjacency == g.adjacency.T)
+
+
+def test_shape_matching_picks_template_closest_tree():
+    layout = np.array([[0, 0], [1, 0], [1, 1], [0, 1.0]])
+    f = FormationGraph("square", layout, ~np.eye(4, dtype=bool))
+    a, b, margin = 4.0, 0.6, 0.1
+    best, info = shape_match(f, a, b, 100, np.random.default_rng(0), margin)
+    template = shapely.Polygon(ellipse_polygon((0, 0), a, b, 0.0, 64))
+    rho = np.linalg.norm(layout[:, None] - layout[None], axis=-1)
+    scores = []
+    for t in candidate_trees(f.adjacency, 100, np.random.default_rng(0)):
+        pos = embed_in_ellipse(layout, t, rho, a - margin, b - margin)
+        scores.append(mismatch_factor(template, MultiPoint([tuple(p) for p in pos]).convex_hull.buffer(margin)))
+    assert info["zeta"] == pytest.approx(min(scores))
+    assert info["candidates"] == 16 and info["spanning_trees"] == pytest.approx(16)
+    assert np.all(normalized_radius(best.layout, np.zeros(2), a, b, 0.0) <= 1 + 1e-9)
+
+
+def test_mismatch_factor_hand_case():
+    A = shapely.box(0, 0, 2, 1)
+    assert mismatch_factor(A, A) == pytest.approx(1 / 2)  # Z = 1, X = 1 (one template area)
+    B = shapely.box(0, 0, 1, 1)
+    # Z = 2 / 1, X = 1/2 → ζ = 2 / 2.5
+    assert mismatch_factor(A, B) == pytest.approx(0.8)
+    assert mismatch_factor(A, shapely.box(5, 5, 6, 6)) == 1.0
+
+
+def test_bad_params_are_reported_before_the_run():
+    sc = load_scenario("ch4-six")
+    with pytest.raises(ParameterError) as exc:
+        Simulation(sc, EllipseStrategy(formation={"positions": [[0, 0], [1, 0]]}))
+    assert "formation.positions: has 2 points but the swarm has 6 agents" in exc.value.problems[0]
+    from swarmshape import strategies
+
+    with pytest.raises(ParameterError) as exc:
+        strategies.make("ellipse", {"k_c": -1, "formation": "hexagon", "failure_window": 1}, "controller.params")
+    text = "\n".join(exc.value.problems)
+    assert "controller.params.k_c: must be > 0, got -1" in text
+    assert "controller.params.formation: unknown formation 'hexagon'" in text
+    assert "failure_window" in text
+    assert check_formation_spec({"name": "line", "spacing": 0}) == [".spacing: must be > 0, got 0"]
+
+
+def test_failure_detected_and_area_shrinks():
+    sc = load_scenario("ch4-maze-80", ["run.max_time=30", "faults=[{at: 5.0, kind: actuator, agents: [3, 7]}]"])
+    res = Simulation(sc, "ellipse", seed=0).run()
+    det = [e for e in res.events if e["kind"] == "failure_detected"]
+    assert det and sorted(sum((e["agents"] for e in det), [])) == [3, 7]
+    assert det[0]["t"] - 5.0 < 3.0  # within a few replans
+    area0 = math.pi * initial_radius(50, 0.5, 0.68) ** 2
+    assert res.summary["region_area_final"] == pytest.approx(area0 * 48 / 50, rel=1e-6)
+    assert res.summary["agent_collisions"] == 0 and res.summary["obstacle_collisions"] == 0
+
+
+def test_ch4_six_integration():
+    res = Simulation(load_scenario("ch4-six"), "ellipse", seed=0).run()
+    s = res.summary
+    assert s["success"] and s["obstacle_collisions"] == 0 and s["agent_collisions"] == 0
+    fe = res.timeseries["formation_error_4_22"].to_numpy()
+    assert fe[-1] < 0.01 * fe[0]  # the formation error returns near zero (Fig. 4.12b)
+    assert "region_a" in res.timeseries and res.timeseries["region_b"].min() < res.timeseries["region_a"].max()
