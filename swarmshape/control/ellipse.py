@@ -126,7 +126,9 @@ def ellipse_local_control(
         mag = k_f * np.exp(-d / rho) * (rho - d) / rho
         u += pair_sum(n, i, j, (mag / d)[:, None] * diff)
     else:
-        i, j, diff, d2 = neighbors.pairs(x, members)
+        # all agents repel (failed ones are obstacles to flow around); only
+        # members are driven, so forces on the others are dropped below
+        i, j, diff, d2 = neighbors.pairs(x)
         d = np.sqrt(d2)
         u += pair_sum(n, i, j, (k_f * np.exp(-d / R_s))[:, None] * diff)  # Eq. 4.41
     u[~members] = 0.0
@@ -174,6 +176,9 @@ class EllipseStrategy(Strategy):
         ``{name | positions, spacing, adjacency}``; see :mod:`swarmshape.formation`.
     max_trees
         Bound ``K`` on the spanning trees scored by the shape matching (Algorithm 1).
+    max_aspect
+        Largest ``a / b`` the region may take; a gap that would need a longer
+        ellipse is treated as closed and the region goes around it.
     """
 
     name = "ellipse"
@@ -198,6 +203,7 @@ class EllipseStrategy(Strategy):
         wait_tolerance: float = 0.05,
         formation=None,
         max_trees: int = 32,
+        max_aspect: float = 8.0,
     ):
         self.k_c = k_c
         self.k_f = k_f
@@ -214,11 +220,16 @@ class EllipseStrategy(Strategy):
         self.wait_tolerance = wait_tolerance
         self.formation = formation
         self.max_trees = max_trees
+        self.max_aspect = max_aspect
 
     # ------------------------------------------------------------------ params
     def validate(self) -> list[str]:
         p = self.get_params()
         problems = positive(p, ("k_c", "k_f", "k_b", "k_v", "region_speed", "packing", "axis_rate", "follow"))
+        if isinstance(p["max_aspect"], int | float) and not isinstance(p["max_aspect"], bool) and p["max_aspect"] < 1:
+            problems.append(f"max_aspect: must be >= 1, got {p['max_aspect']}")
+        elif not isinstance(p["max_aspect"], int | float) or isinstance(p["max_aspect"], bool):
+            problems.append(f"max_aspect: must be a number, got {p['max_aspect']!r}")
         problems += positive(p, ("wait_tolerance",), allow_zero=True)
         for name in ("initial_radius", "clearance", "lookahead"):
             if p[name] is not None:
@@ -273,6 +284,9 @@ class EllipseStrategy(Strategy):
         self.prev_ad_: float | None = None
         self.waiting_ = False
         self.slide_side_ = 1.0
+        self.stuck_ = np.zeros(self.n_, dtype=bool)
+        self.detour_dir_ = np.full(self.n_, -1, dtype=np.int64)
+        self.detour_until_ = np.full(self.n_, -np.inf)
         min_sep = 2.0 * self.body_ * 1.15
         travel = 2.0 * self.vmax_ * self.dt_
         self.min_sep_ = min_sep
@@ -347,6 +361,17 @@ class EllipseStrategy(Strategy):
                  "working": n_alive}
             )
         oe = self.center_
+        # members left outside the region that have not moved for a while are
+        # stuck against something (a local minimum): act() walks them around it
+        self.stuck_ = np.zeros(self.n_, dtype=bool)
+        if len(self.history_) >= self.failure_window:
+            moved = np.linalg.norm(x - self.history_[0][0], axis=1)
+            q = normalized_radius(x, oe, self.a_, self.b_, self.theta_)
+            stuck = members & (q > 1.2) & (moved < 0.2)
+            # a detour heading, once chosen, is followed for a few seconds
+            detouring = self.detour_until_ > obs.t
+            self.detour_dir_[~stuck & ~detouring] = -1
+            self.stuck_ = stuck | (detouring & members)
         target = self.targets_[np.argmin(np.linalg.norm(self.targets_ - oe, axis=1))]
         to_t = target - oe
         dist = float(np.linalg.norm(to_t))
@@ -368,8 +393,10 @@ class EllipseStrategy(Strategy):
         if gap is not None:
             b_fs = gap["b_fs"]
             mid_ahead = float((gap["mid"] - oe) @ gap["axis"]) > -self.a_
-            if b_fs < 2.0 * (r_c + self.clear_) and mid_ahead:
-                a_t, b_t = fit_to_gap(r_c, b_fs, self.clear_, self.b_min_, self.area_)
+            fit = fit_to_gap(r_c, b_fs, self.clear_, self.b_min_, self.area_)
+            passable = fit[0] <= self.max_aspect * fit[1] + 1e-9
+            if b_fs < 2.0 * (r_c + self.clear_) and mid_ahead and passable:
+                a_t, b_t = fit
                 theta_t = math.atan2(gap["axis"][1], gap["axis"][0])
                 aim = gap["mid"] + gap["axis"] * a_t
                 d_aim = aim - oe
@@ -483,6 +510,46 @@ class EllipseStrategy(Strategy):
                  "spanning_trees": info["spanning_trees"], "a": self.a_, "b": self.b_}]
 
     # --------------------------------------------------------------------- act
+    def _detour(
+        self, x: np.ndarray, stuck: np.ndarray, center: np.ndarray, hits: np.ndarray, t: float
+    ) -> np.ndarray:
+        """Velocities of stuck agents from a small vector-field histogram.
+
+        For each stuck agent, 16 headings are scored by how far they run free
+        of other bodies and sensed obstacle points (up to ``look`` = 2 m) and
+        by how much they point toward the region; the agent takes the best
+        heading with a free run of at least half the look-ahead (else the
+        longest free run) and follows it for ``2 look / v_max`` seconds, so it
+        walks out of the pocket instead of pressing back into it.
+        """
+        idx = np.flatnonzero(stuck)
+        look = 2.0
+        ang = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+        dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)  # (D, 2)
+        # blockers: other agents within reach, and the agent's sensed points
+        k = min(len(x), 24)
+        dist, nb = cKDTree(x).query(x[idx], k=k, distance_upper_bound=look + 1.0)
+        valid = np.isfinite(dist) & (nb != idx[:, None]) & (nb < len(x))
+        pts = np.where(valid[..., None], x[np.minimum(nb, len(x) - 1)], np.nan)  # (S, K, 2)
+        pts = np.concatenate([pts, hits[idx]], axis=1)
+        rel = pts - x[idx][:, None, :]  # (S, K', 2)
+        proj = np.einsum("skc,dc->sdk", rel, dirs)  # distance along each heading
+        perp2 = np.einsum("skc,skc->sk", rel, rel)[:, None, :] - proj**2
+        reach = self.min_sep_
+        hit = (proj > 0) & (perp2 < reach * reach)
+        free = np.where(hit, proj - np.sqrt(np.maximum(reach * reach - perp2, 0.0)), np.inf)
+        free = np.nan_to_num(free, nan=np.inf).min(axis=2).clip(max=look)  # (S, D)
+        to_c = center - x[idx]
+        to_c /= np.maximum(np.linalg.norm(to_c, axis=1), 1e-9)[:, None]
+        score = to_c @ dirs.T  # (S, D)
+        ok = free >= 0.5 * look
+        best = np.where(ok.any(axis=1), np.argmax(np.where(ok, score, -np.inf), axis=1), np.argmax(free, axis=1))
+        keep = self.detour_dir_[idx] >= 0
+        chosen = np.where(keep, self.detour_dir_[idx], best).astype(np.int64)
+        self.detour_until_[idx[~keep]] = t + 2.0 * look / self.vmax_
+        self.detour_dir_[idx] = chosen
+        return 0.8 * self.vmax_ * dirs[chosen]
+
     def act(self, obs: Observation, plan: Plan) -> np.ndarray:
         members = obs.alive & ~self.failed_
         reg = plan.regions[0]
@@ -496,8 +563,12 @@ class EllipseStrategy(Strategy):
             neighbors=self.cohesion_nl_, edges=edges,
         )
         u = clip_norm(u, self.vmax_)
+        if np.any(self.stuck_):
+            u[self.stuck_] = self._detour(obs.positions, self.stuck_, reg.center, obs.hit_points, obs.t)
         u = separate_agents(obs.positions, u, obs.velocities, self.min_sep_, self.gamma_, self.safety_nl_)
         u = keep_off_obstacles(obs.positions, u, obs.hit_points, self.body_ * 1.6, self.gamma_)
+        # a second pass: the obstacle rule must not push an agent into a neighbour
+        u = separate_agents(obs.positions, u, obs.velocities, self.min_sep_, self.gamma_, self.safety_nl_)
         u = clip_norm(u, self.vmax_)
         self.cmd_travel_ += u * self.dt_
         return u

@@ -26,7 +26,7 @@ def separate_agents(
     min_distance: float,
     gamma: float,
     neighbors: NeighborList,
-    sweeps: int = 3,
+    sweeps: int = 6,
 ) -> np.ndarray:
     """Velocity commands ``(N, 2)`` with no agent closing on a neighbour faster than allowed.
 
@@ -63,10 +63,21 @@ def separate_agents(
     for _ in range(sweeps):
         closing = np.einsum("ij,ij->i", v_other - u[me], n_away)
         excess = closing - lim
-        bad = excess > 0
+        bad = excess > 1e-12
         if not np.any(bad):
-            break
+            return u
         u += scatter_add(len(u), me[bad], excess[bad, None] * n_away[bad])
+    # constraints that fight each other (an agent hemmed in on several sides):
+    # an agent still closing on a neighbour too fast backs slowly away from
+    # the neighbours it violates instead (stopping there would deadlock it)
+    closing = np.einsum("ij,ij->i", v_other - u[me], n_away)
+    viol = (closing - lim > 1e-9) & (closing > 0)
+    if np.any(viol):
+        still = np.unique(me[viol])
+        away = scatter_add(len(u), me[viol], n_away[viol])[still]
+        norm = np.linalg.norm(away, axis=1, keepdims=True)
+        creep = 0.1 * gamma * min_distance * 0.1
+        u[still] = np.where(norm > 1e-9, away / np.maximum(norm, 1e-9) * creep, 0.0)
     return u
 
 
