@@ -544,7 +544,7 @@ class EllipseStrategy(Strategy):
         score = to_c @ dirs.T  # (S, D)
         ok = free >= 0.5 * look
         best = np.where(ok.any(axis=1), np.argmax(np.where(ok, score, -np.inf), axis=1), np.argmax(free, axis=1))
-        keep = self.detour_dir_[idx] >= 0
+        keep = (self.detour_dir_[idx] >= 0) & (self.detour_until_[idx] > t)
         chosen = np.where(keep, self.detour_dir_[idx], best).astype(np.int64)
         self.detour_until_[idx[~keep]] = t + 2.0 * look / self.vmax_
         self.detour_dir_[idx] = chosen
@@ -557,9 +557,13 @@ class EllipseStrategy(Strategy):
         n_m = max(1, int(members.sum()))
         R_s = math.sqrt(reg.a * reg.b / n_m)  # Eq. 4.45
         edges = self.formation_.edges() if self.formation_ is not None else None
+        # the pull of Eq. 4.4 builds a pressure ~ k_c r_c² at the centre that
+        # the short-range cohesion term must carry; r_c² grows with N, so the
+        # gain is k_c for up to 50 agents and falls as 50/N beyond
+        k_c = self.k_c * min(1.0, 50.0 / n_m) if edges is None else self.k_c
         u = ellipse_local_control(
             obs.positions, members, reg.center, reg.a, reg.b, reg.theta, r_c,
-            k_c=self.k_c, k_f=self.k_f, k_b=self.k_b, R_s=R_s,
+            k_c=k_c, k_f=self.k_f, k_b=self.k_b, R_s=R_s,
             neighbors=self.cohesion_nl_, edges=edges,
         )
         u = clip_norm(u, self.vmax_)
