@@ -159,15 +159,18 @@ class RunResult:
         return self.timeseries
 
     def plot(self, kind: str = "trajectory", path: str | Path | None = None, **kw):
-        """Draw a figure (``trajectory`` or ``metrics``); matplotlib is imported here only."""
+        """Draw a figure (``trajectory``, ``metrics``, ``region``, ``formation``); matplotlib is imported here only."""
         from .viz import figures
 
-        if kind == "trajectory":
-            fig = figures.trajectory_figure(self, **kw)
-        elif kind == "metrics":
-            fig = figures.metrics_figure(self, **kw)
-        else:
-            raise ValueError(f"unknown figure kind {kind!r}; expected 'trajectory' or 'metrics'")
+        makers = {
+            "trajectory": figures.trajectory_figure,
+            "metrics": figures.metrics_figure,
+            "region": figures.region_figure,
+            "formation": figures.formation_figure,
+        }
+        if kind not in makers:
+            raise ValueError(f"unknown figure kind {kind!r}; expected one of {', '.join(makers)}")
+        fig = makers[kind](self, **kw)
         if path is not None:
             fig.savefig(path, dpi=130)
         return fig
@@ -225,7 +228,13 @@ def write_run(result: RunResult, out_dir: str | Path, plot: bool = True) -> Path
             matplotlib.use("Agg", force=True)
             import matplotlib.pyplot as plt
 
-            for kind in ("trajectory", "metrics"):
+            kinds = ["trajectory", "metrics"]
+            ts = result.timeseries
+            if "region_area" in ts and ts["region_area"].notna().any():
+                kinds.append("region")
+            if "formation_error_4_22" in ts and ts["formation_error_4_22"].notna().any():
+                kinds.append("formation")
+            for kind in kinds:
                 fig = result.plot(kind)
                 fig.savefig(tmp / f"{kind}.png", dpi=130)
                 plt.close(fig)

@@ -128,6 +128,7 @@ _METRIC_PANELS = (
     ("formation_error_7_1", "formation error (7.1)"),
     ("min_agent_distance", "min agent distance"),
     ("soi", "obstacle-sensing index (4.49)"),
+    ("formation_error_4_22", "formation error (4.22)"),
     ("region_area", "region area"),
     ("region_a", "region semi-axes"),
 )
@@ -160,5 +161,48 @@ def metrics_figure(result, columns=None):
         ax.set_visible(False)
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
+    fig.tight_layout()
+    return fig
+
+
+def region_figure(result, ax=None):
+    """Region area and semi-axes over time (Figs. 4.13, 6.8, 6.10)."""
+    plt = _plt()
+    ts = result.timeseries
+    if ax is None:
+        fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    else:
+        fig, axes = ax.figure, [ax, ax.twinx()]
+    axes[0].plot(ts["t"], ts["region_area"], lw=1.4, color="tab:red")
+    axes[0].set_ylabel("area")
+    axes[0].grid(alpha=0.3)
+    axes[1].plot(ts["t"], ts["region_a"], lw=1.2, label="a (major)")
+    axes[1].plot(ts["t"], ts["region_b"], lw=1.2, label="b (minor)")
+    axes[1].set_ylabel("semi-axis")
+    axes[1].set_xlabel("t [s]")
+    axes[1].legend(fontsize=8)
+    axes[1].grid(alpha=0.3)
+    axes[0].set_title(f"{result.summary.get('scenario')}: virtual region over time")
+    fig.tight_layout()
+    return fig
+
+
+def formation_figure(result, ax=None):
+    """Standardised formation error (Eq. 4.22) with the obstacle-sensing index (Fig. 4.12b)."""
+    plt = _plt()
+    ts = result.timeseries
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(7, 3.5))
+    else:
+        fig = ax.figure
+    fe = ts["formation_error_4_22"].to_numpy(float)
+    peak = np.nanmax(fe) if np.any(np.isfinite(fe)) else 1.0
+    ax.plot(ts["t"], fe / (peak if peak > 0 else 1.0), lw=1.4, label="formation error (4.22) / max")
+    ax.plot(ts["t"], ts["soi"], lw=1.0, alpha=0.8, label="obstacle-sensing index (4.49)")
+    ax.set_xlabel("t [s]")
+    ax.set_ylim(-0.02, 1.05)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(f"{result.summary.get('scenario')}: formation error and sensed obstacles")
     fig.tight_layout()
     return fig
