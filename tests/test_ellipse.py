@@ -176,3 +176,35 @@ def test_ch4_six_integration():
     fe = res.timeseries["formation_error_4_22"].to_numpy()
     assert fe[-1] < 0.01 * fe[0]  # the formation error returns near zero (Fig. 4.12b)
     assert "region_a" in res.timeseries and res.timeseries["region_b"].min() < res.timeseries["region_a"].max()
+
+
+def _obs(positions, points, t):
+    from swarmshape.control import Observation
+
+    n = len(positions)
+    m = len(points) // n + 1
+    hits = np.full((n, m, 2), np.nan)
+    flat = hits.reshape(-1, 2)
+    flat[: len(points)] = points
+    ranges = np.linalg.norm(hits - positions[:, None, :], axis=-1)
+    ranges = np.where(np.isfinite(ranges), ranges, np.inf)
+    return Observation(t, positions, np.zeros_like(positions), np.zeros(n), np.ones(n, bool), ranges, hits,
+                       np.array([[10.0, 30.0]]))
+
+
+def test_region_waits_while_a_moving_obstacle_closes_the_gap():
+    sc = load_scenario("ch4-six", ["swarm.start={disc: {center: [10, 10], radius: 2}}", "targets=[[10, 30]]"])
+    st = EllipseStrategy(initial_radius=1.2)
+    st.reset(sc, np.random.default_rng(0))
+    x = np.array([[9.0, 9.5], [10.0, 9.5], [11.0, 9.5], [9.5, 10.5], [10.5, 10.5], [10.0, 11.2]])
+    left = np.stack([np.linspace(5, 8.5, 12), np.full(12, 13.0)], axis=1)
+    right = np.stack([np.linspace(11.5, 15, 12), np.full(12, 13.0)], axis=1)
+    st.plan(_obs(x, np.vstack([left, right]), 0.0))
+    c1 = st.center_.copy()
+    st.plan(_obs(x, np.vstack([left, right]), 0.25))
+    assert not st.waiting_ and st.center_[1] > c1[1]  # a static gap: the region advances
+    c2 = st.center_.copy()
+    closing = right - [1.5, 0]  # the right-hand obstacle moved into the gap
+    st.plan(_obs(x, np.vstack([left, closing]), 0.5))
+    assert st.waiting_
+    np.testing.assert_allclose(st.center_, c2)  # Eq. 4.37: hold until the free space reopens
