@@ -208,3 +208,16 @@ def test_region_waits_while_a_moving_obstacle_closes_the_gap():
     st.plan(_obs(x, np.vstack([left, closing]), 0.5))
     assert st.waiting_
     np.testing.assert_allclose(st.center_, c2)  # Eq. 4.37: hold until the free space reopens
+
+
+def test_cohesion_radius_eq_4_45():
+    # R_s = sqrt(a b / N): a 50-agent circle of area 57.75 has R_s = 0.607
+    r = initial_radius(50, 0.5, 0.68)
+    assert math.sqrt(r * r / 50) == pytest.approx(0.6065, abs=1e-3)
+
+
+@pytest.mark.slow
+def test_thousand_agents_through_a_corridor():
+    res = Simulation(load_scenario("ch4-corridor-1000"), "ellipse", seed=0).run()
+    s = res.summary
+    assert s["success"] and s["obstacle_collisions"] == 0 and s["agent_collisions"] == 0
