@@ -86,8 +86,13 @@ class Registry:
             self._entries[name] = entry
         return entry
 
-    def make(self, name: str, params: Mapping[str, Any] | None = None, where: str = "params"):
+    def make(
+        self, name: str, params: Mapping[str, Any] | None = None, where: str = "params", validate: bool = True
+    ):
         """Instantiate ``name`` with keyword ``params``, validating them first.
+
+        Unknown parameter names are always rejected; ``validate=False`` skips
+        the object's own ``validate()`` (for callers that add more checks).
 
         Raises
         ------
@@ -100,9 +105,9 @@ class Registry:
         if problems:
             raise ParameterError(problems)
         obj = cls(**params)
-        validate = getattr(obj, "validate", None)
-        if validate is not None:
-            problems = [f"{where}.{p}" for p in validate()]
+        check = getattr(obj, "validate", None) if validate else None
+        if check is not None:
+            problems = [f"{where}.{p}" for p in check()]
             if problems:
                 raise ParameterError(problems)
         return obj

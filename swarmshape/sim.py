@@ -38,7 +38,7 @@ def make_strategy(scenario: Scenario, name: str | None = None) -> Strategy:
     kind = name or scenario.controller.kind
     params = scenario.controller.params if kind == scenario.controller.kind else {}
     try:
-        strategy = strategies.make(kind, params, where="controller.params")
+        strategy = strategies.make(kind, params, where="controller.params", validate=False)
     except ScenarioError as err:
         if kind not in strategies:
             raise ScenarioError(f"controller.kind: {err.problems[0]}") from None
