@@ -88,6 +88,8 @@ def bench(n: int, steps: int, warmup: int = 3):
             times["integrate"].append(t3 - t2)
             times["total"].append(t3 - t0)
     med = {k: 1e3 * float(np.median(v)) for k, v in times.items()}
+    med["mean"] = 1e3 * float(np.mean(times["total"]))
+    med["max"] = 1e3 * float(np.max(times["total"]))
     return med, len(world.static_segments)
 
 
@@ -96,12 +98,13 @@ def main() -> None:
     ap.add_argument("--agents", type=int, nargs="*", default=[100, 1000, 10000])
     ap.add_argument("--steps", type=int, default=30)
     args = ap.parse_args()
-    print(f"{'N':>7} {'segments':>8} {'sense ms':>9} {'act ms':>8} {'integr. ms':>10} {'total ms':>9} {'agent-steps/s':>14}")
+    print(f"{'N':>7} {'segments':>8} {'sense ms':>9} {'act ms':>8} {'integr. ms':>10} {'total ms':>9} "
+          f"{'mean ms':>8} {'max ms':>8} {'agent-steps/s':>14}")
     for n in args.agents:
         med, nseg = bench(n, args.steps)
-        rate = n / (med["total"] / 1e3)
+        rate = n / (med["mean"] / 1e3)
         print(f"{n:>7} {nseg:>8} {med['sense']:>9.3f} {med['act']:>8.3f} {med['integrate']:>10.3f} "
-              f"{med['total']:>9.3f} {rate:>14.3g}")
+              f"{med['total']:>9.3f} {med['mean']:>8.3f} {med['max']:>8.3f} {rate:>14.3g}")
 
 
 if __name__ == "__main__":

@@ -117,6 +117,8 @@ class SegmentGrid:
             empty = np.zeros(0, dtype=np.int64)
             return empty, empty
         if radius > self.reach + 1e-12:
+            # longer than a cell lookup covers: test every segment (correct, slow);
+            # World sizes its grids so that its own queries never come here
             rows = np.repeat(np.arange(len(points)), len(self.segments))
             segs = np.tile(np.arange(len(self.segments)), len(points))
         else:

@@ -170,7 +170,10 @@ class World:
         self.n_obstacles = n_static_ids + len(self.moving)
         diag = float(np.hypot(self.width, self.height))
         self.reach = float(reach) if reach is not None else min(5.0, diag)
-        self.grid = SegmentGrid(self.static_segments, self.reach, self.bounds, cell=0.5 * self.reach)
+        # the coarse grid also serves the Verlet lists of sensing (radius + skin)
+        self.grid = SegmentGrid(
+            self.static_segments, self.reach * (1 + self.SKIN_FRACTION), self.bounds, cell=0.5 * self.reach
+        )
         self._fine_grid: SegmentGrid | None = None
         self._verlet: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._moving_segments_cache: tuple[np.ndarray, np.ndarray] | None = None
@@ -240,7 +243,7 @@ class World:
 
     def _grid_for(self, radius: float) -> SegmentGrid:
         """The coarse grid (sensing range) or, for short queries, a finer one."""
-        if radius <= self.FINE_REACH < self.reach:
+        if radius <= self.FINE_REACH < self.grid.reach:
             if self._fine_grid is None:
                 self._fine_grid = SegmentGrid(self.static_segments, self.FINE_REACH, self.bounds)
             return self._fine_grid
@@ -299,6 +302,10 @@ class World:
         ``radius`` can be missing); the skin is a tenth of the radius.
         """
         skin = self.SKIN_FRACTION * radius
+        grid = self._grid_for(radius + skin)
+        if radius + skin > grid.reach:
+            # beyond what one cell lookup covers: no cached list
+            return grid.query(points, radius, exact=False)
         entry = self._verlet.get(radius)
         if entry is not None:
             ref, pi, si = entry
@@ -306,7 +313,6 @@ class World:
                 d = points - ref
                 if float(np.max(np.einsum("ij,ij->i", d, d), initial=0.0)) <= skin * skin:
                     return pi, si
-        grid = self._grid_for(radius + skin)
         pi, si = grid.query(points, radius + skin, exact=False)
         if len(self._verlet) > 8:
             self._verlet.clear()
