@@ -1,0 +1,155 @@
+"""Packing N equal circles in a polygon and assigning them to agents (Chapter 5, Eqs. 5.9–5.10).
+
+* :func:`lattice_packing` — two-dimensional lattice packing with translation
+  (Sec. 5.4.3): hexagonal and square lattices with spacing ``2 r`` searched over
+  offset and orientation; a circle is kept iff its centre lies in the polygon
+  eroded by ``r`` (the Minkowski difference of Eq. 5.9, shapely's negative buffer).
+* :func:`trim_and_pack` — the trimming-and-packing fallback: circles pushed
+  from the middle toward the boundary (candidates sorted by their distance to
+  the eroded boundary, taken greedily when ``2 r`` from every circle taken)
+  fill narrow polygons the lattice cannot; the better of the two is returned,
+  so it never packs fewer than the lattice.
+* :func:`assign_circles` — a distinct circle per agent by minimum total
+  distance (``linear_sum_assignment``; DESIGN on Eq. 5.10).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+from scipy.spatial import cKDTree
+
+__all__ = ["lattice_points", "lattice_packing", "trim_and_pack", "pack_circles", "assign_circles"]
+
+
+def lattice_points(bounds, spacing: float, kind: str, angle: float, offset) -> np.ndarray:
+    """Lattice points covering ``bounds = (xmin, ymin, xmax, ymax)``."""
+    xmin, ymin, xmax, ymax = bounds
+    c = np.array([(xmin + xmax) / 2, (ymin + ymax) / 2])
+    half = 0.5 * np.hypot(xmax - xmin, ymax - ymin) + 2 * spacing
+    if kind == "hex":
+        u, v = np.array([spacing, 0.0]), np.array([spacing / 2, spacing * np.sqrt(3) / 2])
+    elif kind == "square":
+        u, v = np.array([spacing, 0.0]), np.array([0.0, spacing])
+    else:
+        raise ValueError(f"unknown lattice {kind!r}")
+    k = int(np.ceil(half / (spacing * (np.sqrt(3) / 2 if kind == "hex" else 1.0)))) + 1
+    i, j = np.meshgrid(np.arange(-k, k + 1), np.arange(-k, k + 1))
+    pts = i.reshape(-1, 1) * u + j.reshape(-1, 1) * v + np.asarray(offset, float) * spacing
+    ca, sa = np.cos(angle), np.sin(angle)
+    pts = pts @ np.array([[ca, sa], [-sa, ca]]) + c
+    keep = (np.abs(pts[:, 0] - c[0]) <= half) & (np.abs(pts[:, 1] - c[1]) <= half)
+    return pts[keep]
+
+
+def _inside(geom, pts: np.ndarray) -> np.ndarray:
+    import shapely
+
+    if len(pts) == 0 or geom.is_empty:
+        return np.zeros(len(pts), dtype=bool)
+    shapely.prepare(geom)
+    return shapely.contains_xy(geom, pts[:, 0], pts[:, 1])
+
+
+def lattice_packing(polygon, r: float, kinds=("hex", "square"), angles: int = 6, offsets: int = 3) -> np.ndarray:
+    """Centres ``(M, 2)`` of the best translated/rotated lattice packing of circles of radius ``r``.
+
+    The search covers ``angles`` orientations over the lattice's symmetry and an
+    ``offsets × offsets`` grid of translations per lattice; the configuration
+    with the most circles wins (ties: the most compact about the polygon's centroid).
+    """
+    eroded = polygon.buffer(-r)  # Minkowski difference Φ ⊖ disc (Eq. 5.9)
+    if eroded.is_empty:
+        return np.zeros((0, 2))
+    spacing = 2.0 * r * (1 + 1e-9)
+    centroid = np.array(polygon.centroid.coords[0])
+    best, best_key = np.zeros((0, 2)), (-1, 0.0)
+    for kind in kinds:
+        sym = np.pi / 3 if kind == "hex" else np.pi / 2
+        for a in np.arange(angles) * sym / angles:
+            for ox in np.arange(offsets) / offsets:
+                for oy in np.arange(offsets) / offsets:
+                    pts = lattice_points(polygon.bounds, spacing, kind, a, (ox, oy))
+                    pts = pts[_inside(eroded, pts)]
+                    key = (len(pts), -float(np.mean(np.linalg.norm(pts - centroid, axis=1))) if len(pts) else 0.0)
+                    if key > best_key:
+                        best, best_key = pts, key
+    return best
+
+
+def trim_and_pack(polygon, r: float, n: int | None = None, resolution: float = 0.25) -> np.ndarray:
+    """Boundary-first greedy packing (the trimming-and-packing idea of Sec. 5.4.3, Fig. 5.7b).
+
+    Candidate centres on a fine grid (``resolution · r``) inside the eroded
+    polygon are taken in order of their distance to its boundary — circles are
+    pushed from the middle toward the boundary, freeing the middle — whenever
+    they are at least ``2 r`` from every circle already taken. Stops at ``n``
+    circles when given.
+    """
+    import shapely
+
+    eroded = polygon.buffer(-r)
+    if eroded.is_empty:
+        return np.zeros((0, 2))
+    xmin, ymin, xmax, ymax = eroded.bounds
+    h = resolution * r
+    xs = np.arange(xmin, xmax + h, h)
+    ys = np.arange(ymin, ymax + h, h)
+    gx, gy = np.meshgrid(xs, ys)
+    cand = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    cand = cand[_inside(eroded, cand)]
+    if len(cand) == 0:
+        return np.zeros((0, 2))
+    depth = shapely.distance(eroded.boundary, shapely.points(cand))
+    order = np.lexsort((cand[:, 1], cand[:, 0], np.round(depth / h).astype(np.int64)))
+    cand = cand[order]
+    taken = np.zeros(len(cand), dtype=bool)
+    blocked = np.zeros(len(cand), dtype=bool)
+    tree = cKDTree(cand)
+    count = 0
+    for k in range(len(cand)):  # loops over candidate points at plan time, not over agents per step
+        if blocked[k]:
+            continue
+        taken[k] = True
+        count += 1
+        if n is not None and count >= n:
+            break
+        near = tree.query_ball_point(cand[k], 2 * r * (1 - 1e-9))
+        blocked[near] = True
+    return cand[taken]
+
+
+def pack_circles(polygon, r: float, n: int) -> tuple[np.ndarray, str]:
+    """``n`` (or as many as fit) circle centres and the method used (``lattice`` | ``trimming``).
+
+    Lattice packing first; when it holds fewer than ``n`` circles, trimming and
+    packing, keeping whichever packs more. With more than ``n`` circles the
+    ``n`` nearest the polygon's centroid are kept.
+    """
+    pts = lattice_packing(polygon, r)
+    method = "lattice"
+    if len(pts) < n:
+        alt = trim_and_pack(polygon, r)
+        if len(alt) > len(pts):
+            pts, method = alt, "trimming"
+    if len(pts) > n:
+        c = np.array(polygon.centroid.coords[0])
+        pts = pts[np.argsort(np.linalg.norm(pts - c, axis=1), kind="stable")[:n]]
+    return pts, method
+
+
+def assign_circles(positions: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """Index ``(N,)`` of the circle given to each agent, minimum total distance (Eq. 5.10 read as
+    an assignment: "without blocking the path of another agent").
+
+    With fewer circles than agents the unassigned agents get ``-1``.
+    """
+    x = np.asarray(positions, dtype=float)
+    c = np.asarray(centres, dtype=float)
+    out = np.full(len(x), -1, dtype=np.int64)
+    if len(c) == 0 or len(x) == 0:
+        return out
+    cost = np.linalg.norm(x[:, None, :] - c[None, :, :], axis=-1)
+    rows, cols = linear_sum_assignment(cost)
+    out[rows] = cols
+    return out

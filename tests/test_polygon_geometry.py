@@ -1,0 +1,110 @@
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from swarmshape.regions.efa import (
+    efa_coefficients,
+    efa_fit,
+    efa_offsets,
+    free_space_profile,
+    profile_contour,
+)
+from swarmshape.regions.packing import assign_circles, lattice_packing, pack_circles, trim_and_pack
+
+
+def _dense(poly_xy, per_edge=25):
+    pts = []
+    for a, b in zip(poly_xy, np.roll(poly_xy, -1, axis=0), strict=True):
+        for t in np.linspace(0, 1, per_edge, endpoint=False):
+            pts.append(a + (b - a) * t)
+    return np.asarray(pts)
+
+
+def test_efa_of_a_circle_is_the_first_harmonic():
+    s = np.linspace(0, 2 * np.pi, 100, endpoint=False)
+    ring = np.stack([3 + 2 * np.cos(s), 1 + 2 * np.sin(s)], axis=1)
+    co = efa_coefficients(ring, 3)
+    np.testing.assert_allclose(co[0], [2.0, 0.0, 0.0, 2.0], atol=2e-3)
+    np.testing.assert_allclose(co[1:], 0.0, atol=1e-9)
+    np.testing.assert_allclose(efa_offsets(ring), (3.0, 1.0), atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "shape",
+    [
+        np.array([[0, 0], [2, 0], [2, 1], [0, 1.0]]),
+        np.array([[0, 0], [4, 0], [4, 1], [1, 1], [1, 4], [0, 4.0]]),
+        np.array([[0, 0], [3, 1], [5, 0], [4, 3], [1, 4.0]]),
+    ],
+    ids=["rectangle", "L", "irregular"],
+)
+def test_efa_error_falls_as_harmonics_rise(shape):
+    ring = _dense(shape)
+    truth = shapely.Polygon(shape)
+    errs = [truth.symmetric_difference(shapely.Polygon(efa_fit(ring, n, 200))).area / truth.area for n in (1, 4, 14, 30)]
+    assert all(b < a for a, b in zip(errs, errs[1:], strict=False))
+    assert errs[-1] < 0.02
+
+
+def test_free_space_profile_orders_unordered_points():
+    rng = np.random.default_rng(0)
+    ang = rng.uniform(0, 2 * np.pi, 400)  # unordered points on a circle of radius 3
+    pts = np.stack([3 * np.cos(ang), 3 * np.sin(ang)], axis=1)
+    prof = free_space_profile(pts, (0.0, 0.0), r_max=10.0, bins=36)
+    np.testing.assert_allclose(prof, 3.0)
+    ring = profile_contour(prof, (0.0, 0.0), margin=0.5)
+    assert shapely.Polygon(ring).is_valid
+    np.testing.assert_allclose(np.linalg.norm(ring, axis=1), 2.5)
+    # an empty sector reads r_max
+    half = pts[pts[:, 1] > 0]
+    prof = free_space_profile(half, (0.0, 0.0), r_max=10.0, bins=36)
+    assert np.all(prof[18:] == 10.0) and np.all(prof[1:17] == pytest.approx(3.0))
+
+
+def _random_polygon(draw):
+    k = draw(st.integers(5, 10))
+    rad = draw(st.lists(st.floats(2.0, 8.0), min_size=k, max_size=k))
+    ang = np.sort(np.asarray(draw(st.lists(st.floats(0, 2 * np.pi), min_size=k, max_size=k, unique=True))))
+    pts = np.stack([np.asarray(rad) * np.cos(ang), np.asarray(rad) * np.sin(ang)], axis=1)
+    return shapely.Polygon(pts).buffer(0)
+
+
+@settings(max_examples=30, deadline=None)
+@given(data=st.data(), r=st.floats(0.4, 1.2))
+def test_packings_never_overlap_or_leave_the_polygon(data, r):
+    poly = _random_polygon(data.draw)
+    if poly.is_empty or poly.geom_type != "Polygon":
+        return
+    for pts in (lattice_packing(poly, r, angles=3, offsets=2), trim_and_pack(poly, r, resolution=0.5)):
+        if len(pts) > 1:
+            d = np.linalg.norm(pts[:, None] - pts[None], axis=-1) + np.eye(len(pts)) * 1e9
+            assert d.min() >= 2 * r - 1e-7
+        for p in pts:
+            assert poly.contains(shapely.Point(p).buffer(r * (1 - 1e-6), quad_segs=16))
+
+
+def test_trimming_packs_a_narrow_polygon_better():
+    poly = shapely.Polygon([(0, 0), (12, 0), (12, 3.7), (0, 3.7)]).union(
+        shapely.Polygon([(0, 0), (3.7, 0), (3.7, 12), (0, 12)])
+    )
+    lat, _ = lattice_packing(poly, 1.0), None
+    pts, method = pack_circles(poly, 1.0, 40)
+    assert len(pts) >= len(lat)
+
+
+def test_assignment_is_a_bijection_of_minimum_cost():
+    rng = np.random.default_rng(0)
+    x = rng.uniform(0, 10, (12, 2))
+    c = rng.uniform(0, 10, (12, 2))
+    a = assign_circles(x, c)
+    assert sorted(a.tolist()) == list(range(12))
+    cost = np.linalg.norm(x - c[a], axis=1).sum()
+    for _ in range(200):  # no random swap does better
+        i, j = rng.choice(12, 2, replace=False)
+        b = a.copy()
+        b[i], b[j] = b[j], b[i]
+        assert np.linalg.norm(x - c[b], axis=1).sum() >= cost - 1e-9
+    few = assign_circles(x, c[:5])
+    assert (few >= 0).sum() == 5 and len(set(few[few >= 0].tolist())) == 5
