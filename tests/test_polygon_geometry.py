@@ -108,3 +108,28 @@ def test_assignment_is_a_bijection_of_minimum_cost():
         assert np.linalg.norm(x - c[b], axis=1).sum() >= cost - 1e-9
     few = assign_circles(x, c[:5])
     assert (few >= 0).sum() == 5 and len(set(few[few >= 0].tolist())) == 5
+
+
+def test_polygon_strategy_params_rejected():
+    from swarmshape import strategies
+    from swarmshape.errors import ParameterError
+
+    with pytest.raises(ParameterError) as exc:
+        strategies.make("polygon", {"harmonics": 0, "points": 2, "bogus": 1}, "controller.params")
+    assert any("controller.params.bogus: unknown parameter" in p for p in exc.value.problems)
+    with pytest.raises(ParameterError) as exc:
+        strategies.make("polygon", {"harmonics": 0, "points": 2}, "controller.params")
+    text = "\n".join(exc.value.problems)
+    assert "controller.params.harmonics: must be an integer >= 1, got 0" in text
+    assert "controller.params.points: must be an integer >= 3, got 2" in text
+
+
+def test_polygon_strategy_on_ch5_irregular_50():
+    from swarmshape import Simulation, load_scenario
+
+    res = Simulation(load_scenario("ch5-irregular-50"), "polygon", seed=0).run()
+    s = res.summary
+    assert s["success"] and s["obstacle_collisions"] == 0 and s["agent_collisions"] == 0
+    ts = res.timeseries
+    assert ts["circles"].max() == 14 and ts["unused_area"].notna().any()
+    assert s["structural_density_kind"] == "Eq. 5.13"

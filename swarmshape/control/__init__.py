@@ -22,4 +22,10 @@ strategies.register(
     doc="Ch. 4 geometric virtual region: circle/ellipse through gaps, formations, failures",
 )
 
+strategies.register(
+    "polygon",
+    "swarmshape.control.polygon:PolygonStrategy",
+    doc="Ch. 5 EFA polygonal region packed with N circles, one per agent",
+)
+
 __all__ = ["Observation", "Plan", "Strategy", "VirtualRegion", "strategies"]

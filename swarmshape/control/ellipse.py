@@ -44,6 +44,7 @@ from ..regions.ellipse import (
 )
 from ..world.dynamics import clip_norm
 from .base import Observation, Plan, Strategy, VirtualRegion, positive
+from .pooling import pooled_points
 from .safety import keep_off_obstacles, separate_agents
 
 __all__ = ["EllipseStrategy", "region_metric", "ellipse_local_control"]
@@ -306,17 +307,6 @@ class EllipseStrategy(Strategy):
     def r_c_(self) -> float:
         return math.sqrt(self.area_ / math.pi)
 
-    def _obstacle_points(self, obs: Observation, members: np.ndarray) -> np.ndarray:
-        rng_lo, rng_hi = self.range_
-        ok = np.isfinite(obs.ranges) & (obs.ranges >= rng_lo) & (obs.ranges <= rng_hi)
-        ok &= members[:, None]
-        pts = obs.hit_points[ok]
-        if len(pts) and obs.n > 1:
-            # Eq. 4.28: drop readings that are really neighbouring agents
-            d, _ = cKDTree(obs.positions).query(pts)
-            pts = pts[d > self.body_ * 1.01]
-        return pts
-
     def _detect_failures(self, obs: Observation, members: np.ndarray) -> list[int]:
         """Eq. 4.46: agents whose error ``x_i - O_e`` changed only with the region.
 
@@ -376,7 +366,7 @@ class EllipseStrategy(Strategy):
         to_t = target - oe
         dist = float(np.linalg.norm(to_t))
         heading = to_t / dist if dist > 1e-9 else np.array([math.cos(self.theta_), math.sin(self.theta_)])
-        pts_all = self._obstacle_points(obs, members)
+        pts_all = pooled_points(obs, members, self.range_, self.body_)
         outside = outside_region(pts_all, oe, self.a_, self.b_, self.theta_)
         pts = pts_all[outside]
         r_c = self.r_c_

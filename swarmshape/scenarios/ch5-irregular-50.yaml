@@ -4,15 +4,15 @@ seed: 0
 arena: {width: 50, height: 50, walls: true}
 obstacles:
   - polygon: [[14, 4], [21, 7], [19, 16], [13, 14]]
-  - polygon: [[24, 11], [32, 9], [34, 19], [26, 21]]
+  - polygon: [[25, 8], [33, 7], [34, 16], [27, 17]]
   - rectangle: {min: [4, 20], max: [16, 24]}
-  - polygon: [[20, 25], [27, 24], [26, 30], [21, 29]]
-  - circle: {center: [38, 26], radius: 3}
+  - polygon: [[16, 28], [22, 27], [21, 33], [16, 32]]
+  - circle: {center: [41, 24], radius: 2.5}
   - polygon: [[10, 30], [16, 31], [15, 38], [9, 36]]
-  - rectangle: {min: [28, 38], max: [42, 41]}
+  - rectangle: {min: [27, 43], max: [41, 46]}
 targets:
   - [35, 35]
-goal_tolerance: 3.0
+goal_tolerance: 5.0
 swarm:
   count: 14
   start:
@@ -27,7 +27,7 @@ sensors:
   range_min: 0.5
   range_max: 5.0
 controller:
-  kind: apf  # the Chapter 5 strategy `polygon` replaces this once it is registered
+  kind: polygon
   params: {}
 run:
   dt: 0.05

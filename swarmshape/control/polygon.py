@@ -1,0 +1,240 @@
+"""Strategy ``polygon``: EFA virtual boundary, circle packing and assignment (Chapter 5).
+
+Global controller (:meth:`PolygonStrategy.plan`), run again once the agents
+have arrived at their circles (or after a timeout):
+
+1. pool the sensed obstacle points (Eqs. 5.3–5.5) of the last few plans;
+2. move a guide region with Chapter 4's planner (gap detection, squeezing
+   through gaps, never overlapping a sensed point) — the "obstacle detection
+   of ``ellipse``" reused;
+3. order the points into the free-space profile around its centre (nearest
+   point per bearing sector, capped by the guide ellipse scaled to the area N
+   circles need), pull it in by a clearance margin and fit EFA with
+   ``harmonics`` terms and ``k`` points (Eqs. 5.6–5.8); clip the contour to
+   the arena and away from every sensed point;
+4. pack ``N`` circles of radius ``r^s`` (lattice with translation, Eq. 5.9,
+   then trimming and packing); grow the cap along free directions while fewer
+   than ``N`` fit;
+5. give each agent a distinct circle by minimum total distance (Eq. 5.10 as
+   an assignment).
+
+Local controller (:meth:`PolygonStrategy.act`): Eq. 5.11 — attraction to the
+assigned centre, repulsion ``exp(-x_ij / 2 r^s)(x_i - x_j)`` — with the
+saturation and safety filters of :mod:`swarmshape.control.safety`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..neighbors import NeighborList, pair_sum
+from ..regions.efa import efa_fit, free_space_profile, profile_contour
+from ..regions.ellipse import free_space_gap
+from ..regions.packing import assign_circles, pack_circles
+from ..world.dynamics import clip_norm
+from .base import Observation, Plan, Strategy, VirtualRegion, positive
+from .pooling import pooled_points
+from .safety import keep_off_obstacles, separate_agents
+
+__all__ = ["PolygonStrategy"]
+
+
+class PolygonStrategy(Strategy):
+    """Chapter 5 arbitrary polygonal virtual region with packed circles.
+
+    Parameters
+    ----------
+    k_a, k_r
+        Attraction and repulsion gains of Eq. 5.11, 1/s.
+    harmonics
+        EFA harmonics ``n`` (Table 5.1: 14).
+    points
+        Points ``k`` of the reconstructed contour (Table 5.1: 100).
+    bins
+        Bearing sectors of the free-space profile.
+    growth
+        Area of the region relative to ``N π r_s²`` before packing (≥ 1).
+    step
+        How far the centre advances per plan, metres; default the region radius.
+    arrive
+        Fraction of the agents that must be within ``r_s`` of their circle
+        before the next region is planned.
+    timeout
+        Seconds after which the next region is planned anyway.
+    memory
+        Number of past plans whose sensed points are kept.
+    """
+
+    name = "polygon"
+    command_kind = "velocity"
+    structural_density = "5.13"
+
+    def __init__(
+        self,
+        *,
+        k_a: float = 1.5,
+        k_r: float = 0.3,
+        harmonics: int = 14,
+        points: int = 100,
+        bins: int = 72,
+        growth: float = 1.6,
+        step: float | None = None,
+        arrive: float = 0.9,
+        timeout: float = 2.0,
+        memory: int = 3,
+    ):
+        self.k_a = k_a
+        self.k_r = k_r
+        self.harmonics = harmonics
+        self.points = points
+        self.bins = bins
+        self.growth = growth
+        self.step = step
+        self.arrive = arrive
+        self.timeout = timeout
+        self.memory = memory
+
+    def validate(self) -> list[str]:
+        p = self.get_params()
+        problems = positive(p, ("k_a", "growth", "arrive", "timeout"))
+        problems += positive(p, ("k_r",), allow_zero=True)
+        for name, lo in (("harmonics", 1), ("points", 3), ("bins", 8), ("memory", 1)):
+            v = p[name]
+            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+                problems.append(f"{name}: must be an integer >= {lo}, got {v!r}")
+        if p["step"] is not None:
+            problems += positive(p, ("step",))
+        if isinstance(p["arrive"], int | float) and not isinstance(p["arrive"], bool) and p["arrive"] > 1:
+            problems.append(f"arrive: must be <= 1, got {p['arrive']}")
+        if isinstance(p["growth"], int | float) and not isinstance(p["growth"], bool) and p["growth"] < 1:
+            problems.append(f"growth: must be >= 1, got {p['growth']}")
+        return problems
+
+    def reset(self, scenario, rng: np.random.Generator) -> None:
+        sw = scenario.swarm
+        self.n_ = sw.count
+        self.r_s_ = float(sw.repulsion_radius)
+        self.body_ = float(sw.body_radius)
+        self.vmax_ = float(sw.max_speed)
+        self.dt_ = float(scenario.run.dt)
+        self.range_ = (float(scenario.sensors.range_min), float(scenario.sensors.range_max))
+        self.targets_ = np.asarray(scenario.targets, dtype=float)
+        self.arena_ = (0.0, 0.0, float(scenario.arena.width), float(scenario.arena.height))
+        self.clear_ = max(0.5 * self.r_s_, 1.5 * self.body_)
+        self.memory_: list[np.ndarray] = []
+        self.plan_: Plan | None = None
+        self.planned_at_ = -math.inf
+        self.center_: np.ndarray | None = None
+        self.min_sep_ = 2.0 * self.body_ * 1.15
+        self.safety_nl_ = NeighborList(self.min_sep_ + 8 * self.vmax_ * self.dt_)
+        self.rep_nl_ = NeighborList(4.0 * self.r_s_)
+        self.gamma_ = 0.5 / self.dt_
+        from .ellipse import EllipseStrategy
+
+        # the guide region: Chapter 4's planner, sized for N circles of radius r_s
+        self.mover_ = EllipseStrategy(packing=1.0 / self.growth, max_aspect=20.0, clearance=self.clear_)
+        self.mover_.reset(scenario, rng)
+
+    # ------------------------------------------------------------------ plan
+    def _arrived(self, obs: Observation, members: np.ndarray) -> bool:
+        if self.plan_ is None:
+            return True
+        d = np.linalg.norm(obs.positions - self.plan_.goals, axis=1)
+        return float(np.mean(d[members] <= max(self.r_s_, 2 * self.body_))) >= self.arrive
+
+    def plan(self, obs: Observation) -> Plan:
+        import shapely
+
+        members = np.asarray(obs.alive, dtype=bool)
+        x = obs.positions
+        # the region's centre and shape move as in Chapter 4 (gap detection,
+        # squeezing, waiting, never overlapping a sensed point)
+        guide = self.mover_.plan(obs)
+        ell = guide.regions[0]
+        pts_now = pooled_points(obs, members, self.range_, self.body_)
+        self.memory_.append(pts_now)
+        self.memory_ = self.memory_[-self.memory :]
+        if self.plan_ is not None and not self._arrived(obs, members) and obs.t - self.planned_at_ < self.timeout:
+            return Plan(self.plan_.regions, self.plan_.group, self.plan_.goals, self.plan_.leaders,
+                        events=list(guide.events), info=dict(self.plan_.info))
+        pts = np.vstack(self.memory_) if self.memory_ else np.zeros((0, 2))
+        n_m = max(1, int(members.sum()))
+        center = np.asarray(ell.center, dtype=float)
+        ang = (np.arange(self.bins) + 0.5) * 2 * np.pi / self.bins
+        phi = ang - ell.theta
+        # distance from the centre to the guiding ellipse along each bearing
+        r_ell = ell.a * ell.b / np.sqrt((ell.b * np.cos(phi)) ** 2 + (ell.a * np.sin(phi)) ** 2)
+        scale = math.sqrt(self.growth * n_m * self.r_s_**2 / max(ell.a * ell.b, 1e-9))
+        events = list(guide.events)
+        best = None
+        arena = shapely.box(*self.arena_).buffer(-self.clear_)
+        obstacles = (
+            shapely.MultiPoint([tuple(p) for p in pts]).buffer(self.clear_, quad_segs=4) if len(pts) else None
+        )
+        for grow in (1.0, 1.25, 1.6, 2.0, 2.6):
+            cap = r_ell * scale * grow + self.clear_
+            prof = np.minimum(free_space_profile(pts, center, float(cap.max()), self.bins), cap)
+            ring = profile_contour(prof, center, margin=self.clear_)
+            poly = shapely.Polygon(efa_fit(ring, self.harmonics, self.points)).buffer(0).intersection(arena)
+            if obstacles is not None:
+                poly = poly.difference(obstacles)
+            if poly.geom_type != "Polygon":
+                parts = [g for g in getattr(poly, "geoms", []) if g.geom_type == "Polygon"]
+                if not parts:
+                    continue
+                poly = max(parts, key=lambda g: g.distance(shapely.Point(center)) * -1e9 + g.area)
+            circles, method = pack_circles(poly, self.r_s_, n_m)
+            if best is None or len(circles) > len(best[1]):
+                best = (poly, circles, method)
+            if len(circles) >= n_m:
+                break
+        if best is None or len(best[1]) == 0:  # nothing packable: follow the guide region
+            plan = Plan(guide.regions, guide.group, np.repeat(center[None], obs.n, axis=0), guide.leaders,
+                        events=events, info={"circles": 0.0})
+            self.plan_ = plan
+            self.planned_at_ = obs.t
+            return plan
+        poly, circles, method = best
+        goals = np.repeat(center[None], obs.n, axis=0)
+        idx = np.flatnonzero(members)
+        a = assign_circles(x[idx], circles)
+        ok = a >= 0
+        goals[idx[ok]] = circles[a[ok]]
+        area = float(poly.area)
+        eq = math.sqrt(area / math.pi)
+        verts = np.asarray(poly.exterior.coords)[:-1]
+        heading = np.asarray(self.targets_[0]) - center
+        heading = heading / max(float(np.linalg.norm(heading)), 1e-9)
+        gap = free_space_gap(pts_now, center, heading)
+        region = VirtualRegion(np.asarray(poly.centroid.coords[0]), eq, eq, 0.0, "polygon", verts)
+        info = {
+            "b_fs": gap["b_fs"] if gap else float("nan"),
+            "circles": float(len(circles)),
+            "packing_trimming": float(method == "trimming"),
+            "obstacle_points": float(len(pts)),
+        }
+        if len(circles) < n_m:
+            events.append({"kind": "packing_short", "circles": len(circles), "agents": n_m})
+        plan = Plan([region], np.where(members, 0, -1).astype(np.int64), goals, np.array([-1]),
+                    events=events, info=info)
+        self.plan_ = plan
+        self.planned_at_ = obs.t
+        return plan
+
+    # ------------------------------------------------------------------- act
+    def act(self, obs: Observation, plan: Plan) -> np.ndarray:
+        x = obs.positions
+        n = len(x)
+        members = np.asarray(obs.alive, dtype=bool)
+        u = -self.k_a * (x - plan.goals)  # attraction of Eq. 5.11
+        i, j, diff, d2 = self.rep_nl_.pairs(x)
+        d = np.sqrt(d2)
+        u += pair_sum(n, i, j, (self.k_r * np.exp(-d / (2 * self.r_s_)))[:, None] * diff)  # repulsion of Eq. 5.11
+        u[~members] = 0.0
+        u = clip_norm(u, self.vmax_)
+        u = separate_agents(x, u, obs.velocities, self.min_sep_, self.gamma_, self.safety_nl_)
+        u = keep_off_obstacles(x, u, obs.hit_points, self.body_ * 1.6, self.gamma_)
+        u = separate_agents(x, u, obs.velocities, self.min_sep_, self.gamma_, self.safety_nl_)
+        return clip_norm(u, self.vmax_)
