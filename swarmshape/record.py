@@ -27,6 +27,16 @@ __all__ = ["Recorder", "RunResult", "write_run", "load_run", "RUN_FILES"]
 RUN_FILES = ("summary.json", "timeseries.parquet", "trajectory.npz", "events.jsonl", "scenario.yaml")
 REGION_FIELDS = ("cx", "cy", "a", "b", "theta")
 LAMBDA_MIN_MAX_AGENTS = 300
+OUTLINE_POINTS = 64
+
+
+def _resample_ring(verts: np.ndarray, k: int) -> np.ndarray:
+    """``k`` points evenly spaced along a closed polygon ring (for polygon regions in frames)."""
+    ring = np.vstack([verts, verts[:1]])
+    seg = np.linalg.norm(np.diff(ring, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    t = np.linspace(0.0, s[-1], k, endpoint=False)
+    return np.stack([np.interp(t, s, ring[:, 0]), np.interp(t, s, ring[:, 1])], axis=1)
 
 
 class Recorder:
@@ -58,6 +68,7 @@ class Recorder:
         self._regions: list[np.ndarray] = []
         self._leaders: list[np.ndarray] = []
         self._moving: list[np.ndarray] = []
+        self._outlines: list[np.ndarray | None] = []
 
     def record(self, t, state, plan, reading, path, working, reached, obstacle_collisions, agent_collisions, world=None):
         """Store one frame and its metrics row."""
@@ -89,6 +100,8 @@ class Recorder:
             else float("nan")
         )
         row["sensed_fraction"] = float(np.mean(np.any(np.isfinite(reading.ranges), axis=1))) if reading is not None else 0.0
+        # normalised obstacle density from the sensing (Fig. 5.10): fraction of rays that hit
+        row["obstacle_density"] = float(np.mean(np.isfinite(reading.ranges))) if reading is not None else 0.0
         # nearest pair of the frame, looked for within 4 r_s (NaN when none is that close)
         row["min_agent_distance"] = M.min_pair_distance(x, upper=4 * self.r_s)
         row["obstacle_collisions"] = int(obstacle_collisions)
@@ -115,6 +128,13 @@ class Recorder:
         self._leaders.append(np.asarray(leaders, dtype=np.int32))
         if world is not None and world.moving:
             self._moving.append(np.array([m.ref for m in world.moving], dtype=np.float32))
+        outlines = None
+        if any(r.vertices is not None for r in regions):
+            outlines = np.full((len(regions), OUTLINE_POINTS, 2), np.nan, dtype=np.float32)
+            for k, r in enumerate(regions):
+                if r.vertices is not None and len(r.vertices) >= 3:
+                    outlines[k] = _resample_ring(np.asarray(r.vertices, float), OUTLINE_POINTS)
+        self._outlines.append(outlines)
 
     def timeseries(self) -> pd.DataFrame:
         return pd.DataFrame(self._rows)
@@ -138,6 +158,12 @@ class Recorder:
         }
         if self._moving:
             out["moving_refs"] = np.stack(self._moving)
+        if any(o is not None for o in self._outlines):
+            outl = np.full((f, rmax, OUTLINE_POINTS, 2), np.nan, dtype=np.float32)
+            for k, o in enumerate(self._outlines):
+                if o is not None:
+                    outl[k, : len(o)] = o
+            out["region_outlines"] = outl
         return out
 
 

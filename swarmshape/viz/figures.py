@@ -92,8 +92,12 @@ def trajectory_figure(result, stations: int = 5, trails: bool = True, ax=None):
             ax.plot(p[~alive, 0], p[~alive, 1], "s", color="red", ms=4, zorder=3)
         c = p[alive].mean(axis=0) if np.any(alive) else p.mean(axis=0)
         ax.annotate(str(k + 1), c, xytext=(6, 6), textcoords="offset points", fontsize=11, weight="bold")
-        for reg in fr["regions"][f]:
+        outlines = fr.get("region_outlines")
+        for r_i, reg in enumerate(fr["regions"][f]):
             if not np.all(np.isfinite(reg)):
+                continue
+            if outlines is not None and np.all(np.isfinite(outlines[f, r_i])):
+                ax.add_patch(MplPolygon(outlines[f, r_i], closed=True, fill=False, edgecolor="red", lw=1.2))
                 continue
             cx, cy, a, b, th = (float(v) for v in reg)
             ax.add_patch(
