@@ -77,14 +77,40 @@ def lattice_packing(polygon, r: float, kinds=("hex", "square"), angles: int = 6,
     return best
 
 
-def trim_and_pack(polygon, r: float, n: int | None = None, resolution: float = 0.25) -> np.ndarray:
-    """Boundary-first greedy packing (the trimming-and-packing idea of Sec. 5.4.3, Fig. 5.7b).
+def _greedy_fill(cand: np.ndarray, r: float, fixed: np.ndarray, n: int | None) -> np.ndarray:
+    """Take candidates in order when ``2 r`` from every fixed and taken circle."""
+    blocked = np.zeros(len(cand), dtype=bool)
+    tree = cKDTree(cand)
+    if len(fixed):
+        for near in tree.query_ball_point(fixed, 2 * r * (1 - 1e-9)):
+            blocked[near] = True
+    taken = np.zeros(len(cand), dtype=bool)
+    count = len(fixed)
+    for k in range(len(cand)):  # loops over candidate points at plan time, not over agents per step
+        if blocked[k]:
+            continue
+        if n is not None and count >= n:
+            break
+        taken[k] = True
+        count += 1
+        blocked[tree.query_ball_point(cand[k], 2 * r * (1 - 1e-9))] = True
+    return np.vstack([fixed.reshape(-1, 2), cand[taken]])
 
-    Candidate centres on a fine grid (``resolution · r``) inside the eroded
-    polygon are taken in order of their distance to its boundary — circles are
-    pushed from the middle toward the boundary, freeing the middle — whenever
-    they are at least ``2 r`` from every circle already taken. Stops at ``n``
-    circles when given.
+
+def trim_and_pack(polygon, r: float, n: int | None = None, resolution: float = 0.25) -> np.ndarray:
+    """The trimming-and-packing method of Sec. 5.4.3 (Fig. 5.7b).
+
+    Two fills of the free space of the eroded polygon, candidates on a fine
+    grid (``resolution · r``) taken boundary-first (in order of their distance
+    to the eroded boundary — circles pushed from the middle toward the
+    boundary), each candidate kept when ``2 r`` from every circle so far:
+
+    * the lattice packing's circles kept and the unpackable spaces around them
+      filled (the thesis's "fit circles in the free spaces"), and
+    * the whole polygon filled boundary-first (the middle freed by trimming).
+
+    The fill with more circles is returned, so it never packs fewer than the
+    lattice. Stops at ``n`` circles when given.
     """
     import shapely
 
@@ -93,30 +119,18 @@ def trim_and_pack(polygon, r: float, n: int | None = None, resolution: float = 0
         return np.zeros((0, 2))
     xmin, ymin, xmax, ymax = eroded.bounds
     h = resolution * r
-    xs = np.arange(xmin, xmax + h, h)
-    ys = np.arange(ymin, ymax + h, h)
-    gx, gy = np.meshgrid(xs, ys)
+    gx, gy = np.meshgrid(np.arange(xmin, xmax + h, h), np.arange(ymin, ymax + h, h))
     cand = np.stack([gx.ravel(), gy.ravel()], axis=1)
     cand = cand[_inside(eroded, cand)]
+    lattice = lattice_packing(polygon, r)
     if len(cand) == 0:
-        return np.zeros((0, 2))
+        return lattice
     depth = shapely.distance(eroded.boundary, shapely.points(cand))
     order = np.lexsort((cand[:, 1], cand[:, 0], np.round(depth / h).astype(np.int64)))
     cand = cand[order]
-    taken = np.zeros(len(cand), dtype=bool)
-    blocked = np.zeros(len(cand), dtype=bool)
-    tree = cKDTree(cand)
-    count = 0
-    for k in range(len(cand)):  # loops over candidate points at plan time, not over agents per step
-        if blocked[k]:
-            continue
-        taken[k] = True
-        count += 1
-        if n is not None and count >= n:
-            break
-        near = tree.query_ball_point(cand[k], 2 * r * (1 - 1e-9))
-        blocked[near] = True
-    return cand[taken]
+    around_lattice = _greedy_fill(cand, r, lattice if n is None else lattice[:n], n)
+    boundary_first = _greedy_fill(cand, r, np.zeros((0, 2)), n)
+    return around_lattice if len(around_lattice) >= len(boundary_first) else boundary_first
 
 
 def pack_circles(polygon, r: float, n: int) -> tuple[np.ndarray, str]:
@@ -129,7 +143,7 @@ def pack_circles(polygon, r: float, n: int) -> tuple[np.ndarray, str]:
     pts = lattice_packing(polygon, r)
     method = "lattice"
     if len(pts) < n:
-        alt = trim_and_pack(polygon, r)
+        alt = trim_and_pack(polygon, r, n)
         if len(alt) > len(pts):
             pts, method = alt, "trimming"
     if len(pts) > n:
