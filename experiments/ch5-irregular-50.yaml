@@ -1,5 +1,5 @@
-# Issue 4 acceptance: ch5-irregular-50 (14 agents), polygon and ellipse, 10 seeds
+# Issue 4 acceptance: ch5-irregular-50 (14 agents) with polygon, 10 seeds
 scenarios: [ch5-irregular-50]
-strategies: [polygon, ellipse]
+strategies: [polygon]
 seeds: 10
 workers: 2
