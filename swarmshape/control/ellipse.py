@@ -42,10 +42,9 @@ from ..regions.ellipse import (
     outside_region,
     region_clear,
 )
-from ..world.dynamics import clip_norm
 from .base import Observation, Plan, Strategy, VirtualRegion, positive
 from .pooling import pooled_points
-from .safety import keep_off_obstacles, separate_agents
+from .safety import SafetyFilter
 
 __all__ = ["EllipseStrategy", "region_metric", "ellipse_local_control"]
 
@@ -288,12 +287,9 @@ class EllipseStrategy(Strategy):
         self.stuck_ = np.zeros(self.n_, dtype=bool)
         self.detour_dir_ = np.full(self.n_, -1, dtype=np.int64)
         self.detour_until_ = np.full(self.n_, -np.inf)
-        min_sep = 2.0 * self.body_ * 1.15
-        travel = 2.0 * self.vmax_ * self.dt_
-        self.min_sep_ = min_sep
-        self.safety_nl_ = NeighborList(min_sep + 4 * travel)
+        self.safety_ = SafetyFilter(body_radius=self.body_, max_speed=self.vmax_, dt=self.dt_)
+        self.min_sep_ = self.safety_.min_separation
         self.cohesion_nl_ = NeighborList(3.0 * self.r_s_ * 2.0)
-        self.gamma_ = 0.5 / self.dt_
         self.formation_ = None
         if self.formation is not None:
             from ..formation import make_formation
@@ -556,14 +552,12 @@ class EllipseStrategy(Strategy):
             k_c=k_c, k_f=self.k_f, k_b=self.k_b, R_s=R_s,
             neighbors=self.cohesion_nl_, edges=edges,
         )
-        u = clip_norm(u, self.vmax_)
-        if np.any(self.stuck_):
-            u[self.stuck_] = self._detour(obs.positions, self.stuck_, reg.center, obs.hit_points, obs.t)
-        u = separate_agents(obs.positions, u, obs.velocities, self.min_sep_, self.gamma_, self.safety_nl_)
-        u = keep_off_obstacles(obs.positions, u, obs.hit_points, self.body_ * 1.6, self.gamma_)
-        # a second pass: the obstacle rule must not push an agent into a neighbour
-        u = separate_agents(obs.positions, u, obs.velocities, self.min_sep_, self.gamma_, self.safety_nl_)
-        u = clip_norm(u, self.vmax_)
+        def detour(v: np.ndarray) -> np.ndarray:
+            if np.any(self.stuck_):
+                v[self.stuck_] = self._detour(obs.positions, self.stuck_, reg.center, obs.hit_points, obs.t)
+            return v
+
+        u = self.safety_(obs.positions, u, obs.velocities, obs.hit_points, pre=detour)
         self.cmd_travel_ += u * self.dt_
         return u
 

@@ -33,10 +33,9 @@ from ..neighbors import NeighborList, pair_sum
 from ..regions.efa import efa_fit, free_space_profile, profile_contour
 from ..regions.ellipse import free_space_gap
 from ..regions.packing import assign_circles, pack_circles
-from ..world.dynamics import clip_norm
 from .base import Observation, Plan, Strategy, VirtualRegion, positive
 from .pooling import pooled_points
-from .safety import keep_off_obstacles, separate_agents
+from .safety import SafetyFilter
 
 __all__ = ["PolygonStrategy"]
 
@@ -127,10 +126,8 @@ class PolygonStrategy(Strategy):
         self.plan_: Plan | None = None
         self.planned_at_ = -math.inf
         self.center_: np.ndarray | None = None
-        self.min_sep_ = 2.0 * self.body_ * 1.15
-        self.safety_nl_ = NeighborList(self.min_sep_ + 8 * self.vmax_ * self.dt_)
+        self.safety_ = SafetyFilter(body_radius=self.body_, max_speed=self.vmax_, dt=self.dt_)
         self.rep_nl_ = NeighborList(4.0 * self.r_s_)
-        self.gamma_ = 0.5 / self.dt_
         from .ellipse import EllipseStrategy
 
         # the guide region: Chapter 4's planner, sized for N circles of radius r_s
@@ -233,8 +230,4 @@ class PolygonStrategy(Strategy):
         d = np.sqrt(d2)
         u += pair_sum(n, i, j, (self.k_r * np.exp(-d / (2 * self.r_s_)))[:, None] * diff)  # repulsion of Eq. 5.11
         u[~members] = 0.0
-        u = clip_norm(u, self.vmax_)
-        u = separate_agents(x, u, obs.velocities, self.min_sep_, self.gamma_, self.safety_nl_)
-        u = keep_off_obstacles(x, u, obs.hit_points, self.body_ * 1.6, self.gamma_)
-        u = separate_agents(x, u, obs.velocities, self.min_sep_, self.gamma_, self.safety_nl_)
-        return clip_norm(u, self.vmax_)
+        return self.safety_(x, u, obs.velocities, obs.hit_points)

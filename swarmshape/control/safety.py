@@ -16,7 +16,7 @@ import numpy as np
 
 from ..neighbors import NeighborList, scatter_add
 
-__all__ = ["separate_agents", "keep_off_obstacles"]
+__all__ = ["SafetyFilter", "separate_agents", "keep_off_obstacles"]
 
 
 def separate_agents(
@@ -114,3 +114,39 @@ def keep_off_obstacles(
             break
         u += scatter_add(len(u), ag[bad], excess[bad, None] * nrm[bad])
     return u
+
+
+class SafetyFilter:
+    """The filter chain the region strategies apply to their velocity commands.
+
+    Saturate at ``max_speed``; keep ``2.3`` body radii from every agent
+    (:func:`separate_agents`); keep ``1.6`` body radii from every sensed point
+    (:func:`keep_off_obstacles`); separate once more, since the obstacle rule
+    may push an agent toward a neighbour; saturate again. The barrier rate is
+    ``0.5 / dt``.
+
+    Parameters
+    ----------
+    body_radius, max_speed, dt
+        From the scenario's ``swarm`` and ``run`` blocks.
+    """
+
+    def __init__(self, *, body_radius: float, max_speed: float, dt: float):
+        from ..world.dynamics import clip_norm
+
+        self._clip = clip_norm
+        self.max_speed = max_speed
+        self.min_separation = 2.0 * body_radius * 1.15
+        self.obstacle_distance = 1.6 * body_radius
+        self.gamma = 0.5 / dt
+        self.neighbors = NeighborList(self.min_separation + 8 * max_speed * dt)
+
+    def __call__(self, positions, u, velocities, hit_points, pre=None) -> np.ndarray:
+        """Filtered commands ``(N, 2)``; ``pre(u)`` may adjust them after the first saturation."""
+        u = self._clip(np.asarray(u, dtype=float), self.max_speed)
+        if pre is not None:
+            u = pre(u)
+        u = separate_agents(positions, u, velocities, self.min_separation, self.gamma, self.neighbors)
+        u = keep_off_obstacles(positions, u, hit_points, self.obstacle_distance, self.gamma)
+        u = separate_agents(positions, u, velocities, self.min_separation, self.gamma, self.neighbors)
+        return self._clip(u, self.max_speed)
