@@ -86,12 +86,15 @@ def test_packings_never_overlap_or_leave_the_polygon(data, r):
 
 
 def test_trimming_packs_a_narrow_polygon_better():
-    poly = shapely.Polygon([(0, 0), (12, 0), (12, 3.7), (0, 3.7)]).union(
-        shapely.Polygon([(0, 0), (3.7, 0), (3.7, 12), (0, 12)])
-    )
-    lat, _ = lattice_packing(poly, 1.0), None
-    pts, method = pack_circles(poly, 1.0, 40)
-    assert len(pts) >= len(lat)
+    # a 14 x 3.8 strip holds two staggered rows of unit circles only when the rows touch its sides
+    strip = shapely.box(0, 0, 14, 3.8)
+    lat = lattice_packing(strip, 1.0)
+    trim = trim_and_pack(strip, 1.0)
+    assert len(lat) == 7 and len(trim) >= 12  # Fig. 5.7: trimming packs more than the lattice
+    pts, method = pack_circles(strip, 1.0, 12)
+    assert len(pts) == 12 and method == "trimming"
+    L = shapely.Polygon([(0, 0), (12, 0), (12, 5), (5, 5), (5, 12), (0, 12)])
+    assert len(trim_and_pack(L, 1.0)) >= len(lattice_packing(L, 1.0))
 
 
 def test_assignment_is_a_bijection_of_minimum_cost():

@@ -100,17 +100,14 @@ def _greedy_fill(cand: np.ndarray, r: float, fixed: np.ndarray, n: int | None) -
 def trim_and_pack(polygon, r: float, n: int | None = None, resolution: float = 0.25) -> np.ndarray:
     """The trimming-and-packing method of Sec. 5.4.3 (Fig. 5.7b).
 
-    Two fills of the free space of the eroded polygon, candidates on a fine
-    grid (``resolution · r``) taken boundary-first (in order of their distance
-    to the eroded boundary — circles pushed from the middle toward the
-    boundary), each candidate kept when ``2 r`` from every circle so far:
-
-    * the lattice packing's circles kept and the unpackable spaces around them
-      filled (the thesis's "fit circles in the free spaces"), and
-    * the whole polygon filled boundary-first (the middle freed by trimming).
-
-    The fill with more circles is returned, so it never packs fewer than the
-    lattice. Stops at ``n`` circles when given.
+    Circles are pushed from the middle toward the boundary — lattices
+    anchored on the eroded boundary (:func:`_anchored_lattice`) — and the
+    unpackable spaces are filled: candidates on a fine grid (``resolution ·
+    r``) inside the eroded polygon, taken boundary-first (by their distance to
+    the eroded boundary) when ``2 r`` from every circle so far. Three fills
+    are compared — around the translated lattice, around the anchored lattice,
+    and from scratch — and the one with the most circles is returned, so it
+    never packs fewer than the lattice. Stops at ``n`` circles when given.
     """
     import shapely
 
@@ -128,9 +125,40 @@ def trim_and_pack(polygon, r: float, n: int | None = None, resolution: float = 0
     depth = shapely.distance(eroded.boundary, shapely.points(cand))
     order = np.lexsort((cand[:, 1], cand[:, 0], np.round(depth / h).astype(np.int64)))
     cand = cand[order]
-    around_lattice = _greedy_fill(cand, r, lattice if n is None else lattice[:n], n)
-    boundary_first = _greedy_fill(cand, r, np.zeros((0, 2)), n)
-    return around_lattice if len(around_lattice) >= len(boundary_first) else boundary_first
+    anchored = _anchored_lattice(polygon, eroded, r)
+    fills = [
+        _greedy_fill(cand, r, base if n is None else base[:n], n) for base in (lattice, anchored)
+    ]
+    fills.append(_greedy_fill(cand, r, np.zeros((0, 2)), n))
+    return max(fills, key=len)
+
+
+def _anchored_lattice(polygon, eroded, r: float, anchors: int = 24, angles: int = 6) -> np.ndarray:
+    """Lattices translated so a lattice point sits on the eroded boundary ("pushed to the boundary").
+
+    In a narrow polygon the rows that fit are those touching its sides; a
+    lattice anchored at each of ``anchors`` points of the eroded boundary,
+    in ``angles`` orientations, finds them where a coarse translation grid
+    misses the narrow window.
+    """
+    ring = np.asarray(eroded.exterior.coords if eroded.geom_type == "Polygon"
+                      else max(eroded.geoms, key=lambda g: g.area).exterior.coords)[:-1]
+    if len(ring) == 0:
+        return np.zeros((0, 2))
+    idx = np.unique(np.linspace(0, len(ring) - 1, min(anchors, len(ring))).round().astype(int))
+    spacing = 2.0 * r * (1 + 1e-9)
+    best = np.zeros((0, 2))
+    for kind in ("hex", "square"):
+        sym = np.pi / 3 if kind == "hex" else np.pi / 2
+        for a in np.arange(angles) * sym / angles:
+            base = lattice_points(polygon.bounds, spacing, kind, a, (0.0, 0.0))
+            for anchor in ring[idx]:
+                near = base[np.argmin(np.sum((base - anchor) ** 2, axis=1))]
+                pts = base + (anchor - near)
+                pts = pts[_inside(eroded.buffer(1e-9), pts)]
+                if len(pts) > len(best):
+                    best = pts
+    return best
 
 
 def pack_circles(polygon, r: float, n: int) -> tuple[np.ndarray, str]:
