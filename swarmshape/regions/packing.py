@@ -51,6 +51,21 @@ def _inside(geom, pts: np.ndarray) -> np.ndarray:
     return shapely.contains_xy(geom, pts[:, 0], pts[:, 1])
 
 
+def _fits(polygon, pts: np.ndarray, r: float) -> np.ndarray:
+    """Exact Eq. 5.9 test: the centre is inside and at least ``r`` from the boundary.
+
+    shapely's negative buffer approximates the eroded arcs by chords, which can
+    let a circle poke out by a few per cent of ``r``; this check cannot.
+    """
+    import shapely
+
+    if len(pts) == 0:
+        return np.zeros(0, dtype=bool)
+    inside = _inside(polygon, pts)
+    d = shapely.distance(polygon.boundary, shapely.points(pts))
+    return inside & (d >= r * (1 - 1e-9))
+
+
 def lattice_packing(polygon, r: float, kinds=("hex", "square"), angles: int = 6, offsets: int = 3) -> np.ndarray:
     """Centres ``(M, 2)`` of the best translated/rotated lattice packing of circles of radius ``r``.
 
@@ -74,7 +89,7 @@ def lattice_packing(polygon, r: float, kinds=("hex", "square"), angles: int = 6,
                     key = (len(pts), -float(np.mean(np.linalg.norm(pts - centroid, axis=1))) if len(pts) else 0.0)
                     if key > best_key:
                         best, best_key = pts, key
-    return best
+    return best[_fits(polygon, best, r)]
 
 
 def _greedy_fill(cand: np.ndarray, r: float, fixed: np.ndarray, n: int | None) -> np.ndarray:
@@ -119,6 +134,7 @@ def trim_and_pack(polygon, r: float, n: int | None = None, resolution: float = 0
     gx, gy = np.meshgrid(np.arange(xmin, xmax + h, h), np.arange(ymin, ymax + h, h))
     cand = np.stack([gx.ravel(), gy.ravel()], axis=1)
     cand = cand[_inside(eroded, cand)]
+    cand = cand[_fits(polygon, cand, r)]
     lattice = lattice_packing(polygon, r)
     if len(cand) == 0:
         return lattice
@@ -155,7 +171,8 @@ def _anchored_lattice(polygon, eroded, r: float, anchors: int = 24, angles: int 
             for anchor in ring[idx]:
                 near = base[np.argmin(np.sum((base - anchor) ** 2, axis=1))]
                 pts = base + (anchor - near)
-                pts = pts[_inside(eroded.buffer(1e-9), pts)]
+                pts = pts[_inside(eroded.buffer(1e-6 * r), pts)]
+                pts = pts[_fits(polygon, pts, r)]
                 if len(pts) > len(best):
                     best = pts
     return best
