@@ -167,8 +167,11 @@ class PolygonStrategy(Strategy):
         events = list(guide.events)
         best = None
         arena = shapely.box(*self.arena_).buffer(-self.clear_)
+        # sensed points thinned to a grid of a quarter clearance (moving each by at most
+        # 0.18 clearance, covered by the 1.2 factor) before their discs are merged
+        thin = np.unique(np.round(pts / (0.25 * self.clear_)), axis=0) * (0.25 * self.clear_) if len(pts) else pts
         obstacles = (
-            shapely.MultiPoint([tuple(p) for p in pts]).buffer(self.clear_, quad_segs=4) if len(pts) else None
+            shapely.MultiPoint([tuple(p) for p in thin]).buffer(1.2 * self.clear_, quad_segs=4) if len(thin) else None
         )
         for grow in (1.0, 1.25, 1.6, 2.0, 2.6):
             cap = r_ell * scale * grow + self.clear_
@@ -182,7 +185,11 @@ class PolygonStrategy(Strategy):
                 if not parts:
                     continue
                 poly = max(parts, key=lambda g: g.distance(shapely.Point(center)) * -1e9 + g.area)
-            circles, method = pack_circles(poly, self.r_s_, n_m)
+            last = grow == 2.6
+            if poly.area < n_m * math.pi * self.r_s_**2 / 0.72 and not last:
+                continue  # no packing of unit discs is that dense: grow before packing
+            # trimming is worth its cost only near the target count (or as the last resort)
+            circles, method = pack_circles(poly, self.r_s_, n_m, trim_from=0.0 if last else 0.75)
             if best is None or len(circles) > len(best[1]):
                 best = (poly, circles, method)
             if len(circles) >= n_m:

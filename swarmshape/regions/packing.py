@@ -164,6 +164,7 @@ def _anchored_lattice(polygon, eroded, r: float, anchors: int = 24, angles: int 
     idx = np.unique(np.linspace(0, len(ring) - 1, min(anchors, len(ring))).round().astype(int))
     spacing = 2.0 * r * (1 + 1e-9)
     best = np.zeros((0, 2))
+    grown = eroded.buffer(1e-6 * r)  # anchors sit on the boundary: include it
     for kind in ("hex", "square"):
         sym = np.pi / 3 if kind == "hex" else np.pi / 2
         for a in np.arange(angles) * sym / angles:
@@ -171,23 +172,23 @@ def _anchored_lattice(polygon, eroded, r: float, anchors: int = 24, angles: int 
             for anchor in ring[idx]:
                 near = base[np.argmin(np.sum((base - anchor) ** 2, axis=1))]
                 pts = base + (anchor - near)
-                pts = pts[_inside(eroded.buffer(1e-6 * r), pts)]
+                pts = pts[_inside(grown, pts)]
                 pts = pts[_fits(polygon, pts, r)]
                 if len(pts) > len(best):
                     best = pts
     return best
 
 
-def pack_circles(polygon, r: float, n: int) -> tuple[np.ndarray, str]:
+def pack_circles(polygon, r: float, n: int, trim_from: float = 0.0) -> tuple[np.ndarray, str]:
     """``n`` (or as many as fit) circle centres and the method used (``lattice`` | ``trimming``).
 
-    Lattice packing first; when it holds fewer than ``n`` circles, trimming and
-    packing, keeping whichever packs more. With more than ``n`` circles the
-    ``n`` nearest the polygon's centroid are kept.
+    Lattice packing first; when it holds fewer than ``n`` circles (but at least
+    ``trim_from · n``), trimming and packing, keeping whichever packs more.
+    With more than ``n`` circles the ``n`` nearest the polygon's centroid are kept.
     """
     pts = lattice_packing(polygon, r)
     method = "lattice"
-    if len(pts) < n:
+    if trim_from * n <= len(pts) < n:
         alt = trim_and_pack(polygon, r, n)
         if len(alt) > len(pts):
             pts, method = alt, "trimming"
