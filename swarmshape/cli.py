@@ -104,7 +104,7 @@ def cmd_run(args) -> int:
         result = sim.run()
     finally:
         progress.close()
-    result.save(out, plot=not args.no_plot)
+    result.save(out, plot=not args.no_plot, animate=getattr(args, "animate", False))
     if not args.quiet:
         print(f"swarmshape run: {scenario.name} with {strategy.name}")
     print_summary(result.summary, out)
@@ -220,6 +220,7 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--out", help="run directory (default runs/<scenario>-<strategy>-<seed>)")
         sp.add_argument("--quiet", action="store_true", help="no progress bar")
         sp.add_argument("--no-plot", action="store_true", help="skip the figures")
+        sp.add_argument("--animate", action="store_true", help="also write animation.gif")
 
     r = sub.add_parser("run", help="run a scenario and write a run directory")
     run_opts(r)

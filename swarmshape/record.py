@@ -201,9 +201,15 @@ class RunResult:
             fig.savefig(path, dpi=130)
         return fig
 
-    def save(self, out_dir: str | Path, plot: bool = True) -> Path:
+    def animate(self, path: str | Path, **kw) -> None:
+        """Write an animated GIF of the run (see :func:`swarmshape.viz.animation.animate`)."""
+        from .viz.animation import animate
+
+        animate(self, path, **kw)
+
+    def save(self, out_dir: str | Path, plot: bool = True, animate: bool = False) -> Path:
         """Write the run directory (see :func:`write_run`)."""
-        return write_run(self, out_dir, plot=plot)
+        return write_run(self, out_dir, plot=plot, animate=animate)
 
 
 def _json_default(o):
@@ -218,12 +224,12 @@ def _looks_like_run(path: Path) -> bool:
     return (path / "summary.json").is_file() or not any(path.iterdir())
 
 
-def write_run(result: RunResult, out_dir: str | Path, plot: bool = True) -> Path:
+def write_run(result: RunResult, out_dir: str | Path, plot: bool = True, animate: bool = False) -> Path:
     """Write a run directory atomically.
 
     An existing ``out_dir`` is replaced only if it is an earlier run directory
     (has ``summary.json``) or empty; anything else is refused, so no user data
-    is ever overwritten.
+    is ever overwritten. ``animate`` adds ``animation.gif``.
     """
     import yaml
 
@@ -264,6 +270,8 @@ def write_run(result: RunResult, out_dir: str | Path, plot: bool = True) -> Path
                 fig = result.plot(kind)
                 fig.savefig(tmp / f"{kind}.png", dpi=130)
                 plt.close(fig)
+        if animate:
+            result.animate(tmp / "animation.gif")
         if out.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
             os.replace(out, old / "run")

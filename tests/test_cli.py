@@ -111,3 +111,12 @@ def test_console_script_entry_point(tmp_path):
 def test_demo_command(tmp_path):
     assert main(["demo", "--out", str(tmp_path / "demo"), "--quiet"]) == 0
     assert (tmp_path / "demo" / "trajectory.png").is_file()
+
+
+def test_animation_gif(tmp_path, tiny_scenario_dict):
+    from swarmshape import Simulation, parse_scenario
+
+    res = Simulation(parse_scenario(tiny_scenario_dict), "apf", seed=0).run()
+    path = tmp_path / "a.gif"
+    res.animate(path, frames=4, dpi=40)
+    assert path.read_bytes()[:6] in (b"GIF87a", b"GIF89a")
