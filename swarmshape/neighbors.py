@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["NeighborList", "neighbor_pairs", "pair_sum", "scatter_add", "nearest_distance"]
+__all__ = ["NeighborList", "neighbor_pairs", "pair_sum", "scatter_add"]
 
 
 def neighbor_pairs(positions: np.ndarray, cutoff: float, mask: np.ndarray | None = None):
@@ -102,16 +102,4 @@ def scatter_add(n: int, idx: np.ndarray, vec: np.ndarray) -> np.ndarray:
     out = np.empty((n, 2))
     out[:, 0] = np.bincount(idx, weights=vec[:, 0], minlength=n)
     out[:, 1] = np.bincount(idx, weights=vec[:, 1], minlength=n)
-    return out
-
-
-def nearest_distance(positions: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
-    """Distance from each agent to its nearest other agent ``(N,)`` (``inf`` if alone)."""
-    positions = np.asarray(positions, dtype=float)
-    out = np.full(len(positions), np.inf)
-    idx = np.arange(len(positions)) if mask is None else np.flatnonzero(mask)
-    if len(idx) < 2:
-        return out
-    d, _ = cKDTree(positions[idx]).query(positions[idx], k=2)
-    out[idx] = d[:, 1]
     return out

@@ -253,7 +253,7 @@ def write_run(result: RunResult, out_dir: str | Path, plot: bool = True, animate
                 fh.write(json.dumps(e, default=_json_default) + "\n")
         if result.scenario is not None:
             with open(tmp / "scenario.yaml", "w", encoding="utf-8") as fh:
-                yaml.safe_dump(_plain(result.scenario.model_dump(mode="json", exclude_none=True)), fh, sort_keys=False)
+                yaml.safe_dump(result.scenario.model_dump(mode="json", exclude_none=True), fh, sort_keys=False)
         if plot:
             import matplotlib
 
@@ -283,14 +283,6 @@ def write_run(result: RunResult, out_dir: str | Path, plot: bool = True, animate
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return out
-
-
-def _plain(obj):
-    if isinstance(obj, dict):
-        return {k: _plain(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_plain(v) for v in obj]
-    return obj
 
 
 def load_run(run_dir: str | Path) -> RunResult:

@@ -125,7 +125,6 @@ class PolygonStrategy(Strategy):
         self.memory_: list[np.ndarray] = []
         self.plan_: Plan | None = None
         self.planned_at_ = -math.inf
-        self.center_: np.ndarray | None = None
         self.safety_ = SafetyFilter(body_radius=self.body_, max_speed=self.vmax_, dt=self.dt_)
         self.rep_nl_ = NeighborList(4.0 * self.r_s_)
         from .ellipse import EllipseStrategy

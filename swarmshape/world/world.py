@@ -368,9 +368,3 @@ class World:
         """Points whose body of radius ``clearance`` is clear of every obstacle."""
         d = self.clearance(points, clearance)
         return (d >= clearance) & ~self.inside_obstacle(points)
-
-    def geometry(self):
-        """Static obstacles as a shapely ``MultiPolygon`` (moving ones excluded)."""
-        import shapely
-
-        return shapely.MultiPolygon([shapely.Polygon(p) for p in self.static_polygons])
