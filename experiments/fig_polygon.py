@@ -9,7 +9,9 @@ Runs ``ch5-irregular-50`` for seeds 0-9 with ``polygon`` and with ``ellipse``
 corridors), then
 
 * Fig. 5.9: unused area (Eq. 5.12) and the nearest-gap width ``b_fs`` over
-  time for seed 0 of ``polygon``;
+  time for seed 0 of ``polygon`` (default, and with the looser open-space
+  region ``growth: 2.4``), with the correlation per seed and the mean unused
+  area where the way is narrow against where it is open;
 * Fig. 5.10: structural density (Eq. 5.13) against the normalised obstacle
   density (fraction of rays that hit), binned over all recorded steps of the
   10 seeds, polygon beside ellipse; the binned table is printed.
@@ -29,6 +31,8 @@ import pandas as pd  # noqa: E402
 from swarmshape import Simulation, load_scenario  # noqa: E402
 from swarmshape.control.ellipse import EllipseStrategy  # noqa: E402
 
+LOOSE = 2.4  # open-space slack of the second Fig. 5.9 panel
+NARROW = 6.0  # b_fs below which the way counts as narrow
 OUT = Path(__file__).resolve().parent.parent / "docs" / "results" / "figures"
 
 
@@ -53,21 +57,31 @@ def main() -> None:
     for name, s in (("polygon", poly_sum), ("ellipse", ell_sum)):
         print(f"{name}: success {int(s['success'].sum())}/10, obstacle collisions {int(s['obstacle_collisions'].sum())},"
               f" agent collisions {int(s['agent_collisions'].sum())}, mission time mean {s['mission_time'].mean():.1f} s")
-    # Fig. 5.9
-    s0 = poly_ts[poly_ts["seed"] == 0]
-    fig, ax = plt.subplots(figsize=(7, 3.5))
-    ax.plot(s0["t"], s0["unused_area"], color="tab:red", label="unused area UA (Eq. 5.12)")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("unused area [unit²]")
-    ax2 = ax.twinx()
-    ax2.plot(s0["t"], s0["b_fs"], color="tab:blue", lw=1.0, label="nearest-gap width b_fs")
-    ax2.set_ylabel("b_fs [unit]")
-    fig.legend(loc="upper right", fontsize=8)
-    ax.set_title("ch5-irregular-50 · polygon · seed 0")
+    # Fig. 5.9: the default open-space slack (growth 1.6) and a loose one (2.4),
+    # closer to the thesis's contour, which follows the sensed free space
+    loose_ts, loose_sum = runs(lambda: PolygonStrategy(growth=LOOSE))
+    print(f"polygon growth {LOOSE}: success {int(loose_sum['success'].sum())}/10, collisions "
+          f"{int(loose_sum['obstacle_collisions'].sum() + loose_sum['agent_collisions'].sum())}, "
+          f"mission time mean {loose_sum['mission_time'].mean():.1f} s")
+    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=False)
+    for ax, (label, ts) in zip(axes, (("growth 1.6 (default)", poly_ts), (f"growth {LOOSE}", loose_ts)), strict=True):
+        s0 = ts[ts["seed"] == 0]
+        ax.plot(s0["t"], s0["unused_area"], color="tab:red", label="unused area UA (Eq. 5.12)")
+        ax.set_ylabel("unused area [unit²]")
+        ax2 = ax.twinx()
+        ax2.plot(s0["t"], s0["b_fs"], color="tab:blue", lw=1.0, label="nearest-gap width b_fs")
+        ax2.set_ylabel("b_fs [unit]")
+        ax.set_title(f"ch5-irregular-50 · polygon {label} · seed 0", fontsize=9)
+        corr = [g[["unused_area", "b_fs"]].dropna().corr().iloc[0, 1] for _, g in ts.groupby("seed")]
+        narrow = ts.loc[ts["b_fs"] < NARROW, "unused_area"].mean()
+        open_ = ts.loc[ts["b_fs"].isna() | (ts["b_fs"] >= 2 * NARROW), "unused_area"].mean()
+        print(f"Fig. 5.9 {label}: corr(unused area, b_fs) per seed {np.round(corr, 2).tolist()}, "
+              f"mean {np.nanmean(corr):.3f}; mean unused area where b_fs < {NARROW}: {narrow:.1f}, "
+              f"where no gap or b_fs >= {2 * NARROW}: {open_:.1f}")
+    axes[-1].set_xlabel("t [s]")
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="upper right", fontsize=8)
     fig.tight_layout()
     fig.savefig(OUT / "ch5-unused-area-vs-gap.png", dpi=130)
-    both = s0[["unused_area", "b_fs"]].dropna()
-    print(f"Fig. 5.9 (seed 0): corr(unused area, b_fs) = {both.corr().iloc[0, 1]:.3f} over {len(both)} steps")
     # Fig. 5.10
     bins = np.linspace(0, 0.5, 11)
     rows = []

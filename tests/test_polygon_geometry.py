@@ -125,6 +125,11 @@ def test_polygon_strategy_params_rejected():
     text = "\n".join(exc.value.problems)
     assert "controller.params.harmonics: must be an integer >= 1, got 0" in text
     assert "controller.params.points: must be an integer >= 3, got 2" in text
+    with pytest.raises(ParameterError) as exc:
+        strategies.make("polygon", {"max_growth": 0.5, "bisections": -1}, "controller.params")
+    text = "\n".join(exc.value.problems)
+    assert "controller.params.max_growth: must be >= 1, got 0.5" in text
+    assert "controller.params.bisections: must be an integer >= 0, got -1" in text
 
 
 def test_polygon_strategy_on_ch5_irregular_50():

@@ -64,6 +64,12 @@ class PolygonStrategy(Strategy):
         Seconds after which the next region is planned anyway.
     memory
         Number of past plans whose sensed points are kept.
+    max_growth
+        Largest factor by which the contour's cap may grow along free
+        directions when ``N`` circles do not fit.
+    bisections
+        Bisection steps between no growth and ``max_growth`` that find the
+        smallest contour holding ``N`` circles.
     """
 
     name = "polygon"
@@ -83,6 +89,8 @@ class PolygonStrategy(Strategy):
         arrive: float = 0.9,
         timeout: float = 2.0,
         memory: int = 3,
+        max_growth: float = 2.6,
+        bisections: int = 3,
     ):
         self.k_a = k_a
         self.k_r = k_r
@@ -94,12 +102,14 @@ class PolygonStrategy(Strategy):
         self.arrive = arrive
         self.timeout = timeout
         self.memory = memory
+        self.max_growth = max_growth
+        self.bisections = bisections
 
     def validate(self) -> list[str]:
         p = self.get_params()
-        problems = positive(p, ("k_a", "growth", "arrive", "timeout"))
+        problems = positive(p, ("k_a", "growth", "arrive", "timeout", "max_growth"))
         problems += positive(p, ("k_r",), allow_zero=True)
-        for name, lo in (("harmonics", 1), ("points", 3), ("bins", 8), ("memory", 1)):
+        for name, lo in (("harmonics", 1), ("points", 3), ("bins", 8), ("memory", 1), ("bisections", 0)):
             v = p[name]
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
                 problems.append(f"{name}: must be an integer >= {lo}, got {v!r}")
@@ -109,6 +119,9 @@ class PolygonStrategy(Strategy):
             problems.append(f"arrive: must be <= 1, got {p['arrive']}")
         if isinstance(p["growth"], int | float) and not isinstance(p["growth"], bool) and p["growth"] < 1:
             problems.append(f"growth: must be >= 1, got {p['growth']}")
+        mg = p["max_growth"]
+        if isinstance(mg, int | float) and not isinstance(mg, bool) and mg < 1:
+            problems.append(f"max_growth: must be >= 1, got {mg}")
         return problems
 
     def reset(self, scenario, rng: np.random.Generator) -> None:
@@ -164,7 +177,6 @@ class PolygonStrategy(Strategy):
         r_ell = ell.a * ell.b / np.sqrt((ell.b * np.cos(phi)) ** 2 + (ell.a * np.sin(phi)) ** 2)
         scale = math.sqrt(self.growth * n_m * self.r_s_**2 / max(ell.a * ell.b, 1e-9))
         events = list(guide.events)
-        best = None
         arena = shapely.box(*self.arena_).buffer(-self.clear_)
         # sensed points thinned to a grid of a quarter clearance (moving each by at most
         # 0.18 clearance, covered by the 1.2 factor) before their discs are merged
@@ -172,8 +184,19 @@ class PolygonStrategy(Strategy):
         obstacles = (
             shapely.MultiPoint([tuple(p) for p in thin]).buffer(1.2 * self.clear_, quad_segs=4) if len(thin) else None
         )
-        for grow in (1.0, 1.25, 1.6, 2.0, 2.6):
-            cap = r_ell * scale * grow + self.clear_
+        need = n_m * math.pi * self.r_s_**2
+
+        # growth goes ahead (the way the guide region moves), not back over the
+        # space the swarm has left: weight max(0, cos(bearing - heading))
+        ahead = center - x[members].mean(axis=0) if members.any() else np.zeros(2)
+        if float(np.linalg.norm(ahead)) < 1e-6:
+            ahead = np.asarray(self.targets_[0], dtype=float) - center
+        w_ahead = np.maximum(0.0, np.cos(ang - math.atan2(ahead[1], ahead[0])))
+
+        def attempt(grow: float, last: bool, uniform: bool = False):
+            """Contour with the cap grown by ``grow`` and its packing (or None)."""
+            w = 1.0 if uniform else w_ahead
+            cap = r_ell * scale * (1.0 + (grow - 1.0) * w) + self.clear_
             prof = np.minimum(free_space_profile(pts, center, float(cap.max()), self.bins), cap)
             ring = profile_contour(prof, center, margin=self.clear_)
             poly = shapely.Polygon(efa_fit(ring, self.harmonics, self.points)).buffer(0).intersection(arena)
@@ -182,24 +205,47 @@ class PolygonStrategy(Strategy):
             if poly.geom_type != "Polygon":
                 parts = [g for g in getattr(poly, "geoms", []) if g.geom_type == "Polygon"]
                 if not parts:
-                    continue
+                    return None
                 poly = max(parts, key=lambda g: g.distance(shapely.Point(center)) * -1e9 + g.area)
-            last = grow == 2.6
-            if poly.area < n_m * math.pi * self.r_s_**2 / 0.72 and not last:
-                continue  # no packing of unit discs is that dense: grow before packing
+            if poly.area < need / 0.72 and not last:
+                return None  # no packing of unit discs is that dense: grow before packing
             # trimming is worth its cost only near the target count (or as the last resort)
             circles, method = pack_circles(poly, self.r_s_, n_m, trim_from=0.0 if last else 0.75)
-            if best is None or len(circles) > len(best[1]):
-                best = (poly, circles, method)
-            if len(circles) >= n_m:
-                break
+            return poly, circles, method, uniform
+
+        def better(a, b):
+            if a is None:
+                return b
+            if b is None:
+                return a
+            return b if len(b[1]) > len(a[1]) else a
+
+        # the smallest contour that holds N circles (Sec. 5.6.1: "fitted in such a
+        # manner that the maximum N circles can be packed inside it"): the cap as
+        # planned, else the largest growth, then a bisection between the two
+        best = attempt(1.0, False)
+        if best is None or len(best[1]) < n_m:
+            hi_try = attempt(self.max_growth, False)
+            if hi_try is None or len(hi_try[1]) < n_m:  # ahead is not enough: every free direction
+                hi_try = better(hi_try, attempt(self.max_growth, True, uniform=True))
+            if hi_try is not None and len(hi_try[1]) >= n_m:
+                lo, hi, best = 1.0, self.max_growth, hi_try
+                for _ in range(self.bisections):
+                    mid = 0.5 * (lo + hi)
+                    got = attempt(mid, False, uniform=best[3])
+                    if got is not None and len(got[1]) >= n_m:
+                        hi, best = mid, got
+                    else:
+                        lo = mid
+            else:
+                best = better(best, hi_try)
         if best is None or len(best[1]) == 0:  # nothing packable: follow the guide region
             plan = Plan(guide.regions, guide.group, np.repeat(center[None], obs.n, axis=0), guide.leaders,
                         events=events, info={"circles": 0.0})
             self.plan_ = plan
             self.planned_at_ = obs.t
             return plan
-        poly, circles, method = best
+        poly, circles, method, _ = best
         goals = np.repeat(center[None], obs.n, axis=0)
         idx = np.flatnonzero(members)
         a = assign_circles(x[idx], circles)
