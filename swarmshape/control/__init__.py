@@ -28,4 +28,10 @@ strategies.register(
     doc="Ch. 5 EFA polygonal region packed with N circles, one per agent",
 )
 
+strategies.register(
+    "split_merge",
+    "swarmshape.control.split_merge:SplitMergeStrategy",
+    doc="Ch. 6 leader-follower sub-swarms: split at forks, merge when regions meet",
+)
+
 __all__ = ["Observation", "Plan", "Strategy", "VirtualRegion", "strategies"]

@@ -271,6 +271,7 @@ class EllipseStrategy(Strategy):
         r_c = self.initial_radius or initial_radius(self.n_, self.r_s_, self.packing)
         self.area0_ = math.pi * r_c * r_c
         self.area_ = self.area0_
+        self.count_ = self.n_  # members the area was made for (a sub-swarm sets its own)
         self.clear_ = float(self.clearance if self.clearance is not None else max(self.r_s_, 2 * self.body_))
         self.look_ = float(self.lookahead if self.lookahead is not None else self.range_[1])
         self.b_min_ = max(self.r_s_, 1.5 * self.body_)
@@ -341,7 +342,7 @@ class EllipseStrategy(Strategy):
             self.failed_[failed_now] = True
             members = obs.alive & ~self.failed_
             n_alive = int(members.sum())
-            self.area_ = self.area0_ * n_alive / self.n_  # Eq. 4.47
+            self.area_ = self.area0_ * n_alive / self.count_  # Eq. 4.47
             events.append(
                 {"kind": "failure_detected", "agents": failed_now, "area": self.area_,
                  "working": n_alive}

@@ -13,6 +13,9 @@ from scipy.optimize import linear_sum_assignment
 from scipy.signal import find_peaks
 
 __all__ = [
+    "depth_profile",
+    "find_lanes",
+    "lane_geometry",
     "find_openings",
     "opening_geometry",
     "subregion_areas",
@@ -24,6 +27,83 @@ __all__ = [
     "area_theorem_holds",
     "regions_intersect",
 ]
+
+
+def depth_profile(points: np.ndarray, center, heading, half_width: float, depth: float, bins: int):
+    """Free depth ahead against lateral offset (Fig. 6.4): ``(offsets (bins,), depth (bins,))``.
+
+    The pooled points are expressed in the frame of the region centre with
+    ``heading`` as the forward axis; each of ``bins`` lateral strips over
+    ``[-half_width, half_width]`` reads the forward distance of its nearest
+    point ahead, or ``depth`` where none is seen (free as far as the swarm can
+    tell). Peaks of this curve are the tracks ahead; its minima the obstacle
+    fronts around them (Eq. 6.6).
+    """
+    h = np.asarray(heading, dtype=float)
+    h = h / max(float(np.linalg.norm(h)), 1e-12)
+    lat = np.array([-h[1], h[0]])
+    edges = np.linspace(-half_width, half_width, bins + 1)
+    offsets = 0.5 * (edges[:-1] + edges[1:])
+    prof = np.full(bins, float(depth))
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(p):
+        rel = p - np.asarray(center, dtype=float)
+        f, s = rel @ h, rel @ lat
+        ok = (f > 0) & (f < depth) & (np.abs(s) < half_width)
+        idx = np.minimum(((s[ok] + half_width) / (2 * half_width) * bins).astype(np.int64), bins - 1)
+        np.minimum.at(prof, idx, f[ok])
+    return offsets, prof
+
+
+def find_lanes(profile: np.ndarray, prominence: float, tolerance: float = 0.0) -> list[tuple[int, int, int]]:
+    """Tracks of a depth profile: ``(left_min, peak, right_min)`` bin indices.
+
+    Like :func:`find_openings` on a profile that is not circular: the ends are
+    closed (padded with zero depth, so a track running to the window's edge
+    is found, its minimum then being ``-1`` or ``len(profile)``). Each
+    minimum (Eq. 6.6) is the bin nearest the peak within ``tolerance`` of the
+    lowest depth between the peak and its neighbouring peak.
+    """
+    p = np.concatenate([[0.0], np.asarray(profile, dtype=float), [0.0]])
+    peaks, _ = find_peaks(p, prominence=prominence)
+    out = []
+    for k, pk in enumerate(peaks):
+        lo = peaks[k - 1] if k > 0 else 0
+        hi = peaks[k + 1] if k + 1 < len(peaks) else len(p) - 1
+        left_seg = p[lo : pk + 1]
+        left = lo + int(np.flatnonzero(left_seg <= left_seg.min() + tolerance).max())
+        right_seg = p[pk : hi + 1]
+        right = pk + int(np.flatnonzero(right_seg <= right_seg.min() + tolerance).min())
+        out.append((left - 1, int(pk) - 1, right - 1))
+    return out
+
+
+def lane_geometry(center, heading, offsets: np.ndarray, profile: np.ndarray, lane, half_width: float):
+    """Points ``l1``, ``l2`` bounding a track, its width ``b_fs`` (Eq. 6.7), centre (Eq. 6.10) and far point.
+
+    A minimum beyond the window (index ``-1`` or ``len``) lies on the window's
+    edge at the depth of the track's other minimum (the track is at least that
+    wide there); the far point is the peak's strip at its free depth.
+    """
+    c = np.asarray(center, dtype=float)
+    h = np.asarray(heading, dtype=float)
+    h = h / max(float(np.linalg.norm(h)), 1e-12)
+    lat = np.array([-h[1], h[0]])
+    n = len(profile)
+
+    inside = [k for k in (lane[0], lane[2]) if 0 <= k < n]
+    edge_depth = float(min(profile[k] for k in inside)) if inside else 0.0
+
+    def point(k: int) -> np.ndarray:
+        if k < 0:
+            return c - half_width * lat + edge_depth * h
+        if k >= n:
+            return c + half_width * lat + edge_depth * h
+        return c + offsets[k] * lat + profile[k] * h
+
+    l1, l2 = point(lane[0]), point(lane[2])
+    far = c + offsets[lane[1]] * lat + profile[lane[1]] * h
+    return l1, l2, float(np.linalg.norm(l1 - l2)), 0.5 * (l1 + l2), far
 
 
 def find_openings(profile: np.ndarray, prominence: float, min_width: int = 1) -> list[tuple[int, int, int]]:

@@ -21,13 +21,13 @@ targets:
   - [14, 88]
   - [50, 88]
   - [86, 88]
-goal_tolerance: 8.0
+goal_tolerance: 10.0  # a sub-swarm region is about 8 m in radius
 swarm:
   count: 50
   start:
     disc: {center: [50, 20], radius: 16}
   body_radius: 0.5
-  repulsion_radius: 3.2
+  repulsion_radius: 1.6  # the thesis's r^s = 3.2 is the spacing (Fig. 6.8: area ~ 500 for 50 agents); see docs/interpretation.md
   dynamics: single_integrator
   max_speed: 2.0
 sensors:
@@ -36,7 +36,7 @@ sensors:
   range_min: 2.0
   range_max: 5.0
 controller:
-  kind: apf  # the Chapter 6 strategy `split_merge` replaces this once it is registered
+  kind: split_merge
   params: {}
 run:
   dt: 0.05

@@ -8,7 +8,7 @@ obstacles:
   - rectangle: {min: [30, 12], max: [40, 26]}
 targets:
   - [20, 34]
-goal_tolerance: 4.0
+goal_tolerance: 7.0  # the 100-agent region is 6.1 m in radius
 swarm:
   count: 100
   start:
@@ -23,7 +23,7 @@ sensors:
   range_min: 2.0
   range_max: 5.0
 controller:
-  kind: apf  # the Chapter 6 strategy `split_merge` replaces this once it is registered
+  kind: split_merge
   params: {}
 run:
   dt: 0.05

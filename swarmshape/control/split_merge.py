@@ -1,0 +1,487 @@
+"""Strategy ``split_merge``: sub-swarms at forks, leaders, and rejoining (Chapter 6).
+
+Every (sub-)swarm is a *group* with one leader. The leader's obstacle
+avoidance controller (OAC) is Chapter 4's global planner — one
+:class:`~swarmshape.control.ellipse.EllipseStrategy` per group, fed only its
+members' sensing — and every member runs the convergence controller (CC), the
+Chapter 4 local controller towards its group's region.
+
+At each replan (:meth:`SplitMergeStrategy.plan`):
+
+1. each group's planner moves its region (waypoint first, then its target);
+2. a group whose leader failed (or left) elects the member nearest its
+   region centre (Eq. 6.14);
+3. a group sees the tracks ahead in the depth profile of its pooled points
+   (Fig. 6.4; peaks with prominence and the minima around them, Eqs.
+   6.6–6.7). It splits when two or more passable tracks lie ahead and either
+   they lead to different targets or the way straight to its target is
+   blocked: areas in proportion to the openings (6.8), member counts by
+   largest remainder (6.11–6.12), members by a capacity-constrained assignment
+   to the openings' centres (6.10, 6.13), a leader each (6.14); each
+   sub-swarm first heads into its track, then to the target it leads to;
+4. two groups bound for the same target whose next regions intersect, after
+   having been apart, merge into one ellipse with ``b = max bⁱ`` and
+   ``a = ΣAⁱ/(π b)`` (6.15–6.18); Theorem 1 (``A ≥ π r_s² ΣQⁱ``) is checked;
+5. an agent far outside its group's region joins the group whose region is
+   nearest (no agent is left behind).
+
+Events: ``split`` and ``merge`` (group ids, sizes, areas), ``leader_elected``
+and ``reassigned``. The plan's info carries each region slot's size, axes and
+area (``group{k}_size``, ``group{k}_a``, ``group{k}_b``, ``group{k}_area``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ..regions.ellipse import normalized_radius
+from ..regions.subregions import (
+    allocate_counts,
+    area_theorem_holds,
+    assign_groups,
+    depth_profile,
+    find_lanes,
+    lane_geometry,
+    merge_axes,
+    promote_leaders,
+    regions_intersect,
+    subregion_areas,
+)
+from .base import Observation, Plan, Strategy, VirtualRegion, positive
+from .ellipse import EllipseStrategy
+from .pooling import pooled_points
+
+__all__ = ["SplitMergeStrategy"]
+
+#: EllipseStrategy parameters a split_merge strategy passes to its groups' planners
+PLANNER_PARAMS = ("k_c", "k_f", "k_b", "region_speed", "packing", "clearance", "max_aspect")
+
+
+@dataclasses.dataclass
+class _Group:
+    """One (sub-)swarm: its planner (the leader's OAC) and where it is bound."""
+
+    gid: int
+    planner: EllipseStrategy
+    target: np.ndarray | None  # None: the nearest of the scenario's targets
+    waypoint: np.ndarray | None  # a point inside its track, visited first
+    leader: int
+    born: float
+    family: int  # groups from one split share it; siblings may merge
+
+
+class SplitMergeStrategy(Strategy):
+    """Chapter 6 leader–follower swarm that splits at forks and merges again.
+
+    Parameters
+    ----------
+    k_c, k_f, k_b, region_speed, packing, clearance, max_aspect
+        Passed to every group's Chapter 4 planner (see ``ellipse``).
+    bins
+        Lateral strips of the depth profile.
+    prominence
+        Prominence a track's peak needs, as a fraction of the look-ahead depth.
+    deep
+        A track must be free for this fraction of the look-ahead depth.
+    blocked
+        The way ahead counts as blocked where its free depth is below this
+        fraction of the look-ahead depth.
+    min_group
+        Smallest sub-swarm a split may create.
+    cooldown
+        Seconds after a group is created before it may split or merge.
+    memory
+        Number of past plans whose sensed points are kept.
+    lost
+        Normalised distance from its region beyond which an agent joins the
+        group whose region is nearest.
+    waypoint_timeout
+        Seconds after a split after which a sub-swarm heads for its target
+        even if its region has not reached the point inside its track.
+    """
+
+    name = "split_merge"
+    command_kind = "velocity"
+    structural_density = "6.25"
+
+    def __init__(
+        self,
+        *,
+        k_c: float = 0.6,
+        k_f: float = 2.0,
+        k_b: float = 3.0,
+        region_speed: float = 0.5,
+        packing: float = 0.68,
+        clearance: float | None = None,
+        max_aspect: float = 8.0,
+        bins: int = 48,
+        prominence: float = 0.25,
+        deep: float = 0.85,
+        blocked: float = 0.75,
+        min_group: int = 5,
+        cooldown: float = 4.0,
+        memory: int = 20,
+        lost: float = 2.5,
+        waypoint_timeout: float = 15.0,
+    ):
+        self.k_c = k_c
+        self.k_f = k_f
+        self.k_b = k_b
+        self.region_speed = region_speed
+        self.packing = packing
+        self.clearance = clearance
+        self.max_aspect = max_aspect
+        self.bins = bins
+        self.prominence = prominence
+        self.deep = deep
+        self.blocked = blocked
+        self.min_group = min_group
+        self.cooldown = cooldown
+        self.memory = memory
+        self.lost = lost
+        self.waypoint_timeout = waypoint_timeout
+
+    # ------------------------------------------------------------------ params
+    def _planner_params(self) -> dict:
+        return {k: getattr(self, k) for k in PLANNER_PARAMS}
+
+    def validate(self) -> list[str]:
+        p = self.get_params()
+        problems = EllipseStrategy(**self._planner_params()).validate()
+        problems += positive(p, ("prominence", "deep", "blocked", "lost", "waypoint_timeout"))
+        problems += positive(p, ("cooldown",), allow_zero=True)
+        for name in ("prominence", "deep", "blocked"):
+            v = p[name]
+            if isinstance(v, int | float) and not isinstance(v, bool) and v > 1:
+                problems.append(f"{name}: must be <= 1, got {v}")
+        for name, lo in (("bins", 8), ("min_group", 1), ("memory", 1)):
+            v = p[name]
+            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+                problems.append(f"{name}: must be an integer >= {lo}, got {v!r}")
+        return problems
+
+    # ------------------------------------------------------------------- reset
+    def reset(self, scenario, rng: np.random.Generator) -> None:
+        sw = scenario.swarm
+        self.scenario_ = scenario
+        self.n_ = sw.count
+        self.r_s_ = float(sw.repulsion_radius)
+        self.body_ = float(sw.body_radius)
+        self.range_ = (float(scenario.sensors.range_min), float(scenario.sensors.range_max))
+        self.targets_ = np.asarray(scenario.targets, dtype=float)
+        self.rng_ = rng
+        self.next_gid_ = 0
+        self.next_family_ = 0
+        self.apart_: set[frozenset] = set()
+        self.memory_: dict[int, list[np.ndarray]] = {}
+        self.group_ = np.zeros(self.n_, dtype=np.int64)  # group id of each agent
+        root = self._new_group(self._planner(self.n_, None), None, None, -1, 0.0, family=-1)
+        self.groups_: list[_Group] = [root]
+        self.group_[:] = root.gid
+        self.subplans_: list[Plan] = []
+
+    def _planner(self, count: int, area: float | None) -> EllipseStrategy:
+        """A Chapter 4 planner for a group of ``count`` agents (of ``area``, default its own)."""
+        params = self._planner_params()
+        if area is not None:
+            params["initial_radius"] = math.sqrt(area / math.pi)
+        pl = EllipseStrategy(**params)
+        pl.reset(self.scenario_, self.rng_.spawn(1)[0])
+        pl.count_ = max(1, int(count))  # Eq. 4.47 shrinks the area by the group's own losses
+        return pl
+
+    def _new_group(self, planner, target, waypoint, leader, t, family) -> _Group:
+        g = _Group(self.next_gid_, planner, target, waypoint, int(leader), float(t), family)
+        self.next_gid_ += 1
+        self._aim(g)
+        return g
+
+    def _aim(self, g: _Group) -> None:
+        """Point the group's planner at its waypoint, else its target (else every target)."""
+        if g.waypoint is not None:
+            g.planner.targets_ = np.asarray(g.waypoint, dtype=float)[None]
+        elif g.target is not None:
+            g.planner.targets_ = np.asarray(g.target, dtype=float)[None]
+        else:
+            g.planner.targets_ = self.targets_
+
+    def _goal(self, g: _Group, center: np.ndarray) -> np.ndarray:
+        if g.target is not None:
+            return g.target
+        return self.targets_[int(np.argmin(np.linalg.norm(self.targets_ - center, axis=1)))]
+
+    # -------------------------------------------------------------------- plan
+    def plan(self, obs: Observation) -> Plan:
+        alive = np.asarray(obs.alive, dtype=bool)
+        events: list[dict] = []
+        # groups without a working member are gone
+        keep = []
+        for g in self.groups_:
+            m = alive & (self.group_ == g.gid) & ~g.planner.failed_
+            if m.any():
+                keep.append(g)
+        if not keep:  # every agent failed: keep one group so the plan stays well formed
+            keep = self.groups_[:1]
+        self.groups_ = keep
+        # 1. the leaders' OACs move each group's region
+        subplans = dict(zip((g.gid for g in self.groups_), self._plan_groups(self.groups_, obs, alive, events),
+                            strict=True))
+        # 2-3. splits
+        for g in list(self.groups_):
+            if obs.t - g.born < self.cooldown:
+                continue
+            made = self._try_split(g, obs, alive, events)
+            if made:
+                i = self.groups_.index(g)
+                self.groups_[i : i + 1] = made
+        # 4. merges
+        self._try_merge(obs, alive, events)
+        fresh = [g for g in self.groups_ if g.gid not in subplans]  # new groups plan once now
+        subplans.update(zip((g.gid for g in fresh), self._plan_groups(fresh, obs, alive, events), strict=True))
+        self.subplans_ = [subplans[g.gid] for g in self.groups_]
+        # 5. no agent left behind
+        self._reassign(obs, alive, self.subplans_, events)
+        return self._combined(obs, alive, self.subplans_, events)
+
+    def _members(self, g: _Group, alive: np.ndarray) -> np.ndarray:
+        return alive & (self.group_ == g.gid)
+
+    def _plan_groups(self, groups, obs: Observation, alive: np.ndarray, events: list[dict]) -> list[Plan]:
+        plans = []
+        for g in groups:
+            members = self._members(g, alive)
+            pl = g.planner
+            if g.waypoint is not None and pl.center_ is not None:
+                # the waypoint is reached when the region's centre is within its half-width of it
+                near = float(np.linalg.norm(pl.center_ - g.waypoint)) <= max(pl.b_, 2 * self.r_s_)
+                if near or obs.t - g.born > self.waypoint_timeout:
+                    g.waypoint = None
+                    self._aim(g)
+            sub = pl.plan(dataclasses.replace(obs, alive=members))
+            for ev in sub.events:
+                events.append({**ev, "group": g.gid})
+            usable = members & ~pl.failed_
+            if g.leader < 0 or not usable[g.leader]:
+                old = g.leader
+                g.leader = int(promote_leaders(obs.positions, np.where(usable, 0, -1), [pl.center_])[0])
+                if g.leader >= 0:
+                    events.append({"kind": "leader_elected", "group": g.gid, "leader": g.leader,
+                                   "previous": old if old >= 0 else None})
+            plans.append(sub)
+        return plans
+
+    # ---------------------------------------------------------------- split
+    def _points(self, g: _Group, obs: Observation, members: np.ndarray) -> np.ndarray:
+        pts = pooled_points(obs, members, self.range_, self.body_)
+        mem = self.memory_.setdefault(g.gid, [])
+        mem.append(pts)
+        del mem[: -self.memory]
+        return np.vstack(mem) if mem else np.zeros((0, 2))
+
+    def _try_split(self, g: _Group, obs: Observation, alive: np.ndarray, events: list[dict]) -> list[_Group] | None:
+        members = self._members(g, alive) & ~g.planner.failed_
+        pts = self._points(g, obs, members)
+        n_m = int(members.sum())
+        if n_m < 2 * self.min_group or g.waypoint is not None or len(pts) == 0:
+            return None
+        pl = g.planner
+        c = np.asarray(pl.center_, dtype=float)
+        goal = self._goal(g, c)
+        heading = goal - c
+        dist = float(np.linalg.norm(heading))
+        if dist < 1e-9:
+            return None
+        heading = heading / dist
+        depth = pl.a_ + self.range_[1]
+        if dist < pl.a_:
+            return None  # at the target
+        half = 1.5 * depth
+        offsets, prof = depth_profile(pts, c, heading, half, depth, self.bins)
+        lanes = find_lanes(prof, self.prominence * depth, tolerance=0.05 * depth)
+        b_min = max(self.r_s_, 1.5 * self.body_)
+        need = 2.0 * (b_min + pl.clear_)
+        geo = []
+        for lane in lanes:
+            l1, l2, width, mid, far = lane_geometry(c, heading, offsets, prof, lane, half)
+            if prof[lane[1]] >= self.deep * depth and width >= need:
+                geo.append((lane, l1, l2, width, mid, far))
+        if len(geo) < 2:
+            return None
+        # split at the fork, not before: the obstacles between the tracks are
+        # within the region's reach (its semi-major axis plus 2 r_s)
+        # and the obstacle between two tracks is seen across at least 3 strips
+        # (one sensed point is not yet a fork)
+        for (la, *_), (lb, *_) in zip(geo[:-1], geo[1:], strict=True):
+            sep = [prof[k] for k in (la[2], lb[0]) if 0 <= k < len(prof)]
+            if sep and min(sep) > pl.a_ + 2.0 * self.r_s_:
+                return None
+            if int(np.sum(prof[la[1] : lb[1] + 1] < self.deep * depth)) < 3:
+                return None
+        several = g.target is None and len(self.targets_) > 1
+        if several:
+            # each track leads to the target nearest its direction
+            dirs = np.array([(far - c) / max(float(np.linalg.norm(far - c)), 1e-9) for *_, far in geo])
+            to_t = self.targets_ - c
+            to_t = to_t / np.maximum(np.linalg.norm(to_t, axis=1), 1e-9)[:, None]
+            lane_target = np.argmax(dirs @ to_t.T, axis=1)
+            if len(set(lane_target.tolist())) < 2:
+                several = False
+        if not several:
+            # split only where the way straight ahead is blocked
+            k0 = int(np.argmin(np.abs(offsets)))
+            in_lane = any(lane[0] < k0 < lane[2] for lane, *_ in geo)
+            if prof[k0] >= self.blocked * depth or in_lane:
+                return None
+            lane_target = None
+        widths = np.array([w for _, _, _, w, _, _ in geo])
+        counts = allocate_counts(widths, n_m)
+        while counts.min() < self.min_group and len(geo) > 2:  # drop the narrowest track
+            k = int(np.argmin(widths))
+            geo.pop(k)
+            widths = np.delete(widths, k)
+            if lane_target is not None:
+                lane_target = np.delete(lane_target, k)
+            counts = allocate_counts(widths, n_m)
+        if counts.min() < self.min_group:
+            return None
+        parent_area = float(pl.area_)
+        areas = subregion_areas(widths, parent_area)  # Eq. 6.8
+        centres = np.array([mid for *_, mid, _ in geo])  # Eq. 6.10
+        idx = np.flatnonzero(members)
+        sub = assign_groups(obs.positions[idx], centres, counts)  # Eq. 6.13
+        family = self.next_family_
+        self.next_family_ += 1
+        children = []
+        for k, (*_, mid, far) in enumerate(geo):
+            own = idx[sub == k]
+            child_pl = self._planner(len(own), float(areas[k]))
+            child_pl.failed_ = pl.failed_.copy()
+            start = obs.positions[own].mean(axis=0)
+            child_pl.center_ = start
+            child_pl.theta_ = math.atan2(*(far - start)[::-1])
+            leader = int(own[np.argmin(np.linalg.norm(obs.positions[own] - mid, axis=1))])  # Eq. 6.14
+            target = self.targets_[lane_target[k]] if lane_target is not None else goal
+            # the waypoint: into the track, one sub-region radius past its entrance (Eq. 6.10's centre)
+            wp = mid + heading * math.sqrt(areas[k] / math.pi)
+            child = self._new_group(child_pl, np.asarray(target, float), wp, leader, obs.t, family)
+            self.group_[own] = child.gid
+            children.append(child)
+        self.memory_.pop(g.gid, None)
+        events.append({
+            "kind": "split", "group": g.gid, "into": [ch.gid for ch in children],
+            "sizes": [int(v) for v in counts], "areas": [float(v) for v in areas],
+            "parent_size": n_m, "parent_area": parent_area,
+            "widths": [float(v) for v in widths],
+            "leaders": [ch.leader for ch in children],
+            "targets": [ch.target.tolist() for ch in children],
+        })
+        return children
+
+    # ---------------------------------------------------------------- merge
+    def _try_merge(self, obs: Observation, alive: np.ndarray, events: list[dict]) -> None:
+        while True:
+            gs = self.groups_
+            if len(gs) < 2:
+                return
+            regions = [self._region(g) for g in gs]
+            hit = regions_intersect(regions)
+            pair = None
+            for i in range(len(gs)):
+                for j in range(i + 1, len(gs)):
+                    key = frozenset((gs[i].gid, gs[j].gid))
+                    same = gs[i].target is not None and gs[j].target is not None and np.allclose(
+                        gs[i].target, gs[j].target
+                    )
+                    if not hit[i, j]:
+                        self.apart_.add(key)
+                        continue
+                    ready = min(obs.t - gs[i].born, obs.t - gs[j].born) >= self.cooldown
+                    if same and ready and key in self.apart_ and pair is None:
+                        pair = (i, j)
+            if pair is None:
+                return
+            gi, gj = gs[pair[0]], gs[pair[1]]
+            sizes = [int((self._members(g, alive) & ~g.planner.failed_).sum()) for g in (gi, gj)]
+            areas = [float(g.planner.area_) for g in (gi, gj)]
+            a, b = merge_axes(areas, [gi.planner.b_, gj.planner.b_])  # Eqs. 6.15-6.18
+            total = float(sum(areas))
+            w = np.array(areas) / total
+            center = w[0] * gi.planner.center_ + w[1] * gj.planner.center_
+            big = gi if areas[0] >= areas[1] else gj
+            pl = self._planner(sum(sizes), total)
+            pl.failed_ = gi.planner.failed_ | gj.planner.failed_
+            pl.center_, pl.a_, pl.b_, pl.theta_ = center, a, b, big.planner.theta_
+            members = self._members(gi, alive) | self._members(gj, alive)
+            usable = members & ~pl.failed_
+            leader = int(promote_leaders(obs.positions, np.where(usable, 0, -1), [center])[0])
+            merged = self._new_group(pl, gi.target, None, leader, obs.t, family=min(gi.family, gj.family))
+            self.group_[(self.group_ == gi.gid) | (self.group_ == gj.gid)] = merged.gid
+            for g in (gi, gj):
+                self.memory_.pop(g.gid, None)
+            self.groups_ = [g for g in gs if g is not gi and g is not gj] + [merged]
+            events.append({
+                "kind": "merge", "groups": [gi.gid, gj.gid], "into": merged.gid, "sizes": sizes,
+                "areas": areas, "area": total, "a": a, "b": b, "leader": leader,
+                "theorem": area_theorem_holds(total, self.r_s_, sizes),
+            })
+
+    def _region(self, g: _Group) -> VirtualRegion:
+        pl = g.planner
+        c = pl.center_ if pl.center_ is not None else np.zeros(2)
+        return VirtualRegion(np.asarray(c, float).copy(), pl.a_, pl.b_, pl.theta_)
+
+    # ------------------------------------------------------------- reassign
+    def _reassign(self, obs: Observation, alive: np.ndarray, subplans: list[Plan], events: list[dict]) -> None:
+        if len(self.groups_) < 2:
+            return
+        x = obs.positions
+        q = np.stack([
+            normalized_radius(x, r.center, r.a, r.b, r.theta)
+            for r in (p.regions[0] for p in subplans)
+        ], axis=1)  # (N, G)
+        gids = np.array([g.gid for g in self.groups_])
+        own = np.argmax(self.group_[:, None] == gids[None, :], axis=1)
+        q_own = q[np.arange(len(x)), own]
+        best = np.argmin(q, axis=1)
+        move = alive & (q_own > self.lost) & (best != own) & (q[np.arange(len(x)), best] < 0.5 * q_own)
+        for k in np.unique(best[move]):
+            ids = np.flatnonzero(move & (best == k))
+            self.group_[ids] = gids[k]
+            events.append({"kind": "reassigned", "agents": ids.tolist(), "group": int(gids[k])})
+
+    # ------------------------------------------------------------- combine
+    def _combined(self, obs: Observation, alive: np.ndarray, subplans: list[Plan], events: list[dict]) -> Plan:
+        n = obs.n
+        regions, leaders = [], []
+        group = np.full(n, -1, dtype=np.int64)
+        goals = np.repeat(np.asarray(obs.positions.mean(axis=0))[None], n, axis=0)
+        info: dict[str, float] = {"groups": float(len(self.groups_))}
+        for k, (g, sp) in enumerate(zip(self.groups_, subplans, strict=True)):
+            r = sp.regions[0]
+            members = self._members(g, alive) & ~g.planner.failed_
+            regions.append(r)
+            leaders.append(g.leader)
+            group[members] = k
+            goals[self.group_ == g.gid] = r.center
+            info[f"group{k}_size"] = float(members.sum())
+            info[f"group{k}_a"] = float(r.a)
+            info[f"group{k}_b"] = float(r.b)
+            info[f"group{k}_area"] = float(r.area)
+            if k == 0:
+                info["b_fs"] = float(sp.info.get("b_fs", float("nan")))
+        return Plan(regions, group, goals, np.asarray(leaders, dtype=np.int64), events=events, info=info)
+
+    # --------------------------------------------------------------------- act
+    def act(self, obs: Observation, plan: Plan) -> np.ndarray:
+        u = np.zeros((obs.n, 2))
+        alive = np.asarray(obs.alive, dtype=bool)
+        for g, sp in zip(self.groups_, self.subplans_, strict=True):
+            members = self._members(g, alive)
+            if not members.any():
+                continue
+            ug = g.planner.act(dataclasses.replace(obs, alive=members), sp)
+            u[members] = ug[members]
+        return u
