@@ -9,6 +9,7 @@ A sweep spec is YAML::
     set: {run.max_time: 200}      # optional overrides applied to every cell
     workers: 2                    # optional process-pool size
     out: results.parquet          # optional: default <spec>.parquet beside the spec
+    scale_world: true             # optional: scale the world by sqrt(N / count) per cell
 
 Each cell is one run; the table has one row per cell. The table is rewritten
 atomically after every finished cell, so an interrupted sweep resumes where it
@@ -34,7 +35,7 @@ from .errors import ScenarioError, SwarmshapeError
 __all__ = ["SweepSpec", "load_sweep_spec", "run_sweep", "run_cell", "describe", "stats_table", "KEY_COLUMNS"]
 
 KEY_COLUMNS = ["scenario", "strategy", "agents", "seed"]
-_SPEC_KEYS = {"scenarios", "strategies", "agents", "seeds", "set", "workers", "out", "max_time"}
+_SPEC_KEYS = {"scenarios", "strategies", "agents", "seeds", "set", "workers", "out", "max_time", "scale_world"}
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,7 @@ class SweepSpec:
     overrides: list[str]
     workers: int
     out: Path
+    scale_world: bool = False
 
     def cells(self) -> list[dict[str, Any]]:
         return [
@@ -130,9 +132,13 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
         problems.append(f"out: must be a file path, got {out!r}")
         out = None
     out_path = (p.parent / out) if out else p.with_suffix(".parquet")
+    scale = data.get("scale_world", False)
+    if not isinstance(scale, bool):
+        problems.append(f"scale_world: must be true or false, got {scale!r}")
+        scale = False
     if problems:
         raise ScenarioError(problems)
-    spec = SweepSpec(scenarios, strategies, agents, seeds, overrides, workers, out_path)
+    spec = SweepSpec(scenarios, strategies, agents, seeds, overrides, workers, out_path, scale)
     # validate every scenario (and overrides) up front
     from .scenarios import load_scenario
 
@@ -146,8 +152,12 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
     return spec
 
 
-def run_cell(cell: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
-    """Run one sweep cell; returns its table row (with ``error`` set on failure)."""
+def run_cell(cell: dict[str, Any], overrides: list[str], scale_world: bool = False) -> dict[str, Any]:
+    """Run one sweep cell; returns its table row (with ``error`` set on failure).
+
+    With ``scale_world`` the world is scaled by ``sqrt(N / count)`` for a cell
+    of ``N`` agents (:func:`swarmshape.start.scale_world`).
+    """
     from .scenarios import load_scenario
     from .sim import Simulation
     from .start import with_agent_count
@@ -156,7 +166,7 @@ def run_cell(cell: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
     try:
         scenario = load_scenario(cell["scenario"], overrides)
         if cell["agents"] is not None and cell["agents"] != scenario.swarm.count:
-            scenario = with_agent_count(scenario, int(cell["agents"]))
+            scenario = with_agent_count(scenario, int(cell["agents"]), scale=scale_world)
         result = Simulation(scenario, cell["strategy"], seed=cell["seed"]).run()
         row.update(result.summary)
         row["scenario"] = cell["scenario"]
@@ -215,14 +225,14 @@ def run_sweep(
         return pd.DataFrame(rows)
     if spec.workers <= 1:
         for k, cell in enumerate(todo):
-            row = run_cell(cell, spec.overrides)
+            row = run_cell(cell, spec.overrides, spec.scale_world)
             rows.append(row)
             _write_table(rows, spec.out)
             if on_row:
                 on_row(row, k + 1, total)
     else:
         with ProcessPoolExecutor(max_workers=spec.workers) as pool:
-            futures = [pool.submit(run_cell, cell, spec.overrides) for cell in todo]
+            futures = [pool.submit(run_cell, cell, spec.overrides, spec.scale_world) for cell in todo]
             for k, fut in enumerate(as_completed(futures)):
                 row = fut.result()
                 rows.append(row)

@@ -14,7 +14,7 @@ import numpy as np
 from .config import Scenario
 from .errors import ScenarioError
 
-__all__ = ["start_spacing", "start_positions", "with_agent_count"]
+__all__ = ["start_spacing", "start_positions", "scale_world", "with_agent_count"]
 
 
 def start_spacing(scenario: Scenario) -> float:
@@ -95,15 +95,66 @@ def start_positions(scenario: Scenario, world, rng: np.random.Generator) -> np.n
     return chosen
 
 
-def with_agent_count(scenario: Scenario, n: int) -> Scenario:
+def scale_world(scenario: Scenario, k: float) -> Scenario:
+    """The scenario with every length of its world multiplied by ``k``.
+
+    Arena, obstacles (shapes and waypoints), targets, start region and goal
+    tolerance scale; the agents (body, repulsion radius, speed), the sensors
+    and the obstacles' speeds do not, and ``run.max_time`` grows by ``k`` (never
+    shrinks). Used to keep a map's geometry in proportion to a swarm whose
+    region grows as ``sqrt(N)`` (the Chapter 6 scalability study).
+    """
+    if not (k > 0 and math.isfinite(k)):
+        raise ScenarioError(f"scale_world: must be a positive number, got {k}")
+    data = scenario.model_dump(mode="python")
+
+    def pt(p):
+        return (p[0] * k, p[1] * k)
+
+    def shape(d):
+        if d.get("rectangle") is not None:
+            d["rectangle"] = {"min": pt(d["rectangle"]["min"]), "max": pt(d["rectangle"]["max"])}
+        if d.get("polygon") is not None:
+            d["polygon"] = [pt(p) for p in d["polygon"]]
+        if d.get("circle") is not None:
+            d["circle"] = {"center": pt(d["circle"]["center"]), "radius": d["circle"]["radius"] * k}
+        if d.get("waypoints") is not None:
+            d["waypoints"] = [pt(p) for p in d["waypoints"]]
+        return d
+
+    data["arena"]["width"] *= k
+    data["arena"]["height"] *= k
+    for ob in data["obstacles"]:
+        shape(ob)
+        if ob.get("moving") is not None:
+            shape(ob["moving"])
+    data["targets"] = [pt(p) for p in data["targets"]]
+    data["goal_tolerance"] *= k
+    shape(data["swarm"]["start"])
+    st = data["swarm"]["start"]
+    if st.get("disc") is not None:
+        st["disc"] = {"center": pt(st["disc"]["center"]), "radius": st["disc"]["radius"] * k}
+    if st.get("positions") is not None:
+        st["positions"] = [pt(p) for p in st["positions"]]
+    data["run"]["max_time"] *= max(1.0, k)
+    from .config import parse_scenario
+
+    return parse_scenario(_drop_none(data))
+
+
+def with_agent_count(scenario: Scenario, n: int, scale: bool = False) -> Scenario:
     """The scenario with ``swarm.count = n`` and its start region rescaled.
 
     The region grows (never shrinks below the original) so ``n`` agents fit on
     the start lattice with room to spare: area ``>= 1.6 n`` lattice cells.
-    Explicit ``positions`` become a disc around their centroid.
+    Explicit ``positions`` become a disc around their centroid. With
+    ``scale``, the whole world is first scaled by ``sqrt(n / count)``
+    (:func:`scale_world`).
     """
     if n < 1:
         raise ScenarioError(f"--agents: must be >= 1, got {n}")
+    if scale:
+        scenario = scale_world(scenario, math.sqrt(n / scenario.swarm.count))
     data = scenario.model_dump(mode="python")
     n0 = scenario.swarm.count
     s = start_spacing(scenario)

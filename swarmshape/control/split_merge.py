@@ -26,8 +26,9 @@ At each replan (:meth:`SplitMergeStrategy.plan`):
    nearest (no agent is left behind).
 
 Events: ``split`` and ``merge`` (group ids, sizes, areas), ``leader_elected``
-and ``reassigned``. The plan's info carries each region slot's size, axes and
-area (``group{k}_size``, ``group{k}_a``, ``group{k}_b``, ``group{k}_area``).
+and ``reassigned``. The plan's info carries each group's size, axes and area
+(``group<id>_size``, ``group<id>_a``, ``group<id>_b``, ``group<id>_area``), so
+the timeseries holds them (Figs. 6.8, 6.10, 6.12).
 """
 
 from __future__ import annotations
@@ -424,7 +425,8 @@ class SplitMergeStrategy(Strategy):
             self.groups_ = [g for g in gs if g is not gi and g is not gj] + [merged]
             events.append({
                 "kind": "merge", "groups": [gi.gid, gj.gid], "into": merged.gid, "sizes": sizes,
-                "areas": areas, "area": total, "a": a, "b": b, "leader": leader,
+                "areas": areas, "area": total, "a": a, "b": b,
+                "minors": [float(gi.planner.b_), float(gj.planner.b_)], "leader": leader,
                 "theorem": area_theorem_holds(total, self.r_s_, sizes),
             })
 
@@ -466,10 +468,10 @@ class SplitMergeStrategy(Strategy):
             leaders.append(g.leader)
             group[members] = k
             goals[self.group_ == g.gid] = r.center
-            info[f"group{k}_size"] = float(members.sum())
-            info[f"group{k}_a"] = float(r.a)
-            info[f"group{k}_b"] = float(r.b)
-            info[f"group{k}_area"] = float(r.area)
+            info[f"group{g.gid}_size"] = float(members.sum())
+            info[f"group{g.gid}_a"] = float(r.a)
+            info[f"group{g.gid}_b"] = float(r.b)
+            info[f"group{g.gid}_area"] = float(r.area)
             if k == 0:
                 info["b_fs"] = float(sp.info.get("b_fs", float("nan")))
         return Plan(regions, group, goals, np.asarray(leaders, dtype=np.int64), events=events, info=info)

@@ -60,20 +60,30 @@ def find_lanes(profile: np.ndarray, prominence: float, tolerance: float = 0.0) -
 
     Like :func:`find_openings` on a profile that is not circular: the ends are
     closed (padded with zero depth, so a track running to the window's edge
-    is found, its minimum then being ``-1`` or ``len(profile)``). Each
-    minimum (Eq. 6.6) is the bin nearest the peak within ``tolerance`` of the
-    lowest depth between the peak and its neighbouring peak.
+    is found). Each minimum (Eq. 6.6) is the strip nearest the peak within
+    ``tolerance`` of the lowest depth between the peak and its neighbouring
+    peak, among the strips at least half the prominence below the peak; where
+    there is none the track runs to the window's edge and the minimum is
+    ``-1`` or ``len(profile)``.
     """
     p = np.concatenate([[0.0], np.asarray(profile, dtype=float), [0.0]])
     peaks, _ = find_peaks(p, prominence=prominence)
+    end = len(p) - 1
+
+    def nearest_min(lo: int, hi: int, pk: int, last: bool) -> int:
+        k = np.arange(max(lo, 1), min(hi, end - 1) + 1)  # the real strips between the peaks
+        k = k[p[k] <= p[pk] - 0.5 * prominence]
+        if len(k) == 0:  # free up to the window's edge
+            return lo if not last else hi
+        k = k[p[k] <= p[k].min() + tolerance]
+        return int(k.max() if not last else k.min())
+
     out = []
-    for k, pk in enumerate(peaks):
-        lo = peaks[k - 1] if k > 0 else 0
-        hi = peaks[k + 1] if k + 1 < len(peaks) else len(p) - 1
-        left_seg = p[lo : pk + 1]
-        left = lo + int(np.flatnonzero(left_seg <= left_seg.min() + tolerance).max())
-        right_seg = p[pk : hi + 1]
-        right = pk + int(np.flatnonzero(right_seg <= right_seg.min() + tolerance).min())
+    for j, pk in enumerate(peaks):
+        lo = peaks[j - 1] if j > 0 else 0
+        hi = peaks[j + 1] if j + 1 < len(peaks) else end
+        left = nearest_min(lo, pk, pk, last=False)
+        right = nearest_min(pk, hi, pk, last=True)
         out.append((left - 1, int(pk) - 1, right - 1))
     return out
 

@@ -170,21 +170,39 @@ def metrics_figure(result, columns=None):
 
 
 def region_figure(result, ax=None):
-    """Region area and semi-axes over time (Figs. 4.13, 6.8, 6.10)."""
+    """Region area and semi-axes over time (Figs. 4.13, 6.8, 6.10, 6.12).
+
+    A run with sub-swarms (``group<id>_area`` columns, strategy
+    ``split_merge``) draws one line per group, its id in the legend, and the
+    total area of all regions in black.
+    """
+    import re
+
     plt = _plt()
     ts = result.timeseries
     if ax is None:
         fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
     else:
         fig, axes = ax.figure, [ax, ax.twinx()]
-    axes[0].plot(ts["t"], ts["region_area"], lw=1.4, color="tab:red")
+    gids = sorted({int(m.group(1)) for c in ts.columns if (m := re.fullmatch(r"group(\d+)_area", c))})
+    if gids:
+        axes[0].plot(ts["t"], ts["region_area"], lw=1.6, color="black", label="all regions")
+        for gid in gids:
+            line = axes[0].plot(ts["t"], ts[f"group{gid}_area"], lw=1.2, label=f"group {gid}")[0]
+            col = line.get_color()
+            axes[1].plot(ts["t"], ts[f"group{gid}_a"], lw=1.2, color=col, label=f"a, group {gid}")
+            axes[1].plot(ts["t"], ts[f"group{gid}_b"], lw=1.0, ls="--", color=col)
+        axes[0].legend(fontsize=7, ncol=2)
+        axes[1].set_ylabel("semi-axes (a solid, b dashed)")
+    else:
+        axes[0].plot(ts["t"], ts["region_area"], lw=1.4, color="tab:red")
+        axes[1].plot(ts["t"], ts["region_a"], lw=1.2, label="a (major)")
+        axes[1].plot(ts["t"], ts["region_b"], lw=1.2, label="b (minor)")
+        axes[1].set_ylabel("semi-axis")
+        axes[1].legend(fontsize=8)
     axes[0].set_ylabel("area")
     axes[0].grid(alpha=0.3)
-    axes[1].plot(ts["t"], ts["region_a"], lw=1.2, label="a (major)")
-    axes[1].plot(ts["t"], ts["region_b"], lw=1.2, label="b (minor)")
-    axes[1].set_ylabel("semi-axis")
     axes[1].set_xlabel("t [s]")
-    axes[1].legend(fontsize=8)
     axes[1].grid(alpha=0.3)
     axes[0].set_title(f"{result.summary.get('scenario')}: virtual region over time")
     fig.tight_layout()
