@@ -58,12 +58,14 @@ def test_params_rejected_by_name():
         strategies.make("split_merge", {"min_group": 0, "nope": 1}, "controller.params")
     assert any("controller.params.nope: unknown parameter" in p for p in exc.value.problems)
     with pytest.raises(ParameterError) as exc:
-        strategies.make("split_merge", {"min_group": 0, "deep": 1.5, "bins": 2.5, "k_c": -1}, "controller.params")
+        strategies.make("split_merge", {"min_group": 0, "deep": 1.5, "bins": 2.5, "k_c": -1, "resplit": "yes"},
+                        "controller.params")
     text = "\n".join(exc.value.problems)
     assert "controller.params.min_group: must be an integer >= 1, got 0" in text
     assert "controller.params.deep: must be <= 1, got 1.5" in text
     assert "controller.params.bins: must be an integer >= 8, got 2.5" in text
     assert "controller.params.k_c" in text
+    assert "controller.params.resplit: must be true or false, got 'yes'" in text
 
 
 def _splits_and_merges(events):

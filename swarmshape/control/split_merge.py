@@ -72,6 +72,7 @@ class _Group:
     leader: int
     born: float
     family: int  # groups from one split share it; siblings may merge
+    from_split: bool = False  # made by a split (splits again only with ``resplit``)
 
 
 class SplitMergeStrategy(Strategy):
@@ -102,6 +103,9 @@ class SplitMergeStrategy(Strategy):
     waypoint_timeout
         Seconds after a split after which a sub-swarm heads for its target
         even if its region has not reached the point inside its track.
+    resplit
+        Whether a sub-swarm made by a split may split again (around an
+        obstacle inside its track, a moving one included).
     """
 
     name = "split_merge"
@@ -122,11 +126,12 @@ class SplitMergeStrategy(Strategy):
         prominence: float = 0.25,
         deep: float = 0.85,
         blocked: float = 0.75,
-        min_group: int = 5,
+        min_group: int = 3,
         cooldown: float = 4.0,
         memory: int = 20,
         lost: float = 2.5,
         waypoint_timeout: float = 15.0,
+        resplit: bool = True,
     ):
         self.k_c = k_c
         self.k_f = k_f
@@ -144,6 +149,7 @@ class SplitMergeStrategy(Strategy):
         self.memory = memory
         self.lost = lost
         self.waypoint_timeout = waypoint_timeout
+        self.resplit = resplit
 
     # ------------------------------------------------------------------ params
     def _planner_params(self) -> dict:
@@ -158,6 +164,8 @@ class SplitMergeStrategy(Strategy):
             v = p[name]
             if isinstance(v, int | float) and not isinstance(v, bool) and v > 1:
                 problems.append(f"{name}: must be <= 1, got {v}")
+        if not isinstance(p["resplit"], bool):
+            problems.append(f"resplit: must be true or false, got {p['resplit']!r}")
         for name, lo in (("bins", 8), ("min_group", 1), ("memory", 1)):
             v = p[name]
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
@@ -286,7 +294,7 @@ class SplitMergeStrategy(Strategy):
         members = self._members(g, alive) & ~g.planner.failed_
         pts = self._points(g, obs, members)
         n_m = int(members.sum())
-        if n_m < 2 * self.min_group or g.waypoint is not None or len(pts) == 0:
+        if n_m < 2 * self.min_group or g.waypoint is not None or (g.from_split and not self.resplit) or len(pts) == 0:
             return None
         pl = g.planner
         c = np.asarray(pl.center_, dtype=float)
@@ -368,6 +376,7 @@ class SplitMergeStrategy(Strategy):
             # the waypoint: into the track, one sub-region radius past its entrance (Eq. 6.10's centre)
             wp = mid + heading * math.sqrt(areas[k] / math.pi)
             child = self._new_group(child_pl, np.asarray(target, float), wp, leader, obs.t, family)
+            child.from_split = True
             self.group_[own] = child.gid
             children.append(child)
         self.memory_.pop(g.gid, None)

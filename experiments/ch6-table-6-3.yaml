@@ -1,0 +1,8 @@
+# Table 6.3 (scenario 2 = Fig. 6.11): three targets with moving obstacles, N = 50 ... 1,000, 10 seeds.
+# The world is scaled by sqrt(N / 50) so the map keeps its proportion to the swarm's region.
+scenarios: [ch6-dynamic-targets]
+strategies: [split_merge]
+agents: [50, 100, 250, 500, 1000]
+seeds: 10
+scale_world: true
+workers: 2
