@@ -78,7 +78,7 @@ def ellipse_local_control(
     k_f: float,
     k_b: float,
     R_s: float,
-    neighbors: NeighborList,
+    neighbors: NeighborList | None,
     edges: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
     """Desired velocities ``(N, 2)`` of the local controller (Eqs. 4.4, 4.5/4.41, 4.6).
@@ -96,7 +96,8 @@ def ellipse_local_control(
     R_s
         Cohesion distance of Eq. 4.45.
     neighbors
-        Verlet list for the cohesion pairs (cutoff a few ``R_s``).
+        Verlet list for the cohesion pairs (cutoff a few ``R_s``); ``None``
+        leaves the cohesion term out (the caller adds it).
     edges
         ``(i, j, rho)``: a formation graph ``ρ∘Δ``. When given, the formation
         term acts on its edges (attracting beyond ``ρ_ij``, repelling inside,
@@ -128,9 +129,10 @@ def ellipse_local_control(
     else:
         # all agents repel (failed ones are obstacles to flow around); only
         # members are driven, so forces on the others are dropped below
-        i, j, diff, d2 = neighbors.pairs(x)
-        d = np.sqrt(d2)
-        u += pair_sum(n, i, j, (k_f * np.exp(-d / R_s))[:, None] * diff)  # Eq. 4.41
+        if neighbors is not None:  # None: the caller adds the cohesion term itself
+            i, j, diff, d2 = neighbors.pairs(x)
+            d = np.sqrt(d2)
+            u += pair_sum(n, i, j, (k_f * np.exp(-d / R_s))[:, None] * diff)  # Eq. 4.41
     u[~members] = 0.0
     return u
 
@@ -537,28 +539,47 @@ class EllipseStrategy(Strategy):
         self.detour_dir_[idx] = chosen
         return 0.8 * self.vmax_ * dirs[chosen]
 
-    def act(self, obs: Observation, plan: Plan) -> np.ndarray:
-        members = obs.alive & ~self.failed_
-        reg = plan.regions[0]
-        r_c = math.sqrt(reg.area / math.pi)
-        n_m = max(1, int(members.sum()))
-        R_s = math.sqrt(reg.a * reg.b / n_m)  # Eq. 4.45
+    def cohesion_distance(self, region: VirtualRegion, n_members: int) -> float:
+        """``R_s`` of Eq. 4.45 for ``n_members`` agents in ``region``."""
+        return math.sqrt(region.a * region.b / max(1, n_members))
+
+    def local_velocity(self, positions: np.ndarray, members: np.ndarray, region: VirtualRegion,
+                       cohesion: bool = True) -> np.ndarray:
+        """The local controller's velocities toward ``region``, before the safety filters.
+
+        ``positions`` may be every agent (with ``members`` the driven ones) or
+        just a group's members (``members`` all true, ``cohesion=False``: the
+        caller adds the cohesion term over all agents; no formation then).
+        """
+        r_c = math.sqrt(region.area / math.pi)
+        n_m = max(1, int(np.count_nonzero(members)))
+        R_s = self.cohesion_distance(region, n_m)  # Eq. 4.45
         edges = self.formation_.edges() if self.formation_ is not None else None
         # the pull of Eq. 4.4 builds a pressure ~ k_c r_c² at the centre that
         # the short-range cohesion term must carry; r_c² grows with N, so the
         # gain is k_c for up to 50 agents and falls as 50/N beyond
         k_c = self.k_c * min(1.0, 50.0 / n_m) if edges is None else self.k_c
-        u = ellipse_local_control(
-            obs.positions, members, reg.center, reg.a, reg.b, reg.theta, r_c,
+        return ellipse_local_control(
+            positions, members, region.center, region.a, region.b, region.theta, r_c,
             k_c=k_c, k_f=self.k_f, k_b=self.k_b, R_s=R_s,
-            neighbors=self.cohesion_nl_, edges=edges,
+            neighbors=self.cohesion_nl_ if cohesion else None, edges=edges,
         )
+
+    def detour_velocities(self, v: np.ndarray, positions: np.ndarray, stuck: np.ndarray, center: np.ndarray,
+                          hits: np.ndarray, t: float) -> np.ndarray:
+        """``v`` with the stuck agents' rows replaced by their detour headings."""
+        if np.any(stuck):
+            v[stuck] = self._detour(positions, stuck, center, hits, t)
+        return v
+
+    def act(self, obs: Observation, plan: Plan) -> np.ndarray:
+        members = obs.alive & ~self.failed_
+        reg = plan.regions[0]
+        u = self.local_velocity(obs.positions, members, reg)
+
         def detour(v: np.ndarray) -> np.ndarray:
-            if np.any(self.stuck_):
-                v[self.stuck_] = self._detour(obs.positions, self.stuck_, reg.center, obs.hit_points, obs.t)
-            return v
+            return self.detour_velocities(v, obs.positions, self.stuck_, reg.center, obs.hit_points, obs.t)
 
         u = self.safety_(obs.positions, u, obs.velocities, obs.hit_points, pre=detour)
         self.cmd_travel_ += u * self.dt_
         return u
-

@@ -38,6 +38,7 @@ import math
 
 import numpy as np
 
+from ..neighbors import NeighborList, pair_sum
 from ..regions.ellipse import normalized_radius
 from ..regions.subregions import (
     allocate_counts,
@@ -54,6 +55,7 @@ from ..regions.subregions import (
 from .base import Observation, Plan, Strategy, VirtualRegion, positive
 from .ellipse import EllipseStrategy
 from .pooling import pooled_points
+from .safety import SafetyFilter
 
 __all__ = ["SplitMergeStrategy"]
 
@@ -191,6 +193,8 @@ class SplitMergeStrategy(Strategy):
         self.groups_: list[_Group] = [root]
         self.group_[:] = root.gid
         self.subplans_: list[Plan] = []
+        self.cohesion_nl_ = NeighborList(6.0 * self.r_s_)
+        self.safety_ = SafetyFilter(body_radius=self.body_, max_speed=float(sw.max_speed), dt=float(scenario.run.dt))
 
     def _planner(self, count: int, area: float | None) -> EllipseStrategy:
         """A Chapter 4 planner for a group of ``count`` agents (of ``area``, default its own)."""
@@ -487,12 +491,41 @@ class SplitMergeStrategy(Strategy):
 
     # --------------------------------------------------------------------- act
     def act(self, obs: Observation, plan: Plan) -> np.ndarray:
+        """Every group's convergence controller on its members, then one safety pass over all agents."""
+        x = obs.positions
         u = np.zeros((obs.n, 2))
         alive = np.asarray(obs.alive, dtype=bool)
+        detours = []
+        driven = np.zeros(obs.n, dtype=bool)
+        R = np.full(obs.n, np.inf)  # each agent's cohesion distance R_s (Eq. 4.45)
         for g, sp in zip(self.groups_, self.subplans_, strict=True):
-            members = self._members(g, alive)
-            if not members.any():
+            members = self._members(g, alive) & ~g.planner.failed_
+            idx = np.flatnonzero(members)
+            if len(idx) == 0:
                 continue
-            ug = g.planner.act(dataclasses.replace(obs, alive=members), sp)
-            u[members] = ug[members]
+            reg = sp.regions[0]
+            u[idx] = g.planner.local_velocity(x[idx], np.ones(len(idx), dtype=bool), reg, cohesion=False)
+            driven[idx] = True
+            R[idx] = g.planner.cohesion_distance(reg, len(idx))
+            stuck = g.planner.stuck_ & members
+            if np.any(stuck):
+                detours.append((g.planner, stuck, reg.center))
+
+        # Eq. 4.41 over all agents in one pass: members of other groups and
+        # failed agents repel too; a pair uses the mean of its agents' R_s
+        R[~np.isfinite(R)] = np.min(R) if np.isfinite(R).any() else self.r_s_
+        i, j, diff, d2 = self.cohesion_nl_.pairs(x)
+        rp = 0.5 * (R[i] + R[j])
+        coh = pair_sum(obs.n, i, j, (self.k_f * np.exp(-np.sqrt(d2) / rp))[:, None] * diff)
+        coh[~driven] = 0.0
+        u += coh
+
+        def detour(v: np.ndarray) -> np.ndarray:
+            for pl, stuck, center in detours:
+                v = pl.detour_velocities(v, x, stuck, center, obs.hit_points, obs.t)
+            return v
+
+        u = self.safety_(x, u, obs.velocities, obs.hit_points, pre=detour)
+        for g in self.groups_:
+            g.planner.cmd_travel_ += u * g.planner.dt_  # Eq. 4.46 compares with what was commanded
         return u
