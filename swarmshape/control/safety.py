@@ -4,7 +4,9 @@ A discrete barrier rule (in the spirit of the Robotarium's barrier
 certificates, without a QP): the closing speed of two bodies may not exceed
 ``gamma · (distance - minimum)``. Each agent limits its own command against
 its neighbours' observed velocities, so the rule holds even when a neighbour
-does not comply. With ``gamma · dt <= 1`` the gap shrinks at
+does not comply; a neighbour's motion toward the agent counts, its motion
+away does not (it may stop in this very step), so agents never chase each
+other on the lag of an observation. With ``gamma · dt <= 1`` the gap shrinks at
 most geometrically and never closes, whatever the other terms of the
 controller ask for. Pairs are handled in a few Jacobi sweeps, vectorised over
 all close pairs.
@@ -59,9 +61,11 @@ def separate_agents(
     other = np.concatenate([j, i])
     n_away = np.concatenate([nrm, -nrm])  # unit vector from other to me
     lim = np.concatenate([allowed, allowed])
-    v_other = velocities[other]
+    # a neighbour moving toward me counts; one moving away does not license
+    # me to close in (it may stop this very step: no chasing on its lag)
+    toward = np.maximum(np.einsum("ij,ij->i", velocities[other], n_away), 0.0)
     for _ in range(sweeps):
-        closing = np.einsum("ij,ij->i", v_other - u[me], n_away)
+        closing = toward - np.einsum("ij,ij->i", u[me], n_away)
         excess = closing - lim
         bad = excess > 1e-12
         if not np.any(bad):
@@ -70,7 +74,7 @@ def separate_agents(
     # constraints that fight each other (an agent hemmed in on several sides):
     # an agent still closing on a neighbour too fast backs slowly away from
     # the neighbours it violates instead (stopping there would deadlock it)
-    closing = np.einsum("ij,ij->i", v_other - u[me], n_away)
+    closing = toward - np.einsum("ij,ij->i", u[me], n_away)
     viol = (closing - lim > 1e-9) & (closing > 0)
     if np.any(viol):
         still = np.unique(me[viol])
