@@ -13,8 +13,10 @@ Double-integrator agents (Eq. 3.1) with the control input
   ``v_des`` pointing at the target, slowing inside ``goal_slow_radius`` and
   sliding along sensed obstacles instead of pushing into them.
 
-Gains are fixed here (``params``); see docs/interpretation.md for every
-reading of the thesis's equations.
+Gains are fixed (``params``), or tuned per agent and step by a
+metaheuristic (``tuner: pso | bfo | bgpso | psoabg | bat``) minimising Θ_i of
+Eq. 3.22 on the look-ahead state (:mod:`swarmshape.tuning.objective`); see
+docs/interpretation.md for every reading of the thesis's equations.
 """
 
 from __future__ import annotations
@@ -24,7 +26,92 @@ import numpy as np
 from ..neighbors import NeighborList, pair_sum, scatter_add
 from .base import Observation, Plan, Strategy, positive
 
-__all__ = ["APFStrategy", "apf_control"]
+__all__ = ["APFStrategy", "apf_control", "apf_terms", "combine_terms", "GAIN_NAMES"]
+
+#: the tuned gains, in the order of the tuners' search space
+GAIN_NAMES = ("k_a", "k_v", "k_r", "k_oa")
+#: runs with at most this many agents record every agent's gains
+GAINS_PER_AGENT_MAX = 32
+
+
+def apf_terms(
+    positions: np.ndarray,
+    velocities: np.ndarray,
+    alive: np.ndarray,
+    hit_points: np.ndarray,
+    target: np.ndarray,
+    *,
+    k_g: float,
+    delta: float,
+    r_s: float,
+    goal_speed: float,
+    goal_slow_radius: float,
+    neighbor_radius: float,
+    oa_range: float,
+    neighbors: NeighborList | None = None,
+) -> dict[str, np.ndarray]:
+    """The unit-gain terms of Eqs. 3.3, 3.4 and 3.21 and the goal term, each ``(N, 2)``.
+
+    The command is linear in the gains: ``u = −k_a A − k_v W + k_r R + k_oa O + G``
+    with ``A = x_i − x̄``, ``W = v_i − v̄_i`` (Eq. 3.3),
+    ``R = Σ_j exp(−x_ij²/(δ r_s²)) (x_i − x_j)`` (Eq. 3.4),
+    ``O = Σ_O exp(−d²/r_s²) (x_i − O)/d`` (Eq. 3.21) and the goal term ``G``.
+    Also returns ``vbar`` (the neighbours' mean velocity) and ``xbar``.
+    """
+    n = len(positions)
+    zero = np.zeros((n, 2))
+    out = {"A": zero, "W": zero, "R": zero, "O": zero, "G": zero, "vbar": zero, "xbar": np.zeros(2)}
+    idx = np.flatnonzero(alive)
+    if len(idx) == 0:
+        return out
+    x = positions
+    v = velocities
+    xbar = x[idx].mean(axis=0)
+
+    # neighbour pairs within the cutoff (KD-tree), repulsion (3.4) and v̄_i
+    if neighbors is None:
+        neighbors = NeighborList(neighbor_radius, skin=0.0)
+    i, j, diff, d2 = neighbors.pairs(x, alive)
+    rep = pair_sum(n, i, j, np.exp(-d2 / (delta * r_s * r_s))[:, None] * diff)
+    deg = np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
+    vsum = scatter_add(n, np.concatenate([i, j]), np.concatenate([v[j], v[i]]))
+    vbar = np.where(deg[:, None] > 0, vsum / np.maximum(deg, 1)[:, None], v)
+
+    # obstacle avoidance (3.21) from each sensed point (3.20), over the finite hits only
+    ag, ray = np.nonzero(np.isfinite(hit_points[..., 0]))
+    rel = x[ag] - hit_points[ag, ray]
+    dist = np.sqrt(np.einsum("ij,ij->i", rel, rel))
+    keep = dist <= oa_range
+    ag, rel, dist = ag[keep], rel[keep], dist[keep]
+    dsafe = np.maximum(dist, 1e-9)
+    weight = np.exp(-(dsafe**2) / (r_s * r_s)) / dsafe
+    avoid = scatter_add(n, ag, weight[:, None] * rel)
+
+    # goal term with sliding along the nearest sensed obstacle
+    to_goal = np.broadcast_to(target, x.shape) - x
+    gdist = np.sqrt(np.einsum("ij,ij->i", to_goal, to_goal))
+    gdir = to_goal / np.maximum(gdist, 1e-9)[:, None]
+    v_des = gdir * (goal_speed * np.minimum(1.0, gdist / goal_slow_radius))[:, None]
+    if len(ag):
+        order = np.lexsort((dist, ag))
+        first = order[np.r_[True, ag[order][1:] != ag[order][:-1]]]
+        who = ag[first]
+        normal = rel[first] / dsafe[first][:, None]
+        into = np.einsum("ij,ij->i", v_des[who], normal)
+        slide = into < 0
+        v_des[who[slide]] -= into[slide, None] * normal[slide]
+    return {"A": x - xbar, "W": v - vbar, "R": rep, "O": avoid, "G": k_g * (v_des - v), "vbar": vbar,
+            "xbar": xbar}
+
+
+def combine_terms(terms: dict[str, np.ndarray], gains: np.ndarray, alive: np.ndarray) -> np.ndarray:
+    """``u = −k_a A − k_v W + k_r R + k_oa O + G`` (Eq. 3.2/3.5) for gains ``(4,)`` or ``(N, 4)``."""
+    g = np.broadcast_to(np.asarray(gains, dtype=float), (len(alive), 4))
+    u = (-g[:, 0:1] * terms["A"] - g[:, 1:2] * terms["W"] + g[:, 2:3] * terms["R"] + g[:, 3:4] * terms["O"]
+         + terms["G"])
+    u = np.array(u, copy=True)
+    u[~np.asarray(alive, dtype=bool)] = 0.0
+    return u
 
 
 def apf_control(
@@ -74,63 +161,20 @@ def apf_control(
         Optional :class:`~swarmshape.neighbors.NeighborList` (cutoff
         ``neighbor_radius``) reused between calls; a fresh KD-tree otherwise.
     """
-    n = len(positions)
-    u = np.zeros((n, 2))
-    idx = np.flatnonzero(alive)
-    if len(idx) == 0:
-        return u
-    x = positions
-    v = velocities
-    xbar = x[idx].mean(axis=0)
-
-    # neighbour pairs within the cutoff (KD-tree), repulsion (3.4) and v̄_i
-    if neighbors is None:
-        neighbors = NeighborList(neighbor_radius, skin=0.0)
-    i, j, diff, d2 = neighbors.pairs(x, alive)
-    rep = pair_sum(n, i, j, (k_r * np.exp(-d2 / (delta * r_s * r_s)))[:, None] * diff)
-    deg = np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
-    vsum = scatter_add(n, np.concatenate([i, j]), np.concatenate([v[j], v[i]]))
-    vbar = np.where(deg[:, None] > 0, vsum / np.maximum(deg, 1)[:, None], v)
-
-    attraction = k_a * (x - xbar) + k_v * (v - vbar)  # Eq. 3.3
-
-    # obstacle avoidance (3.21) from each sensed point (3.20), over the finite hits only
-    ag, ray = np.nonzero(np.isfinite(hit_points[..., 0]))
-    rel = x[ag] - hit_points[ag, ray]
-    dist = np.sqrt(np.einsum("ij,ij->i", rel, rel))
-    keep = dist <= oa_range
-    ag, rel, dist = ag[keep], rel[keep], dist[keep]
-    dsafe = np.maximum(dist, 1e-9)
-    weight = k_oa * np.exp(-(dsafe**2) / (r_s * r_s)) / dsafe
-    avoid = scatter_add(n, ag, weight[:, None] * rel)
-
-    # goal term with sliding along the nearest sensed obstacle
-    to_goal = np.broadcast_to(target, x.shape) - x
-    gdist = np.sqrt(np.einsum("ij,ij->i", to_goal, to_goal))
-    gdir = to_goal / np.maximum(gdist, 1e-9)[:, None]
-    v_des = gdir * (goal_speed * np.minimum(1.0, gdist / goal_slow_radius))[:, None]
-    if len(ag):
-        order = np.lexsort((dist, ag))
-        first = order[np.r_[True, ag[order][1:] != ag[order][:-1]]]
-        who = ag[first]
-        normal = rel[first] / dsafe[first][:, None]
-        into = np.einsum("ij,ij->i", v_des[who], normal)
-        slide = into < 0
-        v_des[who[slide]] -= into[slide, None] * normal[slide]
-    goal = k_g * (v_des - v)
-
-    u = -attraction + rep + avoid + goal  # Eq. 3.2 / 3.5 with 3.21 and the goal term
-    u[~alive] = 0.0
-    return u
+    terms = apf_terms(
+        positions, velocities, alive, hit_points, target, k_g=k_g, delta=delta, r_s=r_s, goal_speed=goal_speed,
+        goal_slow_radius=goal_slow_radius, neighbor_radius=neighbor_radius, oa_range=oa_range, neighbors=neighbors,
+    )
+    return combine_terms(terms, np.array([k_a, k_v, k_r, k_oa]), alive)
 
 
 class APFStrategy(Strategy):
-    """Chapter 3 attraction/repulsion/obstacle-avoidance swarm with fixed gains.
+    """Chapter 3 attraction/repulsion/obstacle-avoidance swarm, fixed or tuned gains.
 
     Parameters
     ----------
     k_a, k_v, k_r, k_oa
-        Gains of Eqs. 3.3, 3.4 and 3.21.
+        Gains of Eqs. 3.3, 3.4 and 3.21 (the starting gains when tuned).
     k_g
         Goal-tracking gain, 1/s (the migration term of docs/interpretation.md).
     delta
@@ -143,6 +187,23 @@ class APFStrategy(Strategy):
     neighbor_radius
         Neighbourhood radius in units of ``r^s``; default: where Eq. 3.4 decays
         to 1e-3 of its peak.
+    tuner
+        ``none`` (fixed gains) or a registered tuner (``pso``, ``bfo``,
+        ``bgpso``, ``psoabg``, ``bat``) that sets each agent's gains
+        ``(k_a, k_v, k_r, k_oa)`` by minimising Θ_i (Eq. 3.22).
+    tuner_params
+        The tuner's own settings (e.g. ``{particles: 50, iterations: 50}``).
+    tune_every
+        Steps between tunings (1: every step, as in the thesis).
+    lookahead
+        Seconds the candidate command is held to predict the state Θ_i is
+        evaluated on.
+    gain_bounds
+        ``[[lo, hi]] × 4`` bounds of ``k_a, k_v, k_r, k_oa``.
+    theta_weights
+        Weights ``(w_T, w_v, w_r, w_o)`` of Θ_i's four terms.
+    neighbours_k
+        Nearest neighbours in Θ_i's cohesion term.
     """
 
     name = "apf"
@@ -161,6 +222,13 @@ class APFStrategy(Strategy):
         goal_speed: float = 0.7,
         goal_slow_radius: float | None = None,
         neighbor_radius: float | None = None,
+        tuner: str = "none",
+        tuner_params: dict | None = None,
+        tune_every: int = 1,
+        lookahead: float = 0.5,
+        gain_bounds: list | None = None,
+        theta_weights: list | None = None,
+        neighbours_k: int = 6,
     ):
         self.k_a = k_a
         self.k_v = k_v
@@ -171,6 +239,13 @@ class APFStrategy(Strategy):
         self.goal_speed = goal_speed
         self.goal_slow_radius = goal_slow_radius
         self.neighbor_radius = neighbor_radius
+        self.tuner = tuner
+        self.tuner_params = tuner_params
+        self.tune_every = tune_every
+        self.lookahead = lookahead
+        self.gain_bounds = gain_bounds
+        self.theta_weights = theta_weights
+        self.neighbours_k = neighbours_k
 
     def validate(self) -> list[str]:
         p = self.get_params()
@@ -181,6 +256,48 @@ class APFStrategy(Strategy):
                 problems += positive(p, (name,))
         if not problems and self.goal_speed > 1:
             problems.append(f"goal_speed: must be <= 1 (a fraction of max_speed), got {self.goal_speed}")
+        problems += self._tuning_problems()
+        return problems
+
+    def _tuning_problems(self) -> list[str]:
+        from ..errors import ParameterError
+        from ..tuning import tuners
+
+        p = self.get_params()
+        problems = []
+        if not isinstance(p["tuner"], str) or (p["tuner"] != "none" and p["tuner"] not in tuners):
+            problems.append(f"tuner: unknown tuner {p['tuner']!r} (known: none, {', '.join(tuners.names())})")
+        elif p["tuner"] != "none":
+            if p["tuner_params"] is not None and not isinstance(p["tuner_params"], dict):
+                problems.append(f"tuner_params: must be a mapping, got {p['tuner_params']!r}")
+            else:
+                try:
+                    tuners.make(p["tuner"], p["tuner_params"] or {}, "tuner_params")
+                except ParameterError as err:
+                    problems += list(err.problems)
+        elif p["tuner_params"]:
+            problems.append("tuner_params: given but tuner is 'none'")
+        for name, lo in (("tune_every", 1), ("neighbours_k", 0)):
+            v = p[name]
+            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+                problems.append(f"{name}: must be an integer >= {lo}, got {v!r}")
+        problems += positive(p, ("lookahead",))
+        gb = p["gain_bounds"]
+        if gb is not None:
+            arr = np.asarray(gb, dtype=object)
+            ok = arr.shape == (4, 2) and all(
+                isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v) for v in arr.ravel()
+            )
+            if not ok or np.any(np.asarray(gb, dtype=float)[:, 0] > np.asarray(gb, dtype=float)[:, 1]) or np.any(
+                np.asarray(gb, dtype=float) < 0
+            ):
+                problems.append(f"gain_bounds: must be 4 pairs [lo, hi] with 0 <= lo <= hi, got {gb!r}")
+        tw = p["theta_weights"]
+        if tw is not None and (
+            not isinstance(tw, list | tuple) or len(tw) != 4
+            or not all(isinstance(v, int | float) and not isinstance(v, bool) and v >= 0 for v in tw)
+        ):
+            problems.append(f"theta_weights: must be 4 numbers >= 0, got {tw!r}")
         return problems
 
     def reset(self, scenario, rng: np.random.Generator) -> None:
@@ -193,30 +310,83 @@ class APFStrategy(Strategy):
         self.oa_range_ = float(np.sqrt(np.log(1e3))) * self.r_s_ * 1.5
         self.oa_range_ = max(self.oa_range_, 2.0 * float(scenario.swarm.body_radius))
         self.neighbors_ = NeighborList(self.neighbor_radius_)
+        n = scenario.swarm.count
+        self.gains_ = np.tile(np.array([self.k_a, self.k_v, self.k_r, self.k_oa], dtype=float), (n, 1))
+        self.tuner_ = None
+        if self.tuner != "none":
+            from ..tuning import tuners
+
+            self.tuner_ = tuners.make(self.tuner, self.tuner_params or {}, "tuner_params")
+        bounds = np.asarray(self.gain_bounds if self.gain_bounds is not None
+                            else [[0.0, 10.0], [0.0, 10.0], [0.0, 10.0], [0.0, 50.0]], dtype=float)
+        self.lo_, self.hi_ = bounds[:, 0], bounds[:, 1]
+        self.weights_ = np.asarray(self.theta_weights if self.theta_weights is not None else [1.0] * 4, float)
+        self.rng_ = rng
+        self.dt_ = float(scenario.run.dt)
+        self.vmax_ = float(scenario.swarm.max_speed)
+        self.amax_ = float(scenario.swarm.max_accel)
+        self.tol_ = float(scenario.goal_tolerance)
+        self.still_ = np.zeros(n)
+        self.steps_ = 0
+        self.tune_time_ = 0.0
 
     def plan(self, obs: Observation) -> Plan:
         n = obs.n
         alive = obs.alive
         centre = obs.positions[alive].mean(axis=0) if np.any(alive) else np.zeros(2)
+        info = {"centroid_x": float(centre[0]), "centroid_y": float(centre[1])}
+        if self.tuner_ is not None:  # the gains in force (Table 3.4, Figs. 3.15-3.18)
+            g = self.gains_[alive] if np.any(alive) else self.gains_
+            for k, name in enumerate(GAIN_NAMES):
+                info[f"{name}_mean"] = float(g[:, k].mean())
+                info[f"{name}_std"] = float(g[:, k].std())
+                if n <= GAINS_PER_AGENT_MAX:
+                    for i in range(n):  # a column per agent, for the per-agent figures
+                        info[f"{name}_{i}"] = float(self.gains_[i, k])
         return Plan(
             regions=[],
             group=np.zeros(n, dtype=np.int64),
             goals=np.repeat(self.target_[None], n, axis=0),
             leaders=np.array([-1]),
-            info={"centroid_x": float(centre[0]), "centroid_y": float(centre[1])},
+            info=info,
         )
 
+    def _tune(self, obs: Observation, terms: dict) -> None:
+        """Each working agent's gains minimising Θ_i (Eq. 3.22) on the look-ahead state."""
+        import time
+
+        from ..tuning.objective import GainObjective
+
+        agents = np.flatnonzero(obs.alive)
+        if len(agents) == 0:
+            return
+        t0 = time.perf_counter()
+        x = obs.positions
+        k = min(self.neighbours_k, len(agents) - 1)
+        if k > 0:
+            from scipy.spatial import cKDTree
+
+            d, nb = cKDTree(x[agents]).query(x[agents], k=k + 1, distance_upper_bound=self.neighbor_radius_)
+            nb = np.where(np.isfinite(d), agents[np.minimum(nb, len(agents) - 1)], -1)[:, 1:]
+        else:
+            nb = np.full((len(agents), 0), -1)
+        objective = GainObjective(
+            terms, x, obs.velocities, obs.hit_points, agents, nb, self.target_, horizon=self.lookahead,
+            max_speed=self.vmax_, max_accel=self.amax_, r_s=self.r_s_, n_alive=len(agents), weights=self.weights_,
+        )
+        stalled = self.still_[agents] >= 1.0
+        best, _ = self.tuner_.minimize(objective, len(agents), self.lo_, self.hi_, self.rng_,
+                                       x0=self.gains_[agents], stalled=stalled)
+        self.gains_[agents] = best
+        self.tune_time_ += time.perf_counter() - t0
+
     def act(self, obs: Observation, plan: Plan) -> np.ndarray:
-        return apf_control(
+        terms = apf_terms(
             obs.positions,
             obs.velocities,
             obs.alive,
             obs.hit_points,
             plan.goals,
-            k_a=self.k_a,
-            k_v=self.k_v,
-            k_r=self.k_r,
-            k_oa=self.k_oa,
             k_g=self.k_g,
             delta=self.delta,
             r_s=self.r_s_,
@@ -226,3 +396,12 @@ class APFStrategy(Strategy):
             oa_range=self.oa_range_,
             neighbors=self.neighbors_,
         )
+        if self.tuner_ is not None:
+            # an agent that has hardly moved for a while away from its target has stalled (psoabg)
+            speed = np.linalg.norm(obs.velocities, axis=1)
+            far = np.linalg.norm(obs.positions - self.target_, axis=1) > self.tol_
+            self.still_ = np.where((speed < 0.05 * self.vmax_) & far, self.still_ + self.dt_, 0.0)
+            if self.steps_ % self.tune_every == 0:
+                self._tune(obs, terms)
+        self.steps_ += 1
+        return combine_terms(terms, self.gains_, obs.alive)

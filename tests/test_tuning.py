@@ -1,0 +1,169 @@
+"""Gain tuners (Chapter 3): standard functions, the ask/tell API, Θ_i, and the tuned ``apf``."""
+
+import numpy as np
+import pytest
+
+from swarmshape import Simulation, load_scenario, strategies
+from swarmshape.errors import ParameterError
+from swarmshape.tuning import tuners
+from swarmshape.tuning.objective import GainObjective
+
+B = 6
+LO, HI = np.full(2, -5.12), np.full(2, 5.12)
+CENTRES = np.random.default_rng(0).uniform(-3, 3, (B, 2))  # a different optimum for every problem
+
+
+def sphere(X, rows):
+    return np.sum((X - CENTRES[rows][:, None, :]) ** 2, axis=2)
+
+
+def rastrigin(X, rows):
+    Z = X - CENTRES[rows][:, None, :]
+    return 10 * Z.shape[2] + np.sum(Z**2 - 10 * np.cos(2 * np.pi * Z), axis=2)
+
+
+@pytest.mark.parametrize("name", tuners.names())
+def test_tuner_reaches_the_sphere_optimum(name):
+    x, f = tuners.make(name).minimize(sphere, B, LO, HI, np.random.default_rng(1))
+    assert x.shape == (B, 2) and f.shape == (B,)
+    assert np.all(np.linalg.norm(x - CENTRES, axis=1) < 0.05)  # every problem's own optimum
+    assert np.allclose(f, sphere(x[:, None, :], np.arange(B))[:, 0])
+
+
+@pytest.mark.parametrize("name", tuners.names())
+def test_tuner_on_rastrigin(name):
+    x, f = tuners.make(name).minimize(rastrigin, B, LO, HI, np.random.default_rng(1))
+    # the global optimum (0) is found for some problems; the others end in the
+    # nearest local minima (about 1), not far off
+    assert f.min() < 0.05 and np.median(f) < 1.5
+
+
+def test_pso_in_four_dimensions():
+    c = np.random.default_rng(2).uniform(-3, 3, (B, 4))
+    x, f = tuners.make("pso").minimize(lambda X, r: np.sum((X - c[r][:, None]) ** 2, axis=2), B,
+                                       np.full(4, -5.12), np.full(4, 5.12), np.random.default_rng(0))
+    assert np.all(f < 1e-8)
+
+
+@pytest.mark.parametrize("name", tuners.names())
+def test_same_seed_same_result(name):
+    t = tuners.make(name, {"iterations": 5} if name in ("pso", "bat") else {})
+    a = t.minimize(rastrigin, B, LO, HI, np.random.default_rng(7))
+    b = t.minimize(rastrigin, B, LO, HI, np.random.default_rng(7))
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+
+
+def test_ask_tell_and_warm_start():
+    s = tuners.make("pso", {"particles": 10, "iterations": 3}).start(B, LO, HI, np.random.default_rng(0),
+                                                                      x0=CENTRES)
+    rounds = 0
+    while not s.done:
+        X = s.ask()
+        assert X.shape == (B, 10, 2) and np.all(X >= LO) and np.all(X <= HI)
+        s.tell(sphere(X, np.arange(B)))
+        rounds += 1
+    assert rounds == 3 and s.evaluations_ == 30
+    assert np.allclose(s.best_f_, 0.0)  # the warm start was the optimum
+    with pytest.raises(RuntimeError):
+        s.ask()
+
+
+def test_psoabg_hands_stalled_problems_to_pso():
+    t = tuners.make("psoabg", {"bacteria": 10, "reproduction": 1, "elimination": 1, "iterations": 20})
+    seen = []
+
+    def f(X, rows):
+        seen.append((X.shape[1], tuple(rows)))
+        return sphere(X, rows)
+
+    stalled = np.array([True, False, False, True, False, False])
+    x, fbest = t.minimize(f, B, LO, HI, np.random.default_rng(0), stalled=stalled)
+    sizes = {rows: p for p, rows in seen}
+    assert sizes[(0, 3)] == 50 and sizes[(1, 2, 4, 5)] == 10  # PSO's particles, BFO's bacteria
+    assert np.all(np.isfinite(fbest))
+
+
+def test_tuner_params_rejected_by_name():
+    with pytest.raises(ParameterError) as exc:
+        tuners.make("pso", {"particles": 1, "w": 2.0, "nope": 3}, "tuner_params")
+    assert any("tuner_params.nope: unknown parameter" in p for p in exc.value.problems)
+    with pytest.raises(ParameterError) as exc:
+        tuners.make("bat", {"bats": 1, "alpha": 0.0, "f_min": 0.5, "f_max": 0.1}, "tuner_params")
+    text = "\n".join(exc.value.problems)
+    assert "tuner_params.bats: must be an integer >= 2, got 1" in text
+    assert "tuner_params.alpha: must be in (0.0, 1.0], got 0.0" in text
+
+
+def test_apf_tuner_options_validated():
+    with pytest.raises(ParameterError) as exc:
+        strategies.make("apf", {"tuner": "ga"}, "controller.params")
+    assert "controller.params.tuner: unknown tuner 'ga'" in exc.value.problems[0]
+    with pytest.raises(ParameterError) as exc:
+        strategies.make("apf", {"tuner": "pso", "tuner_params": {"particles": 0}, "tune_every": 0,
+                                "gain_bounds": [[0, 1]], "theta_weights": [1, 1]}, "controller.params")
+    text = "\n".join(exc.value.problems)
+    assert "controller.params.tuner_params.particles: must be an integer >= 2, got 0" in text
+    assert "controller.params.tune_every: must be an integer >= 1, got 0" in text
+    assert "controller.params.gain_bounds" in text and "controller.params.theta_weights" in text
+    with pytest.raises(ParameterError, match="tuner_params: given but tuner is 'none'"):
+        strategies.make("apf", {"tuner_params": {"particles": 5}}, "controller.params")
+
+
+def _theta_reference(obj, terms, x, v, hits, agents, nb, gains):
+    """Θ_i by plain loops (docs of swarmshape.tuning.objective)."""
+    out = np.zeros(len(gains))
+    for p, g in enumerate(gains):
+        a = agents[0]
+        u = -g[0] * terms["A"][a] - g[1] * terms["W"][a] + g[2] * terms["R"][a] + g[3] * terms["O"][a] + terms["G"][a]
+        if np.linalg.norm(u) > obj.amax:
+            u = u / np.linalg.norm(u) * obj.amax
+        v1 = v[a] + u * obj.h
+        if np.linalg.norm(v1) > obj.vmax:
+            v1 = v1 / np.linalg.norm(v1) * obj.vmax
+        x1 = x[a] + 0.5 * (v[a] + v1) * obj.h
+        xbar1 = terms["xbar"] + (x1 - x[a]) / obj.n
+        c = obj.n * (np.linalg.norm(xbar1 - obj.T) - np.linalg.norm(terms["xbar"] - obj.T)) / (obj.vmax * obj.h)
+        c += np.linalg.norm(v1 - terms["vbar"][a]) / obj.vmax
+        js = [j for j in nb[0] if j >= 0]
+        c += np.mean([abs(np.linalg.norm(x1 - x[j]) / (2 * obj.r_s) - 1) for j in js])
+        ds = [np.linalg.norm(x1 - h) for h in hits[a] if np.all(np.isfinite(h))]
+        c += (obj.r_s / max(min(ds), 0.1 * obj.r_s)) ** 2
+        out[p] = c
+    return out
+
+
+def test_theta_matches_a_loop_reference():
+    rng = np.random.default_rng(3)
+    n, m = 7, 8
+    x = rng.uniform(0, 5, (n, 2))
+    v = rng.normal(0, 0.5, (n, 2))
+    hits = np.where(rng.random((n, m, 1)) < 0.5, x[:, None] + rng.normal(0, 1, (n, m, 2)), np.nan)
+    hits[2, 0] = x[2] + 0.7  # agent 2 sees at least one point
+    terms = {k: rng.normal(0, 1, (n, 2)) for k in ("A", "W", "R", "O", "G", "vbar")}
+    terms["xbar"] = x.mean(axis=0)
+    agents = np.array([2])
+    nb = np.array([[0, 4, 5, -1]])
+    obj = GainObjective(terms, x, v, hits, agents, nb, np.array([9.0, 9.0]), horizon=0.5, max_speed=1.0,
+                        max_accel=4.0, r_s=0.8, n_alive=n, weights=[1, 1, 1, 1])
+    gains = rng.uniform(0, 10, (12, 4))
+    got = obj(gains[None], np.array([0]))[0]
+    assert np.allclose(got, _theta_reference(obj, terms, x, v, hits, agents, nb, gains))
+
+
+@pytest.mark.parametrize("name", tuners.names())
+def test_tuned_apf_runs_and_records_gains(name):
+    small = {"pso": {"particles": 10, "iterations": 5}, "bat": {"bats": 10, "iterations": 5},
+             "bfo": {"bacteria": 6, "chemotaxis": 2, "swim": 1, "reproduction": 1, "elimination": 1},
+             "bgpso": {"bacteria": 6, "chemotaxis": 2, "swim": 1, "reproduction": 1, "elimination": 1,
+                       "pso_iterations": 2},
+             "psoabg": {"bacteria": 6, "chemotaxis": 2, "swim": 1, "reproduction": 1, "elimination": 1,
+                        "particles": 6, "iterations": 3}}[name]
+    sc = load_scenario("ch3-open-40", ["run.max_time=2"])
+    st = strategies.make("apf", {"tuner": name, "tuner_params": small})
+    res = Simulation(sc, st, seed=0).run()
+    ts = res.timeseries
+    for g in ("k_a", "k_v", "k_r", "k_oa"):
+        assert ts[f"{g}_mean"].notna().all() and f"{g}_5" in ts  # per agent (6 agents)
+    assert np.all(st.gains_ >= st.lo_) and np.all(st.gains_ <= st.hi_)
+    again = Simulation(sc, strategies.make("apf", {"tuner": name, "tuner_params": small}), seed=0).run()
+    assert np.array_equal(res.frames["positions"], again.frames["positions"])
