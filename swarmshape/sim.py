@@ -262,6 +262,7 @@ class Simulation:
             "region_area_final": _last(series, "region_area"),
             "region_area_cov": M.coefficient_of_variation(series["region_area"]) if "region_area" in series and series["region_area"].notna().any() else None,
         }
+        summary.update(strategy.report())
         summary = {k: _clean(v) for k, v in summary.items()}
         wall = time.perf_counter() - wall0
         summary["wall_time"] = round(wall, 4)

@@ -329,6 +329,23 @@ class APFStrategy(Strategy):
         self.still_ = np.zeros(n)
         self.steps_ = 0
         self.tune_time_ = 0.0
+        self.tunings_ = 0
+        self.gain_sum_ = np.zeros(4)
+        self.gain_sq_ = np.zeros(4)
+        self.gain_n_ = 0
+
+    def report(self) -> dict:
+        """Table 3.4: mean and std of each tuned gain over all agents and tunings; tuning time."""
+        if self.tuner_ is None or self.gain_n_ == 0:
+            return {}
+        mean = self.gain_sum_ / self.gain_n_
+        std = np.sqrt(np.maximum(self.gain_sq_ / self.gain_n_ - mean**2, 0.0))
+        out = {"tuner": self.tuner, "tunings": self.tunings_, "tune_time": self.tune_time_,
+               "tune_time_per_step": self.tune_time_ / max(1, self.tunings_)}
+        for k, name in enumerate(GAIN_NAMES):
+            out[f"gain_{name}_mean"] = float(mean[k])
+            out[f"gain_{name}_std"] = float(std[k])
+        return out
 
     def plan(self, obs: Observation) -> Plan:
         n = obs.n
@@ -378,6 +395,10 @@ class APFStrategy(Strategy):
         best, _ = self.tuner_.minimize(objective, len(agents), self.lo_, self.hi_, self.rng_,
                                        x0=self.gains_[agents], stalled=stalled)
         self.gains_[agents] = best
+        self.gain_sum_ += best.sum(axis=0)
+        self.gain_sq_ += (best**2).sum(axis=0)
+        self.gain_n_ += len(agents)
+        self.tunings_ += 1
         self.tune_time_ += time.perf_counter() - t0
 
     def act(self, obs: Observation, plan: Plan) -> np.ndarray:

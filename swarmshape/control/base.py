@@ -125,6 +125,10 @@ class Strategy:
     def reset(self, scenario, rng: np.random.Generator) -> None:
         """Prepare for a run of ``scenario``."""
 
+    def report(self) -> dict[str, Any]:
+        """Strategy-specific figures of the finished run, merged into ``summary.json``."""
+        return {}
+
     def plan(self, obs: Observation) -> Plan:  # pragma: no cover - interface
         raise NotImplementedError
 

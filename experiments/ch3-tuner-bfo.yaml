@@ -1,0 +1,9 @@
+# Tables 3.4/3.5 (issue: metaheuristic tuning): ch3-open-40, 6 agents, apf with tuner bfo
+scenarios: [ch3-open-40]
+strategies: [apf]
+seeds: 20
+workers: 2
+set:
+  controller.params.tuner: bfo
+  controller.params.tuner_params: {bacteria: 20}
+  controller.params.tune_every: 5

@@ -1,0 +1,7 @@
+# Tables 3.4/3.5 (issue: metaheuristic tuning): ch3-open-40, 6 agents, apf with tuner none
+scenarios: [ch3-open-40]
+strategies: [apf]
+seeds: 20
+workers: 2
+set: {}
+
