@@ -75,7 +75,7 @@ def main() -> None:
         tps = df["tune_time_per_step"].mean() * 1e3 if "tune_time_per_step" in df else float("nan")
         wall = df["wall_time"].mean()
 
-        def b(k, fmt):
+        def b(k, fmt, th=th):
             return f" ({fmt.format(th[k])})" if th else ""
 
         print(f"| {LABEL[t]} | {len(df)} | {ci:.3f}{b(0, '{:.2f}')} | {cov:.3f}{b(1, '{:.2f}')} | "
