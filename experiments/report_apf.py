@@ -63,7 +63,7 @@ def main() -> None:
             cells.append(f"{mean:.2f} ± {std:.2f}" + (f" ({th[k][0]} ± {th[k][1]})" if th else ""))
         print(f"| {LABEL[t]} | {len(df)} | " + " | ".join(cells) + " |")
     print("\n### Table 3.5: cohesion index, success rate, path length (thesis in brackets)\n")
-    print("| tuner | runs | CI mean | CI COV | success | path length | mission time | tuning per step | wall time |")
+    print("| tuner | runs | CI mean | CI COV | success | path length | mission time | time per tuning | wall time |")
     print("|---|---:|---|---|---|---|---:|---:|---:|")
     for t, df in runs.items():
         th = THESIS_35.get(t)
@@ -72,7 +72,7 @@ def main() -> None:
         succ = df["success"].mean()
         path = df["path_length_mean"].mean()
         mt = df.loc[df["success"], "mission_time"].mean()
-        tps = df["tune_time_per_step"].mean() * 1e3 if "tune_time_per_step" in df else float("nan")
+        tps = f"{df['tune_time_per_step'].mean() * 1e3:.1f} ms" if "tune_time_per_step" in df else "–"
         wall = df["wall_time"].mean()
 
         def b(k, fmt, th=th):
@@ -80,7 +80,7 @@ def main() -> None:
 
         print(f"| {LABEL[t]} | {len(df)} | {ci:.3f}{b(0, '{:.2f}')} | {cov:.3f}{b(1, '{:.2f}')} | "
               f"{succ:.0%}{b(2, '{:.1%}')} | {path:.1f}{b(3, '{:.2f}')} | {mt:.1f} s | "
-              f"{tps:.1f} ms | {wall:.1f} s |")
+              f"{tps} | {wall:.1f} s |")
 
 
 if __name__ == "__main__":

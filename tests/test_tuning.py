@@ -128,6 +128,7 @@ def _theta_reference(obj, terms, x, v, hits, agents, nb, gains):
         c += np.mean([abs(np.linalg.norm(x1 - x[j]) / (2 * obj.r_s) - 1) for j in js])
         ds = [np.linalg.norm(x1 - h) for h in hits[a] if np.all(np.isfinite(h))]
         c += (obj.r_s / max(min(ds), 0.1 * obj.r_s)) ** 2
+        c += 1000.0 * sum(max(0.0, 1 - np.linalg.norm(x1 - x[j]) / obj.dmin) ** 2 for j in js)
         out[p] = c
     return out
 
@@ -144,7 +145,7 @@ def test_theta_matches_a_loop_reference():
     agents = np.array([2])
     nb = np.array([[0, 4, 5, -1]])
     obj = GainObjective(terms, x, v, hits, agents, nb, np.array([9.0, 9.0]), horizon=0.5, max_speed=1.0,
-                        max_accel=4.0, r_s=0.8, n_alive=n, weights=[1, 1, 1, 1])
+                        max_accel=4.0, r_s=0.8, n_alive=n, weights=[1, 1, 1, 1], min_distance=1.5)
     gains = rng.uniform(0, 10, (12, 4))
     got = obj(gains[None], np.array([0]))[0]
     assert np.allclose(got, _theta_reference(obj, terms, x, v, hits, agents, nb, gains))

@@ -326,6 +326,7 @@ class APFStrategy(Strategy):
         self.vmax_ = float(scenario.swarm.max_speed)
         self.amax_ = float(scenario.swarm.max_accel)
         self.tol_ = float(scenario.goal_tolerance)
+        self.min_dist_ = 2.0 * float(scenario.swarm.body_radius) * 1.15
         self.still_ = np.zeros(n)
         self.steps_ = 0
         self.tune_time_ = 0.0
@@ -390,6 +391,7 @@ class APFStrategy(Strategy):
         objective = GainObjective(
             terms, x, obs.velocities, obs.hit_points, agents, nb, self.target_, horizon=self.lookahead,
             max_speed=self.vmax_, max_accel=self.amax_, r_s=self.r_s_, n_alive=len(agents), weights=self.weights_,
+            min_distance=self.min_dist_,
         )
         stalled = self.still_[agents] >= 1.0
         best, _ = self.tuner_.minimize(objective, len(agents), self.lo_, self.hi_, self.rng_,

@@ -13,7 +13,10 @@ Eq. 3.22 are evaluated there, as norms, with fixed weights:
 
 with ``x̄' = x̄ + (x_i' − x_i) / N`` (only agent ``i`` moves in the
 prediction), the ``K`` nearest neighbours ``j`` within the neighbourhood and
-``d_i'`` the distance from ``x_i'`` to the agent's nearest sensed point. The
+``d_i'`` the distance from ``x_i'`` to the agent's nearest sensed point, plus
+a collision barrier ``1000 Σ_j max(0, 1 − ‖x_i' − x_j‖ / d_min)²`` for
+neighbours closer than ``d_min`` (two body radii and 15 %: the third term of
+Eq. 3.22 is meant to avoid collisions, and its linear form alone does not). The
 first term is the change of the swarm centre's distance to the target that
 agent ``i`` causes, scaled so that moving straight at it at full speed scores
 −1: each term is then of order one, and the tuned swarm still heads for the
@@ -45,12 +48,15 @@ class GainObjective:
         ``(2,)`` target ``T``.
     horizon, max_speed, max_accel, r_s, n_alive
         Look-ahead time (s), the agents' limits, ``r^s`` and the swarm size.
+    min_distance
+        Centre distance below which two agents count as colliding (barrier).
     weights
         ``(w_T, w_v, w_r, w_o)``.
     """
 
     def __init__(self, terms, positions, velocities, hit_points, agents, neighbours, target, *, horizon: float,
-                 max_speed: float, max_accel: float, r_s: float, n_alive: int, weights):
+                 max_speed: float, max_accel: float, r_s: float, n_alive: int, weights,
+                 min_distance: float = 0.0):
         a = np.asarray(agents, dtype=np.int64)
         self.x = positions[a]
         self.v = velocities[a]
@@ -74,6 +80,7 @@ class GainObjective:
         self.r_s = float(r_s)
         self.n = max(1, int(n_alive))
         self.w = np.asarray(weights, dtype=float)
+        self.dmin = float(min_distance)
         self.d0 = float(np.linalg.norm(self.xbar - self.T))
         # neighbours and sensed points in one array: one distance computation for both
         self.pts = np.concatenate([self.nbx, self.hits], axis=1)
@@ -106,8 +113,12 @@ class GainObjective:
         d2 = x2 - 2.0 * (x1 @ self.pts[rows].transpose(0, 2, 1)) + self.pts2[rows][:, None, :]
         k = self.k
         if k:
-            dev = np.abs(np.sqrt(np.maximum(d2[..., :k], 0.0)) * (0.5 / self.r_s) - 1.0)
+            d = np.sqrt(np.maximum(d2[..., :k], 0.0))
+            dev = np.abs(d * (0.5 / self.r_s) - 1.0)
             cost += w_r * (dev @ self.nbm[rows][:, :, None])[..., 0] / self.nbc[rows][:, None]
+            if self.dmin > 0:
+                hit = np.maximum(0.0, 1.0 - d / self.dmin) ** 2
+                cost += 1000.0 * (hit @ self.nbm[rows][:, :, None])[..., 0]
         if d2.shape[2] > k:
             cost += w_o * self.r_s**2 / np.maximum(d2[..., k:].min(axis=2), (0.1 * self.r_s) ** 2)
         return cost
