@@ -148,6 +148,16 @@ def cmd_scenarios(args) -> int:
     return 0
 
 
+def cmd_tuners(args) -> int:
+    from .tuning import tuners
+
+    names = tuners.names()
+    width = max(len(n) for n in names)
+    for name in names:
+        print(f"{name:<{width}}  {tuners.doc(name)}")
+    return 0
+
+
 def cmd_strategies(args) -> int:
     from .control import strategies
 
@@ -240,6 +250,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("scenarios", help="list the built-in scenarios").set_defaults(func=cmd_scenarios)
     sub.add_parser("strategies", help="list the registered strategies").set_defaults(func=cmd_strategies)
+    sub.add_parser("tuners", help="list the registered gain tuners (apf's tuner param)").set_defaults(func=cmd_tuners)
 
     s = sub.add_parser("sweep", help="run scenario x strategy x N x seed cells into a Parquet table")
     s.add_argument("spec")

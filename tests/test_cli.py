@@ -99,7 +99,11 @@ def test_scenarios_and_strategies_listing(capsys):
     assert main(["scenarios"]) == 0
     assert "ch3-open-40" in capsys.readouterr().out
     assert main(["strategies"]) == 0
-    assert "apf" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "apf" in out and "split_merge" in out
+    assert main(["tuners"]) == 0
+    out = capsys.readouterr().out
+    assert all(name in out for name in ("pso", "bfo", "bgpso", "psoabg", "bat"))
 
 
 def test_console_script_entry_point(tmp_path):
