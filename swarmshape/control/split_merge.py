@@ -73,7 +73,6 @@ class _Group:
     waypoint: np.ndarray | None  # a point inside its track, visited first
     leader: int
     born: float
-    family: int  # groups from one split share it; siblings may merge
     from_split: bool = False  # made by a split (splits again only with ``resplit``)
 
 
@@ -185,11 +184,10 @@ class SplitMergeStrategy(Strategy):
         self.targets_ = np.asarray(scenario.targets, dtype=float)
         self.rng_ = rng
         self.next_gid_ = 0
-        self.next_family_ = 0
         self.apart_: set[frozenset] = set()
         self.memory_: dict[int, list[np.ndarray]] = {}
         self.group_ = np.zeros(self.n_, dtype=np.int64)  # group id of each agent
-        root = self._new_group(self._planner(self.n_, None), None, None, -1, 0.0, family=-1)
+        root = self._new_group(self._planner(self.n_, None), None, None, -1, 0.0)
         self.groups_: list[_Group] = [root]
         self.group_[:] = root.gid
         self.subplans_: list[Plan] = []
@@ -206,8 +204,8 @@ class SplitMergeStrategy(Strategy):
         pl.count_ = max(1, int(count))  # Eq. 4.47 shrinks the area by the group's own losses
         return pl
 
-    def _new_group(self, planner, target, waypoint, leader, t, family) -> _Group:
-        g = _Group(self.next_gid_, planner, target, waypoint, int(leader), float(t), family)
+    def _new_group(self, planner, target, waypoint, leader, t) -> _Group:
+        g = _Group(self.next_gid_, planner, target, waypoint, int(leader), float(t))
         self.next_gid_ += 1
         self._aim(g)
         return g
@@ -365,8 +363,6 @@ class SplitMergeStrategy(Strategy):
         centres = np.array([mid for *_, mid, _ in geo])  # Eq. 6.10
         idx = np.flatnonzero(members)
         sub = assign_groups(obs.positions[idx], centres, counts)  # Eq. 6.13
-        family = self.next_family_
-        self.next_family_ += 1
         children = []
         for k, (*_, mid, far) in enumerate(geo):
             own = idx[sub == k]
@@ -379,7 +375,7 @@ class SplitMergeStrategy(Strategy):
             target = self.targets_[lane_target[k]] if lane_target is not None else goal
             # the waypoint: into the track, one sub-region radius past its entrance (Eq. 6.10's centre)
             wp = mid + heading * math.sqrt(areas[k] / math.pi)
-            child = self._new_group(child_pl, np.asarray(target, float), wp, leader, obs.t, family)
+            child = self._new_group(child_pl, np.asarray(target, float), wp, leader, obs.t)
             child.from_split = True
             self.group_[own] = child.gid
             children.append(child)
@@ -431,7 +427,7 @@ class SplitMergeStrategy(Strategy):
             members = self._members(gi, alive) | self._members(gj, alive)
             usable = members & ~pl.failed_
             leader = int(promote_leaders(obs.positions, np.where(usable, 0, -1), [center])[0])
-            merged = self._new_group(pl, gi.target, None, leader, obs.t, family=min(gi.family, gj.family))
+            merged = self._new_group(pl, gi.target, None, leader, obs.t)
             self.group_[(self.group_ == gi.gid) | (self.group_ == gj.gid)] = merged.gid
             for g in (gi, gj):
                 self.memory_.pop(g.gid, None)
