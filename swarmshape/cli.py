@@ -148,24 +148,24 @@ def cmd_scenarios(args) -> int:
     return 0
 
 
+def _print_registry(registry) -> int:
+    names = registry.names()
+    width = max(len(n) for n in names)
+    for name in names:
+        print(f"{name:<{width}}  {registry.doc(name)}")
+    return 0
+
+
 def cmd_tuners(args) -> int:
     from .tuning import tuners
 
-    names = tuners.names()
-    width = max(len(n) for n in names)
-    for name in names:
-        print(f"{name:<{width}}  {tuners.doc(name)}")
-    return 0
+    return _print_registry(tuners)
 
 
 def cmd_strategies(args) -> int:
     from .control import strategies
 
-    names = strategies.names()
-    width = max(len(n) for n in names)
-    for name in names:
-        print(f"{name:<{width}}  {strategies.doc(name)}")
-    return 0
+    return _print_registry(strategies)
 
 
 def cmd_sweep(args) -> int:

@@ -13,7 +13,7 @@ from typing import Any
 
 from .errors import ParameterError
 
-__all__ = ["Registry", "check_keyword_params"]
+__all__ = ["Registry", "Parameters", "check_keyword_params"]
 
 
 def check_keyword_params(cls: type, params: Mapping[str, Any], where: str) -> list[str]:
@@ -38,6 +38,27 @@ def check_keyword_params(cls: type, params: Mapping[str, Any], where: str) -> li
                 f"(known: {', '.join(sorted(known)) or 'none'})"
             )
     return problems
+
+
+class Parameters:
+    """scikit-learn-style keyword parameters: ``__init__`` stores them, these read them back."""
+
+    @classmethod
+    def param_names(cls) -> list[str]:
+        sig = inspect.signature(cls.__init__)
+        return [p for p in sig.parameters if p != "self"]
+
+    def get_params(self) -> dict[str, Any]:
+        """Constructor parameters and their current values."""
+        return {k: getattr(self, k) for k in self.param_names()}
+
+    def validate(self) -> list[str]:
+        """Problems with the parameters, as ``name: reason`` strings."""
+        return []
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
+        return f"{type(self).__name__}({args})"
 
 
 class Registry:

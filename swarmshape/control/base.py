@@ -6,11 +6,12 @@ the simulator or the real-robot bridge fills in the same way (DESIGN §1–2).
 
 from __future__ import annotations
 
-import inspect
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
+
+from ..registry import Parameters
 
 __all__ = ["Observation", "Plan", "VirtualRegion", "Strategy"]
 
@@ -84,7 +85,7 @@ class Plan:
     info: dict[str, float] = field(default_factory=dict)
 
 
-class Strategy:
+class Strategy(Parameters):
     """Base class of navigation strategies (scikit-learn conventions).
 
     ``__init__`` only stores keyword parameters; :meth:`validate` returns
@@ -105,19 +106,6 @@ class Strategy:
     command_kind: ClassVar[str] = "velocity"
     structural_density: ClassVar[str] = "6.25"
 
-    @classmethod
-    def param_names(cls) -> list[str]:
-        sig = inspect.signature(cls.__init__)
-        return [p for p in sig.parameters if p != "self"]
-
-    def get_params(self) -> dict[str, Any]:
-        """Constructor parameters and their current values."""
-        return {k: getattr(self, k) for k in self.param_names()}
-
-    def validate(self) -> list[str]:
-        """Problems with the parameters, as ``name: reason`` strings."""
-        return []
-
     def validate_for(self, scenario) -> list[str]:
         """Problems of the parameters with this scenario (e.g. agent counts), ``name: reason``."""
         return []
@@ -134,10 +122,6 @@ class Strategy:
 
     def act(self, obs: Observation, plan: Plan) -> np.ndarray:  # pragma: no cover - interface
         raise NotImplementedError
-
-    def __repr__(self) -> str:
-        args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
-        return f"{type(self).__name__}({args})"
 
 
 def positive(params: dict[str, Any], names: tuple[str, ...], *, allow_zero: bool = False) -> list[str]:

@@ -17,11 +17,12 @@ of them, and :meth:`Tuner.minimize` runs one to the end.
 
 from __future__ import annotations
 
-import inspect
 from collections.abc import Callable, Generator
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
+
+from ..registry import Parameters
 
 __all__ = ["Tuner", "Search", "Best", "Objective"]
 
@@ -88,23 +89,10 @@ class Search:
         return self._best.f.copy()
 
 
-class Tuner:
+class Tuner(Parameters):
     """Base class: keyword parameters stored as given, checked by :meth:`validate`."""
 
     name: ClassVar[str] = "base"
-
-    @classmethod
-    def param_names(cls) -> list[str]:
-        return [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
-
-    def get_params(self) -> dict[str, Any]:
-        return {k: getattr(self, k) for k in self.param_names()}
-
-    def validate(self) -> list[str]:
-        return []
-
-    def __repr__(self) -> str:
-        return f"{type(self).__name__}({', '.join(f'{k}={v!r}' for k, v in self.get_params().items())})"
 
     # the search itself: a generator over unit-box populations
     def _search(self, n: int, dim: int, rng: np.random.Generator, x0: np.ndarray | None, best: Best):

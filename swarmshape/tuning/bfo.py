@@ -37,7 +37,6 @@ def bfo_steps(X: np.ndarray, rng: np.random.Generator, *, chemotaxis: int, swim:
     """
     n, s, dim = X.shape
     half = s // 2
-    J = None
     for _ in range(elimination):
         for _ in range(reproduction):
             F = yield X
@@ -63,12 +62,11 @@ def bfo_steps(X: np.ndarray, rng: np.random.Generator, *, chemotaxis: int, swim:
                         break
                 health += J
             # reproduction: the healthier half splits, the other half dies
+            # (an odd population keeps its median bacterium once)
             order = np.argsort(health, axis=1, kind="stable")
-            keep = np.take_along_axis(X, order[:, :half, None], axis=1)
-            X = np.concatenate([keep, keep, X[:, : s - 2 * half]], axis=1) if s > 2 * half else np.concatenate(
-                [keep, keep], axis=1)
-            J = np.concatenate([np.take_along_axis(J, order[:, :half], axis=1)] * 2
-                               + ([J[:, : s - 2 * half]] if s > 2 * half else []), axis=1)
+            idx = np.concatenate([order[:, :half], order[:, : s - half]], axis=1)
+            X = np.take_along_axis(X, idx[..., None], axis=1)
+            J = np.take_along_axis(J, idx, axis=1)
         # elimination and dispersal
         gone = rng.random((n, s)) < p_eliminate
         gone[:, 0] = False  # the best survives
