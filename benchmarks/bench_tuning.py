@@ -23,19 +23,23 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--mission", help="tuner for one whole 30-agent mission of ch3-open-40")
     ap.add_argument("--tuners", default="pso,bat,bfo,bgpso,psoabg")
+    ap.add_argument("--kernel", default="auto", help="Θ_i kernel: auto | numpy | numba")
     args = ap.parse_args()
+    # compile the kernels (numba) before anything is timed
+    Simulation(load_scenario("ch3-open-40", ["run.max_time=0.2"]), APFStrategy(tuner="pso", kernel=args.kernel),
+               seed=0).run()
     for n in (6, 30):
         sc = load_scenario("ch3-open-40", ["run.max_time=2"])
         if n != 6:
             sc = with_agent_count(sc, n)
         for name in args.tuners.split(","):
-            st = APFStrategy(tuner=name)
+            st = APFStrategy(tuner=name, kernel=args.kernel)
             Simulation(sc, st, seed=0).run()
-            print(f"{n:3d} agents  {name:7s} {1e3 * st.tune_time_ / st.tunings_:8.1f} ms per tuned step "
+            print(f"{n:3d} agents  {name:7s} {st.kernel_:5s} {1e3 * st.tune_time_ / st.tunings_:8.1f} ms per tuned step "
                   f"({st.tunings_} steps, defaults)", flush=True)
     if args.mission:
         sc = with_agent_count(load_scenario("ch3-open-40"), 30)
-        st = APFStrategy(tuner=args.mission)
+        st = APFStrategy(tuner=args.mission, kernel=args.kernel)
         t0 = time.perf_counter()
         s = Simulation(sc, st, seed=0).run().summary
         print(f"30-agent mission with {args.mission}: success {s['success']} at {s['mission_time']} s, "

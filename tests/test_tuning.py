@@ -147,8 +147,66 @@ def test_theta_matches_a_loop_reference():
     obj = GainObjective(terms, x, v, hits, agents, nb, np.array([9.0, 9.0]), horizon=0.5, max_speed=1.0,
                         max_accel=4.0, r_s=0.8, n_alive=n, weights=[1, 1, 1, 1], min_distance=1.5)
     gains = rng.uniform(0, 10, (12, 4))
-    got = obj(gains[None], np.array([0]))[0]
-    assert np.allclose(got, _theta_reference(obj, terms, x, v, hits, agents, nb, gains))
+    ref = _theta_reference(obj, terms, x, v, hits, agents, nb, gains)
+    assert np.allclose(obj(gains[None], np.array([0]))[0], ref)
+    obj.kernel_ = "numpy"
+    assert np.allclose(obj(gains[None], np.array([0]))[0], ref)
+
+
+def _random_objective(rng, n, m, k, dmin, kernel):
+    x = rng.uniform(0, 4, (n, 2))
+    v = rng.normal(0, 0.5, (n, 2))
+    hits = np.where(rng.random((n, m, 1)) < 0.6, x[:, None] + rng.normal(0, 1, (n, m, 2)), np.nan)
+    terms = {key: rng.normal(0, 1, (n, 2)) for key in ("A", "W", "R", "O", "G", "vbar")}
+    terms["xbar"] = x.mean(axis=0)
+    agents = np.arange(n)
+    nb = np.stack([rng.permutation(np.delete(np.arange(n), i))[:k] for i in range(n)]) if k else np.zeros((n, 0))
+    if k:
+        nb[0, -1] = -1  # a missing neighbour slot
+    return GainObjective(terms, x, v, hits, agents, nb, np.array([9.0, 9.0]), horizon=0.5, max_speed=1.0,
+                         max_accel=4.0, r_s=0.8, n_alive=n, weights=[1, 0.5, 2, 1], min_distance=dmin,
+                         kernel=kernel)
+
+
+@pytest.mark.parametrize("k, m, dmin", [(4, 6, 1.2), (0, 6, 0.0), (3, 0, 0.0), (0, 0, 1.0)],
+                         ids=["neighbours-points-barrier", "points-only", "neighbours-only", "neither"])
+def test_theta_loops_agree_with_the_numpy_expression(k, m, dmin):
+    from swarmshape.tuning.objective import theta_loops
+
+    rng = np.random.default_rng(k + m)
+    X = rng.uniform(0, 10, (5, 40, 4))
+    rows = np.array([4, 0, 2, 2, 1])  # any problems, repeated, in any order
+    ref = _random_objective(np.random.default_rng(1), 6, m, k, dmin, "numpy")(X, rows)
+    obj = _random_objective(np.random.default_rng(1), 6, m, k, dmin, "numpy")
+    obj.kernel_ = "numba"  # route through the loop entry point
+    import swarmshape.tuning.objective as objective
+
+    compiled = objective._theta_compiled
+    try:
+        objective._theta_compiled = theta_loops  # the plain-Python loops (no numba needed)
+        np.testing.assert_allclose(obj(X, rows), ref, rtol=1e-12, atol=1e-12)
+    finally:
+        objective._theta_compiled = compiled
+
+
+@pytest.mark.skipif(not __import__("swarmshape.accel", fromlist=["x"]).have_numba(), reason="numba not installed")
+def test_compiled_theta_agrees_with_numpy():
+    rng = np.random.default_rng(7)
+    X = rng.uniform(0, 10, (6, 50, 4))
+    rows = np.arange(6)
+    ref = _random_objective(np.random.default_rng(2), 6, 8, 4, 1.2, "numpy")(X, rows)
+    got = _random_objective(np.random.default_rng(2), 6, 8, 4, 1.2, "numba")(X, rows)
+    np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12)
+
+
+def test_kernel_parameter_validated():
+    from swarmshape.accel import have_numba
+
+    with pytest.raises(ParameterError, match="controller.params.kernel: must be one of auto, numpy, numba"):
+        strategies.make("apf", {"kernel": "gpu"}, "controller.params")
+    if not have_numba():
+        with pytest.raises(ParameterError, match="pip install 'swarmshape\\[fast\\]'"):
+            strategies.make("apf", {"kernel": "numba"}, "controller.params")
 
 
 @pytest.mark.parametrize("name", tuners.names())

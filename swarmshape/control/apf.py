@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..accel import backend
 from ..neighbors import NeighborList, pair_sum, scatter_add
 from .base import Observation, Plan, Strategy, integers, positive
 
@@ -204,6 +205,11 @@ class APFStrategy(Strategy):
         Weights ``(w_T, w_v, w_r, w_o)`` of Θ_i's four terms.
     neighbours_k
         Nearest neighbours in Θ_i's cohesion term.
+    kernel
+        ``auto | numpy | numba``: how Θ_i is evaluated (numba: the ``fast``
+        extra; ``auto`` uses it when installed). Both give the same costs to
+        rounding, so a run's trajectory can differ between the two after many
+        steps; on one installation a seed always gives the same run.
     """
 
     name = "apf"
@@ -229,6 +235,7 @@ class APFStrategy(Strategy):
         gain_bounds: list | None = None,
         theta_weights: list | None = None,
         neighbours_k: int = 6,
+        kernel: str = "auto",
     ):
         self.k_a = k_a
         self.k_v = k_v
@@ -246,6 +253,7 @@ class APFStrategy(Strategy):
         self.gain_bounds = gain_bounds
         self.theta_weights = theta_weights
         self.neighbours_k = neighbours_k
+        self.kernel = kernel
 
     def validate(self) -> list[str]:
         p = self.get_params()
@@ -295,6 +303,10 @@ class APFStrategy(Strategy):
             or not all(isinstance(v, int | float) and not isinstance(v, bool) and v >= 0 for v in tw)
         ):
             problems.append(f"theta_weights: must be 4 numbers >= 0, got {tw!r}")
+        try:
+            backend(p["kernel"])
+        except ValueError as err:
+            problems.append(str(err))
         return problems
 
     def reset(self, scenario, rng: np.random.Generator) -> None:
@@ -319,6 +331,7 @@ class APFStrategy(Strategy):
         self.lo_, self.hi_ = bounds[:, 0], bounds[:, 1]
         self.weights_ = np.asarray(self.theta_weights if self.theta_weights is not None else [1.0] * 4, float)
         self.rng_ = rng
+        self.kernel_ = backend(self.kernel)
         self.dt_ = float(scenario.run.dt)
         self.vmax_ = float(scenario.swarm.max_speed)
         self.amax_ = float(scenario.swarm.max_accel)
@@ -388,7 +401,7 @@ class APFStrategy(Strategy):
         objective = GainObjective(
             terms, x, obs.velocities, obs.hit_points, agents, nb, self.target_, horizon=self.lookahead,
             max_speed=self.vmax_, max_accel=self.amax_, r_s=self.r_s_, n_alive=len(agents), weights=self.weights_,
-            min_distance=self.min_dist_,
+            min_distance=self.min_dist_, kernel=self.kernel_,
         )
         stalled = self.still_[agents] >= 1.0
         best, _ = self.tuner_.minimize(objective, len(agents), self.lo_, self.hi_, self.rng_,

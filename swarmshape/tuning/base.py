@@ -40,8 +40,9 @@ class Best:
         k = np.argmin(F, axis=1)
         fk = F[np.arange(len(F)), k]
         better = fk < self.f
-        self.f[better] = fk[better]
-        self.x[better] = X[better, k[better]]
+        if better.any():
+            self.f[better] = fk[better]
+            self.x[better] = X[better, k[better]]
 
 
 class Search:
@@ -56,6 +57,7 @@ class Search:
         self._gen = gen
         self._best = best
         self._lo, self._hi = lo, hi
+        self._scale: tuple | None = None  # lo and hi - lo over a population's (P, D): no broadcast on D
         self._pending: np.ndarray | None = next(gen)
         self.evaluations_ = 0
 
@@ -67,12 +69,19 @@ class Search:
         """The population ``(B, P, D)`` to evaluate, in the problem's units."""
         if self._pending is None:
             raise RuntimeError("the search is finished")
-        return self._lo + self._pending * (self._hi - self._lo)
+        shape = self._pending.shape[1:]
+        if self._scale is None or self._scale[0].shape != shape:
+            self._scale = (np.ascontiguousarray(np.broadcast_to(self._lo, shape)),
+                           np.ascontiguousarray(np.broadcast_to(self._hi - self._lo, shape)))
+        X = self._pending * self._scale[1]
+        X += self._scale[0]
+        return X
 
     def tell(self, costs: np.ndarray) -> None:
         """Costs ``(B, P)`` of the population last asked for."""
         F = np.asarray(costs, dtype=float)
-        F = np.where(np.isfinite(F), F, np.inf)
+        if not np.isfinite(F).all():
+            F = np.where(np.isfinite(F), F, np.inf)
         self._best.update(self._pending, F)
         self.evaluations_ += F.shape[1]
         try:

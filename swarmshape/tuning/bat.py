@@ -68,19 +68,30 @@ class Bat(Tuner):
         r0 = rng.random((n, self.bats))
         r = np.zeros_like(r0)
         F = yield X
+        p = self.bats
+
+        def over_dim(a):  # (n, p) spread over (n, p, dim): no broadcast along the short last axis
+            return np.repeat(a, dim, axis=1).reshape(X.shape)
+
         for t in range(1, self.iterations):
-            xs = best.x[:, None, :]
-            beta = rng.random((n, self.bats, 1))
+            xs = np.repeat(best.x, p, axis=0).reshape(X.shape)
+            beta = rng.random((n, self.bats))
             f = self.f_min + beta * (self.f_max - self.f_min)
-            V = V + (xs - X) * f  # Eq. 3.23 (toward the best)
-            Xn = np.clip(X + V, 0.0, 1.0)
+            V = V + (xs - X) * over_dim(f)  # Eq. 3.23 (toward the best)
+            Xn = X + V
+            np.maximum(Xn, 0.0, out=Xn)
+            np.minimum(Xn, 1.0, out=Xn)
             local = rng.random((n, self.bats)) > r
             zeta = rng.uniform(-1.0, 1.0, X.shape)
-            walk = np.clip(xs + self.walk * zeta * A.mean(axis=1)[:, None, None], 0.0, 1.0)  # Eq. 3.24
-            Xn = np.where(local[..., None], walk, Xn)
+            zeta *= self.walk
+            zeta *= np.repeat(A.mean(axis=1), p * dim).reshape(X.shape)
+            walk = xs + zeta  # Eq. 3.24
+            np.maximum(walk, 0.0, out=walk)
+            np.minimum(walk, 1.0, out=walk)
+            np.copyto(Xn, walk, where=over_dim(local))
             Fn = yield Xn
             accept = (Fn <= F) & (rng.random((n, self.bats)) < A)
-            X = np.where(accept[..., None], Xn, X)
+            np.copyto(X, Xn, where=over_dim(accept))
             F = np.where(accept, Fn, F)
             A = np.where(accept, self.alpha * A, A)  # Eq. 3.25
             r = np.where(accept, r0 * (1.0 - np.exp(-self.gamma * t)), r)

@@ -26,9 +26,13 @@ target (the thesis's ``‖x̄ − T‖`` alone varies with one agent's gains by 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["GainObjective"]
+from ..accel import backend, njit
+
+__all__ = ["GainObjective", "theta_loops"]
 
 
 def _planar(a: np.ndarray) -> np.ndarray:
@@ -57,11 +61,15 @@ class GainObjective:
         Centre distance below which two agents count as colliding (barrier).
     weights
         ``(w_T, w_v, w_r, w_o)``.
+    kernel
+        ``auto | numpy | numba`` (:func:`swarmshape.accel.backend`): the
+        compiled loops of :func:`theta_loops` or the numpy expression; the
+        two agree to rounding (tests/test_tuning.py).
     """
 
     def __init__(self, terms, positions, velocities, hit_points, agents, neighbours, target, *, horizon: float,
                  max_speed: float, max_accel: float, r_s: float, n_alive: int, weights,
-                 min_distance: float = 0.0):
+                 min_distance: float = 0.0, kernel: str = "auto"):
         a = np.asarray(agents, dtype=np.int64)
         self.x = positions[a]
         self.v = velocities[a]
@@ -90,8 +98,10 @@ class GainObjective:
         # neighbours and sensed points in one array: one distance computation for both
         self.pts = np.concatenate([self.nbx, self.hits], axis=1)
         self.pts2 = np.concatenate([self.nb2, self.hit2], axis=1)
+        self.nbw_ = np.ascontiguousarray(self.nbm / self.nbc[:, None])  # neighbour weights (B, K)
         self.k = self.nbx.shape[1]
         self._cache: dict | None = None
+        self.kernel_ = backend(kernel)
 
     def _rows(self, rows: np.ndarray) -> dict:
         """The per-problem arrays for ``rows``, gathered once per distinct ``rows``.
@@ -143,6 +153,13 @@ class GainObjective:
         return x1, v1
 
     def __call__(self, X: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        if self.kernel_ == "numba":
+            w_t, w_v, w_r, w_o = (float(w) for w in self.w)
+            g0 = self.xbar - self.T
+            return _theta_compiled(
+                np.ascontiguousarray(X, dtype=float), np.asarray(rows, dtype=np.int64), self.x, self.v, self.base,
+                self.G, self.vbar, self.pts, self.nbw_, self.nbm, self.k, float(g0[0]), float(g0[1]), self.d0,
+                self.h, self.vmax, self.amax, self.r_s, float(self.n), w_t, w_v, w_r, w_o, self.dmin)
         c = self._rows(np.asarray(rows, dtype=np.int64))
         x1, v1 = self._predict(X, c)
         w_t, w_v, w_r, w_o = self.w
@@ -170,3 +187,85 @@ class GainObjective:
             dm = np.maximum(d[k:].min(axis=0), 0.1 * self.r_s)
             cost += w_o * self.r_s**2 / (dm * dm)
         return cost
+
+
+def theta_loops(X, rows, x, v, base, G, vbar, pts, nbw, nbm, k, g0x, g0y, d0, h, vmax, amax, r_s, n,
+                w_t, w_v, w_r, w_o, dmin):
+    """:meth:`GainObjective.__call__` as plain loops (compiled with numba when installed).
+
+    The same arithmetic as the numpy expression, with no temporaries beyond
+    one problem's particles: the loops over particles are innermost so the
+    compiler can vectorise them. ``X`` ``(B', P, 4)``, ``rows`` ``(B',)``;
+    the other arrays are the objective's per-problem arrays over all ``B``
+    problems (``pts`` ``(B, K + m, 2)``, neighbours first). Returns the costs
+    ``(B', P)``.
+    """
+    nb, npart = X.shape[0], X.shape[1]
+    npts = pts.shape[1]
+    out = np.empty((nb, npart))
+    px = np.empty(npart)
+    py = np.empty(npart)
+    dev = np.empty(npart)
+    bar = np.empty(npart)
+    dm = np.empty(npart)
+    c_t = w_t * n / (vmax * h)
+    c_v = w_v / vmax
+    c_o = w_o * r_s**2
+    half_r = 0.5 / r_s
+    inv_dmin = 1.0 / dmin if dmin > 0 else 0.0
+    floor2 = (0.1 * r_s) ** 2
+    for ib in range(nb):
+        r = rows[ib]
+        b0x, b0y, b1x, b1y = base[r, 0, 0], base[r, 0, 1], base[r, 1, 0], base[r, 1, 1]
+        b2x, b2y, b3x, b3y = base[r, 2, 0], base[r, 2, 1], base[r, 3, 0], base[r, 3, 1]
+        xr, yr, vxr, vyr = x[r, 0], x[r, 1], v[r, 0], v[r, 1]
+        for p in range(npart):
+            a0, a1, a2, a3 = X[ib, p, 0], X[ib, p, 1], X[ib, p, 2], X[ib, p, 3]
+            ux = a0 * b0x + a1 * b1x + a2 * b2x + a3 * b3x + G[r, 0]
+            uy = a0 * b0y + a1 * b1y + a2 * b2y + a3 * b3y + G[r, 1]
+            s = min(1.0, amax / max(math.sqrt(ux * ux + uy * uy), 1e-12))
+            vx = ux * s * h + vxr
+            vy = uy * s * h + vyr
+            s = min(1.0, vmax / max(math.sqrt(vx * vx + vy * vy), 1e-12))
+            vx *= s
+            vy *= s
+            qx = (vx + vxr) * (0.5 * h) + xr
+            qy = (vy + vyr) * (0.5 * h) + yr
+            px[p] = qx
+            py[p] = qy
+            gx = (qx - xr) * (1.0 / n) + g0x
+            gy = (qy - yr) * (1.0 / n) + g0y
+            ex = vx - vbar[r, 0]
+            ey = vy - vbar[r, 1]
+            out[ib, p] = (math.sqrt(gx * gx + gy * gy) - d0) * c_t + math.sqrt(ex * ex + ey * ey) * c_v
+            dev[p] = 0.0
+            bar[p] = 0.0
+            dm[p] = math.inf
+        for j in range(k):
+            tx, ty, wj, mj = pts[r, j, 0], pts[r, j, 1], nbw[r, j], nbm[r, j]
+            for p in range(npart):
+                ex = px[p] - tx
+                ey = py[p] - ty
+                dj = math.sqrt(ex * ex + ey * ey)
+                dev[p] += abs(dj * half_r - 1.0) * wj
+                e = max(0.0, 1.0 - dj * inv_dmin)
+                bar[p] += e * e * mj
+        for j in range(k, npts):  # the nearest sensed point, compared squared
+            tx, ty = pts[r, j, 0], pts[r, j, 1]
+            for p in range(npart):
+                ex = px[p] - tx
+                ey = py[p] - ty
+                dm[p] = min(dm[p], ex * ex + ey * ey)
+        for p in range(npart):
+            cost = out[ib, p]
+            if k:
+                cost += w_r * dev[p]
+                if dmin > 0:
+                    cost += 1000.0 * bar[p]
+            if npts > k:
+                cost += c_o / max(dm[p], floor2)
+            out[ib, p] = cost
+    return out
+
+
+_theta_compiled = njit(theta_loops)

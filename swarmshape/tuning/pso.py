@@ -19,23 +19,29 @@ def pso_steps(X: np.ndarray, V: np.ndarray, F: np.ndarray, rng: np.random.Genera
     new population and receives its costs; ``iterations`` counts updates.
     """
     pbest, pbest_f = X.copy(), F.copy()
+    n, p, dim = X.shape
+    # Whole-shape operands only: an operand broadcast along the short last
+    # axis (D = 4) makes numpy loop 4 numbers at a time (3-5x slower here).
     for _ in range(iterations):
-        g = best.x[:, None, :]
+        g = np.repeat(best.x, p, axis=0).reshape(X.shape)
         r = rng.random((2,) + X.shape)  # r1, r2 in one draw
         r[0] *= c1
-        r[0] *= pbest - X
+        pbest_x = pbest - X
+        r[0] *= pbest_x
         r[1] *= c2
-        r[1] *= g - X
+        g -= X
+        r[1] *= g
         V = w * V
         V += r[0]
         V += r[1]
         Xn = X + V
-        np.clip(Xn, 0.0, 1.0, out=Xn)
-        V[(Xn == 0.0) | (Xn == 1.0)] = 0.0  # a particle at the box's wall stops there
+        np.maximum(Xn, 0.0, out=Xn)
+        np.minimum(Xn, 1.0, out=Xn)
+        V *= (Xn > 0.0) & (Xn < 1.0)  # a particle at the box's wall stops there
         X = Xn
         F = yield X
         better = F < pbest_f
-        np.copyto(pbest, X, where=better[..., None])  # masked copies: no fancy-indexing gathers
+        np.copyto(pbest, X, where=np.repeat(better, dim).reshape(X.shape))  # masked copies: no gathers
         np.minimum(pbest_f, F, out=pbest_f)
     return pbest, pbest_f
 
