@@ -1,7 +1,7 @@
 # Tables 3.4/3.5 (issue: metaheuristic tuning): ch3-open-40, 6 agents, apf with tuner bfo
 scenarios: [ch3-open-40]
 strategies: [apf]
-seeds: 10
+seeds: 100
 workers: 2
 set:
   controller.params.tuner: bfo
