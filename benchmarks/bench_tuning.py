@@ -4,6 +4,7 @@ Usage::
 
     python benchmarks/bench_tuning.py                  # per-step tuning cost, 6 and 30 agents, every tuner
     python benchmarks/bench_tuning.py --mission pso    # also one whole 30-agent mission with that tuner
+    python benchmarks/bench_tuning.py --tuners pso --mission bat --set goal_tolerance=7   # Table 3.6's setting
 
 Targets: one tuned step for 30 agents with PSO 50 particles × 50 iterations
 ≤ 20 ms; a whole 30-agent mission ≤ 60 s of wall time (the thesis: 812 s).
@@ -23,6 +24,9 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--mission", help="tuner for one whole 30-agent mission of ch3-open-40")
     ap.add_argument("--tuners", default="pso,bat,bfo,bgpso,psoabg")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="scenario override for the mission (e.g. goal_tolerance=7, as in Table 3.6)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the mission")
     ap.add_argument("--kernel", default="auto", help="Θ_i kernel: auto | numpy | numba")
     args = ap.parse_args()
     # compile the kernels (numba) before anything is timed
@@ -38,11 +42,11 @@ def main() -> None:
             print(f"{n:3d} agents  {name:7s} {st.kernel_:5s} {1e3 * st.tune_time_ / st.tunings_:8.1f} ms per tuned step "
                   f"({st.tunings_} steps, defaults)", flush=True)
     if args.mission:
-        sc = with_agent_count(load_scenario("ch3-open-40"), 30)
+        sc = with_agent_count(load_scenario("ch3-open-40", args.set), 30)
         st = APFStrategy(tuner=args.mission, kernel=args.kernel)
         t0 = time.perf_counter()
-        s = Simulation(sc, st, seed=0).run().summary
-        print(f"30-agent mission with {args.mission}: success {s['success']} at {s['mission_time']} s, "
+        s = Simulation(sc, st, seed=args.seed).run().summary
+        print(f"30-agent mission with {args.mission} (seed {args.seed}, {st.kernel_}): success {s['success']} at {s['mission_time']} s, "
               f"collisions {s['obstacle_collisions']} / {s['agent_collisions']}, "
               f"wall {time.perf_counter() - t0:.1f} s (tuning {st.tune_time_:.1f} s)")
 
