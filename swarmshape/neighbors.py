@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .accel import backend, njit
 from .arrays import rowdot, rows, where_rows
 
 __all__ = ["NeighborList", "neighbor_pairs", "pair_sum", "scatter_add"]
@@ -58,11 +59,17 @@ class NeighborList:
         Pair distance limit.
     skin
         Extra margin of the stored list; default 20 % of the cutoff.
+    kernel
+        ``auto | numpy | numba`` (:func:`swarmshape.accel.backend`): the
+        filter to the exact cutoff as numpy gathers or one compiled pass
+        (:func:`filter_pairs`); both return the same pairs, in the same order,
+        with bit-identical differences.
     """
 
-    def __init__(self, cutoff: float, skin: float | None = None):
+    def __init__(self, cutoff: float, skin: float | None = None, kernel: str = "auto"):
         self.cutoff = float(cutoff)
         self.skin = float(0.2 * cutoff if skin is None else skin)
+        self.kernel_ = backend(kernel)
         self._ref: np.ndarray | None = None
         self._mask: np.ndarray | None = None
         self._i = self._j = np.zeros(0, dtype=np.int64)
@@ -85,11 +92,45 @@ class NeighborList:
             self._ref = x.copy()
             self._mask = None if mask is None else np.asarray(mask).copy()
             self.rebuilds_ += 1
-        diff = rows(x, self._i)
-        diff -= rows(x, self._j)
-        d2 = rowdot(diff, diff)
-        keep = d2 <= self.cutoff * self.cutoff
-        return self._i[keep], self._j[keep], where_rows(keep, diff), d2[keep]
+        if self.kernel_ == "numba":
+            return _filter_compiled(x, self._i, self._j, self.cutoff * self.cutoff)
+        return filter_pairs(x, self._i, self._j, self.cutoff * self.cutoff)
+
+
+def filter_pairs(x: np.ndarray, i: np.ndarray, j: np.ndarray, cutoff2: float):
+    """The candidate pairs ``(i, j)`` with ``|x_i - x_j|² <= cutoff2``: ``(i, j, diff, d2)``, numpy version."""
+    diff = rows(x, i)
+    diff -= rows(x, j)
+    d2 = rowdot(diff, diff)
+    keep = d2 <= cutoff2
+    return i[keep], j[keep], where_rows(keep, diff), d2[keep]
+
+
+def filter_pairs_loops(x, i, j, cutoff2):
+    """:func:`filter_pairs` as one pass over the candidates (compiled with numba when installed)."""
+    n = len(i)
+    oi = np.empty(n, dtype=np.int64)
+    oj = np.empty(n, dtype=np.int64)
+    od = np.empty((n, 2))
+    o2 = np.empty(n)
+    k = 0
+    for p in range(n):
+        a = i[p]
+        b = j[p]
+        dx = x[a, 0] - x[b, 0]
+        dy = x[a, 1] - x[b, 1]
+        d2 = dx * dx + dy * dy
+        if d2 <= cutoff2:
+            oi[k] = a
+            oj[k] = b
+            od[k, 0] = dx
+            od[k, 1] = dy
+            o2[k] = d2
+            k += 1
+    return oi[:k], oj[:k], od[:k], o2[:k]
+
+
+_filter_compiled = njit(filter_pairs_loops)
 
 
 def pair_sum(n: int, i: np.ndarray, j: np.ndarray, vec: np.ndarray) -> np.ndarray:

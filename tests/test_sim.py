@@ -195,6 +195,24 @@ def test_neighbor_list_matches_fresh_query():
     assert nl.rebuilds_ < 30
 
 
+def test_pair_filter_kernels_agree_exactly():
+    import swarmshape.neighbors as nb
+    from swarmshape.accel import have_numba
+
+    rng = np.random.default_rng(5)
+    x = rng.uniform(0, 20, (400, 2))
+    i, j = neighbor_pairs(x, 2.0)
+    ref = nb.filter_pairs(x, i, j, 1.5**2)
+    impls = [nb.filter_pairs_loops] + ([nb._filter_compiled] if have_numba() else [])
+    for impl in impls:
+        got = impl(x, i, j, 1.5**2)
+        assert all(np.array_equal(a, b) for a, b in zip(got, ref, strict=True))  # same pairs, order and bits
+    empty = nb.filter_pairs_loops(x, i[:0], j[:0], 1.0)
+    assert all(len(a) == 0 for a in empty)
+    with pytest.raises(ValueError, match="kernel: must be one of"):
+        nb.NeighborList(1.0, kernel="cuda")
+
+
 def test_sensing_verlet_list_matches_fresh_world():
     from swarmshape.world import cast_rays, ray_angles
 
