@@ -242,3 +242,30 @@ def test_an_agent_held_against_an_obstacle_is_not_a_failure(held):
         for _ in range(5):
             st.note_command(obs, u)
     assert flagged == ([] if held else [0])
+
+
+@pytest.mark.parametrize("memory", [0.0, 5.0], ids=["no-memory", "memory"])
+def test_gap_memory_keeps_squeezing_when_the_walls_drop_out_of_sight(memory):
+    sc = load_scenario("ch4-six", ["swarm.start={disc: {center: [10, 10], radius: 2}}", "targets=[[10, 30]]"])
+    st = EllipseStrategy(initial_radius=2.0, gap_memory=memory)
+    st.reset(sc, np.random.default_rng(0))
+    x = np.array([[9.0, 9.5], [10.0, 9.5], [11.0, 9.5], [9.5, 10.5], [10.5, 10.5], [10.0, 11.2]])
+    left = np.stack([np.linspace(4, 8.0, 12), np.full(12, 13.0)], axis=1)
+    right = np.stack([np.linspace(12.0, 16, 12), np.full(12, 13.0)], axis=1)
+    st.plan(_obs(x, np.vstack([left, right]), 0.0))
+    b1 = st.b_
+    assert b1 < 2.0  # squeezing toward the 4 m gap
+    st.plan(_obs(x, np.zeros((0, 2)), 0.25))  # nobody senses the walls this time
+    if memory:
+        assert st.b_ < b1  # the remembered gap: still squeezing
+    else:
+        assert st.b_ > b1  # relaxing back toward the circle
+    st.plan(_obs(x, np.zeros((0, 2)), 0.25 + memory + 0.5))
+    assert st.seen_gap_ is not None and st.b_ > st.b_min_
+
+
+def test_gap_memory_validated():
+    from swarmshape import strategies
+
+    with pytest.raises(ParameterError, match="controller.params.gap_memory: must be >= 0, got -1"):
+        strategies.make("ellipse", {"gap_memory": -1}, "controller.params")

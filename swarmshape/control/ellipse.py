@@ -177,6 +177,13 @@ class EllipseStrategy(Strategy):
         ``outside`` the region (Chapter 4's reading of Eq. 4.26) or ``all``
         of them — the walls of a gap narrower than the region lie inside it
         (the sub-swarm planners of ``split_merge`` use ``all``).
+    gap_memory
+        Seconds a free-space gap is remembered after its walls were last
+        sensed (0: only this replan's points). A region much wider than the
+        sensing range, wedged at a lane's mouth, senses the mouth's corners
+        only now and then (readings under ``range_min`` are dropped); without
+        the memory it squeezes toward the gap on one replan and relaxes back
+        to a circle on the next (docs/interpretation.md, "Chapter 6").
     formation
         ``None`` (cohesion mode, Eq. 4.41) or a formation ``ρ∘Δ``: a built-in
         name (``triangular``, ``pentagon``, ``line``, ``lattice``) or a mapping
@@ -212,6 +219,7 @@ class EllipseStrategy(Strategy):
         max_trees: int = 32,
         max_aspect: float = 8.0,
         gap_points: str = "outside",
+        gap_memory: float = 0.0,
     ):
         self.k_c = k_c
         self.k_f = k_f
@@ -230,6 +238,7 @@ class EllipseStrategy(Strategy):
         self.max_trees = max_trees
         self.max_aspect = max_aspect
         self.gap_points = gap_points
+        self.gap_memory = gap_memory
 
     # ------------------------------------------------------------------ params
     def validate(self) -> list[str]:
@@ -239,7 +248,7 @@ class EllipseStrategy(Strategy):
             problems.append(f"max_aspect: must be >= 1, got {p['max_aspect']}")
         elif not isinstance(p["max_aspect"], int | float) or isinstance(p["max_aspect"], bool):
             problems.append(f"max_aspect: must be a number, got {p['max_aspect']!r}")
-        problems += positive(p, ("wait_tolerance",), allow_zero=True)
+        problems += positive(p, ("wait_tolerance", "gap_memory"), allow_zero=True)
         if p["gap_points"] not in ("outside", "all"):
             problems.append(f"gap_points: must be 'outside' or 'all', got {p['gap_points']!r}")
         for name in ("initial_radius", "clearance", "lookahead"):
@@ -294,6 +303,7 @@ class EllipseStrategy(Strategy):
         self.contact_t_ = np.full(self.n_, -np.inf)  # last time each agent touched an obstacle
         self.failed_ = np.zeros(self.n_, dtype=bool)
         self.prev_gap_: dict | None = None
+        self.seen_gap_: tuple[float, dict] | None = None  # (time, gap) last sensed, for gap_memory
         self.prev_ad_: float | None = None
         self.waiting_ = False
         self.slide_side_ = 1.0
@@ -395,15 +405,20 @@ class EllipseStrategy(Strategy):
         steer = heading
         theta_t = math.atan2(heading[1], heading[0])
         a_t = b_t = r_c
+        fit_gap = gap
         if gap is not None:
-            b_fs = gap["b_fs"]
-            mid_ahead = float((gap["mid"] - oe) @ gap["axis"]) > -self.a_
+            self.seen_gap_ = (obs.t, gap)
+        elif self.seen_gap_ is not None and obs.t - self.seen_gap_[0] <= self.gap_memory:
+            fit_gap = self.seen_gap_[1]  # walls sensed a moment ago are still there
+        if fit_gap is not None:
+            b_fs = fit_gap["b_fs"]
+            mid_ahead = float((fit_gap["mid"] - oe) @ fit_gap["axis"]) > -self.a_
             fit = fit_to_gap(r_c, b_fs, self.clear_, self.b_min_, self.area_)
             passable = fit[0] <= self.max_aspect * fit[1] + 1e-9
             if b_fs < 2.0 * (r_c + self.clear_) and mid_ahead and passable:
                 a_t, b_t = fit
-                theta_t = math.atan2(gap["axis"][1], gap["axis"][0])
-                aim = gap["mid"] + gap["axis"] * a_t
+                theta_t = math.atan2(fit_gap["axis"][1], fit_gap["axis"][0])
+                aim = fit_gap["mid"] + fit_gap["axis"] * a_t
                 d_aim = aim - oe
                 steer = d_aim / max(float(np.linalg.norm(d_aim)), 1e-9)
         # Eqs. 4.36-4.37: wait while a moving obstacle closes the free space
