@@ -2,5 +2,5 @@
 # beside experiments/ch3-tuner-bat.yaml (the continuous bat) and ch3-tuner-none.yaml.
 scenarios: [ch3-open-40]
 strategies: [binary_bat]
-seeds: 5
+seeds: 10
 workers: 2
