@@ -213,6 +213,37 @@ def test_pair_filter_kernels_agree_exactly():
         nb.NeighborList(1.0, kernel="cuda")
 
 
+@pytest.mark.parametrize("crowd", [2.0, 0.25], ids=["spread", "hemmed-in"])
+def test_separation_kernels_agree_exactly(crowd):
+    import swarmshape.control.safety as safety
+    from swarmshape.accel import have_numba
+    from swarmshape.neighbors import NeighborList
+
+    rng = np.random.default_rng(6)
+    n = 300
+    x = rng.uniform(0, np.sqrt(n) * crowd, (n, 2))
+    u = rng.normal(0, 1.0, (n, 2))
+    v = rng.normal(0, 0.5, (n, 2))
+    ref = safety.separate_agents(x, u, v, 0.23, 10.0, NeighborList(0.6, kernel="numpy"))
+    import swarmshape.neighbors as nb
+
+    compiled, filt = safety._sweeps_compiled, nb._filter_compiled
+    impls = [safety.separation_sweeps] + ([compiled] if have_numba() else [])
+    try:
+        nb._filter_compiled = filt if have_numba() else nb.filter_pairs_loops
+        for impl in impls:
+            safety._sweeps_compiled = impl
+            nl = NeighborList(0.6, kernel="numpy")
+            nl.kernel_ = "numba"  # route through the loop entry points
+            got = safety.separate_agents(x, u, v, 0.23, 10.0, nl)
+            assert np.array_equal(got, ref)
+        i, j, diff, d2 = NeighborList(0.6, kernel="numpy").pairs(x)
+        _, converged = safety.separation_sweeps(u.copy(), i, j, diff, d2, v, 0.23, 10.0, 6)
+        assert converged == (crowd > 1.0)  # the hemmed-in case reaches the deadlock rule
+    finally:
+        safety._sweeps_compiled, nb._filter_compiled = compiled, filt
+
+
 def test_sensing_verlet_list_matches_fresh_world():
     from swarmshape.world import cast_rays, ray_angles
 

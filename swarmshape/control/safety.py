@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..accel import njit
 from ..arrays import rowdot, rows, where_rows
 from ..neighbors import NeighborList, scatter_add
 
@@ -49,11 +50,20 @@ def separate_agents(
         Barrier rate, 1/s: allowed closing speed ``gamma (x_ij - min_distance)``.
     neighbors
         Verlet list whose cutoff covers the pairs that can come close in a step.
+        Its ``kernel_`` also picks how the sweeps run: the numpy expression
+        below, or the same arithmetic compiled (:func:`separation_sweeps`),
+        with bit-identical results.
     """
     u = np.array(u, dtype=float, copy=True)
     i, j, diff, d2 = neighbors.pairs(positions)
     if len(i) == 0:
         return u
+    if neighbors.kernel_ == "numba":
+        u, converged = _sweeps_compiled(u, i, j, diff, d2, np.ascontiguousarray(velocities, dtype=float),
+                                        float(min_distance), float(gamma), int(sweeps))
+        if converged:
+            return u
+        sweeps = 0  # the sweeps ran; what is left is the rare deadlock rule below
     d = np.sqrt(np.maximum(d2, 1e-24))
     nrm = diff / d[:, None]  # from j to i
     allowed = gamma * (d - min_distance)
@@ -84,6 +94,61 @@ def separate_agents(
         creep = 0.1 * gamma * min_distance * 0.1
         u[still] = np.where(norm > 1e-9, away / np.maximum(norm, 1e-9) * creep, 0.0)
     return u
+
+
+def separation_sweeps(u, i, j, diff, d2, vel, min_distance, gamma, sweeps):
+    """The Jacobi sweeps of :func:`separate_agents` as loops (compiled with numba when installed).
+
+    Same arithmetic in the same order as the numpy expression (the pair
+    directions ``i → j`` then ``j → i``; each sweep's corrections summed per
+    agent in pair order, as ``np.bincount`` does), so the result is
+    bit-identical. Updates ``u`` in place; returns ``(u, converged)``.
+    """
+    p = len(i)
+    n = u.shape[0]
+    m = 2 * p
+    me = np.empty(m, dtype=np.int64)
+    nx = np.empty(m)
+    ny = np.empty(m)
+    lim = np.empty(m)
+    toward = np.empty(m)
+    for k in range(p):
+        d = np.sqrt(max(d2[k], 1e-24))
+        ax = diff[k, 0] / d
+        ay = diff[k, 1] / d
+        al = gamma * (d - min_distance)
+        me[k] = i[k]
+        me[p + k] = j[k]
+        nx[k] = ax
+        ny[k] = ay
+        nx[p + k] = -ax
+        ny[p + k] = -ay
+        lim[k] = al
+        lim[p + k] = al
+        o = j[k]
+        toward[k] = max(vel[o, 0] * ax + vel[o, 1] * ay, 0.0)
+        o = i[k]
+        toward[p + k] = max(vel[o, 0] * -ax + vel[o, 1] * -ay, 0.0)
+    acc = np.zeros((n, 2))
+    for _ in range(sweeps):
+        acc[:] = 0.0
+        any_bad = False
+        for k in range(m):
+            a = me[k]
+            excess = toward[k] - (u[a, 0] * nx[k] + u[a, 1] * ny[k]) - lim[k]
+            if excess > 1e-12:
+                acc[a, 0] += excess * nx[k]
+                acc[a, 1] += excess * ny[k]
+                any_bad = True
+        if not any_bad:
+            return u, True
+        for a in range(n):
+            u[a, 0] += acc[a, 0]
+            u[a, 1] += acc[a, 1]
+    return u, False
+
+
+_sweeps_compiled = njit(separation_sweeps)
 
 
 def keep_off_obstacles(
