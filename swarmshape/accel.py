@@ -45,7 +45,12 @@ def backend(kernel: str) -> str:
 
 
 def njit(fn):
-    """``numba.njit(fn)`` compiled lazily on the first call (no fast-math: IEEE arithmetic)."""
+    """``numba.njit(fn)`` compiled lazily on the first call (no fast-math: IEEE arithmetic).
+
+    The machine code is cached on disk (numba's ``cache=True``: next to the
+    module, or in numba's user cache directory when that is read-only), so
+    only the first process on a machine pays the 1-2 s compile per kernel.
+    """
     compiled = None
 
     @functools.wraps(fn)
@@ -54,7 +59,7 @@ def njit(fn):
         if compiled is None:
             import numba
 
-            compiled = numba.njit(cache=False, nogil=True)(fn)
+            compiled = numba.njit(cache=True, nogil=True)(fn)
         return compiled(*args)
 
     call.py_func = fn
