@@ -81,6 +81,24 @@ def main() -> None:
         print(f"| {LABEL[t]} | {len(df)} | {ci:.3f}{b(0, '{:.2f}')} | {cov:.3f}{b(1, '{:.2f}')} | "
               f"{succ:.0%}{b(2, '{:.1%}')} | {path:.1f}{b(3, '{:.2f}')} | {mt:.1f} s | "
               f"{tps} | {wall:.1f} s |")
+    print("\n### Contacts and failures\n")
+    print("| tuner | obstacle / agent contact steps (all runs) | runs with contacts | failed seeds (fraction arrived) |")
+    print("|---|---|---:|---|")
+    for t, df in runs.items():
+        fails = df[~df["success"].astype(bool)]
+        listed = ", ".join(f"{int(r.seed)} ({r.reached_fraction:.2f})" for r in fails.itertuples()) or "none"
+        touched = int(((df["obstacle_collisions"] > 0) | (df["agent_collisions"] > 0)).sum())
+        print(f"| {LABEL[t]} | {int(df['obstacle_collisions'].sum())} / {int(df['agent_collisions'].sum())} | "
+              f"{touched} | {listed} |")
+    if "bfo" in runs and "pso" in runs:
+        print("\n### The thesis's claims, tested on these runs\n")
+        ci = {t: runs[t]["cohesion_index_mean"] for t in runs}
+        sr = {t: runs[t]["success"].astype(float) for t in runs}
+        for a, b_ in (("bat", "bfo"), ("bat", "pso"), ("pso", "bfo")):
+            if a in ci and b_ in ci:
+                print(f"* CI {LABEL[a]} − {LABEL[b_]}: {ci[a].mean() - ci[b_].mean():+.3f} "
+                      f"(95 % CI of the difference ± {1.96 * np.hypot(ci[a].sem(), ci[b_].sem()):.3f}); "
+                      f"success {sr[a].mean():.0%} vs {sr[b_].mean():.0%}")
 
 
 if __name__ == "__main__":
