@@ -111,6 +111,19 @@ def test_three_targets_each_sub_swarm_reaches_its_own_target():
     assert sorted(counts.tolist()) == sorted(split["sizes"])
 
 
+def test_a_bound_group_gives_a_target_nobody_heads_for_to_its_lane():
+    # Table 6.3, N = 50, seed 7: a group bound for the right-hand target splits
+    # over the right and the middle lanes; the middle child must head for the
+    # middle target (nobody else does), not keep the right-hand one and shuttle
+    # behind the middle lane's moving obstacle until the time runs out
+    sc = load_scenario("ch6-dynamic-targets", ["run.max_time=160"])
+    res = Simulation(sc, seed=7).run()
+    assert res.summary["success"] and res.summary["agent_collisions"] == 0
+    middle = list(sc.targets[1])
+    second = [e for e in res.events if e["kind"] == "split"][1]
+    assert middle in [list(t) for t in second["targets"]]
+
+
 def test_leader_failure_elects_the_member_nearest_the_centre():
     sc = load_scenario("ch6-split-rejoin-40", ["run.max_time=12", "faults=[{at: 2.0, kind: leader}]"])
     res = Simulation(sc, seed=0).run()

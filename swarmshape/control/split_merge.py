@@ -331,6 +331,7 @@ class SplitMergeStrategy(Strategy):
             if int(np.sum(prof[la[1] : lb[1] + 1] < self.deep * depth)) < 2:
                 return None
         several = g.target is None and len(self.targets_) > 1
+        retarget = None  # per kept track: the target a bound group's child heads for
         if len(self.targets_) > 1:
             # each track leads to the target nearest its direction
             dirs = np.array([(far - c) / max(float(np.linalg.norm(far - c)), 1e-9) for *_, far in geo])
@@ -341,9 +342,23 @@ class SplitMergeStrategy(Strategy):
                 # a sub-swarm bound for one target splits only over the tracks
                 # that lead to it, never into a neighbouring target's lane
                 own = int(np.argmin(np.linalg.norm(self.targets_ - g.target, axis=1)))
+                cos = (dirs @ to_t.T)[lane_target == own]
                 geo = [x for x, k in zip(geo, lane_target, strict=True) if k == own]
                 if len(geo) < 2:
                     return None
+                # a target no group is bound for goes to the kept track most
+                # nearly toward it: the tracks' directions over their first
+                # metres cannot tell a lane bending to that target from one
+                # leading to the group's own (traced in Table 6.3, N = 50, seed 7)
+                claimed = {int(np.argmin(np.linalg.norm(self.targets_ - o.target, axis=1)))
+                           for o in self.groups_ if o.target is not None}
+                free = [t for t in range(len(self.targets_)) if t not in claimed and t != own]
+                if free:
+                    t_free = max(free, key=lambda t: float(cos[:, t].max()))
+                    k_free = int(np.argmax(cos[:, t_free]))
+                    if cos[k_free, t_free] > cos[k_free, own] - 0.1:  # nearly as much toward it
+                        retarget = np.full(len(geo), own)
+                        retarget[k_free] = t_free
             elif len(set(lane_target.tolist())) < 2:
                 several = False
         if not several:
@@ -352,7 +367,7 @@ class SplitMergeStrategy(Strategy):
             in_lane = any(lane[0] < k0 < lane[2] for lane, *_ in geo)
             if prof[k0] >= self.blocked * depth or in_lane:
                 return None
-            lane_target = None
+            lane_target = retarget
         widths = np.array([w for _, _, _, w, _, _ in geo])
         counts = allocate_counts(widths, n_m)
         while counts.min() < self.min_group and len(geo) > 2:  # drop the narrowest track
