@@ -1,6 +1,9 @@
 # Table 7.5 (issue: metaheuristic tuning): the binary bat swarm on ch3-open-40, 6 agents,
 # beside experiments/ch3-tuner-bat.yaml (the continuous bat) and ch3-tuner-none.yaml.
+# kernel: numpy: measured before Θ_i was compiled (the compiled kernel agrees to rounding, not bit for bit).
 scenarios: [ch3-open-40]
 strategies: [binary_bat]
-seeds: 10
-workers: 2
+seeds: 5
+workers: 1
+set:
+  controller.params.kernel: numpy

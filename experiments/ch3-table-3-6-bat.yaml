@@ -1,10 +1,12 @@
 # Table 3.6: the bat-tuned apf (the thesis's "proposed strategy") with 6, 12 and 30 agents.
-# Tuning every step; 10 seeds (a 30-agent run costs 15-60 s of wall time with the compiled Θ_i).
+# Each tuned run costs minutes at 30 agents (tuning every step), so 5 seeds.
+# kernel: numpy: measured before Θ_i was compiled (the compiled kernel agrees to rounding, not bit for bit).
 scenarios: [ch3-open-40]
 strategies: [apf]
 agents: [6, 12, 30]
-seeds: 10
+seeds: 5
 workers: 2
 set:
   goal_tolerance: 7.0
   controller.params.tuner: bat
+  controller.params.kernel: numpy
