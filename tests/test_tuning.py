@@ -109,8 +109,12 @@ def test_apf_tuner_options_validated():
         strategies.make("apf", {"tuner_params": {"particles": 5}}, "controller.params")
 
 
-def _theta_reference(obj, terms, x, v, hits, agents, nb, gains):
+def _theta_reference(obj, terms, x, v, hits, agents, nb, gains, moving=False):
     """Θ_i by plain loops (docs of swarmshape.tuning.objective)."""
+    if moving:  # neighbour_motion: constant_velocity
+        x = x.copy()
+        others = np.array([j for j in nb[0] if j >= 0])
+        x[others] = x[others] + v[others] * obj.h
     out = np.zeros(len(gains))
     for p, g in enumerate(gains):
         a = agents[0]
@@ -151,6 +155,13 @@ def test_theta_matches_a_loop_reference():
     assert np.allclose(obj(gains[None], np.array([0]))[0], ref)
     obj.kernel_ = "numpy"
     assert np.allclose(obj(gains[None], np.array([0]))[0], ref)
+    # neighbours moving on at their observed velocities
+    moving = GainObjective(terms, x, v, hits, agents, nb, np.array([9.0, 9.0]), horizon=0.5, max_speed=1.0,
+                           max_accel=4.0, r_s=0.8, n_alive=n, weights=[1, 1, 1, 1], min_distance=1.5,
+                           neighbour_motion="constant_velocity")
+    ref_moving = _theta_reference(obj, terms, x, v, hits, agents, nb, gains, moving=True)
+    assert np.allclose(moving(gains[None], np.array([0]))[0], ref_moving)
+    assert not np.allclose(ref_moving, ref)
 
 
 def _random_objective(rng, n, m, k, dmin, kernel):
@@ -197,6 +208,11 @@ def test_compiled_theta_agrees_with_numpy():
     ref = _random_objective(np.random.default_rng(2), 6, 8, 4, 1.2, "numpy")(X, rows)
     got = _random_objective(np.random.default_rng(2), 6, 8, 4, 1.2, "numba")(X, rows)
     np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12)
+
+
+def test_neighbour_motion_validated():
+    with pytest.raises(ParameterError, match="controller.params.neighbour_motion: must be 'static' or"):
+        strategies.make("apf", {"tuner": "pso", "neighbour_motion": "linear"}, "controller.params")
 
 
 def test_kernel_parameter_validated():

@@ -205,6 +205,12 @@ class APFStrategy(Strategy):
         Weights ``(w_T, w_v, w_r, w_o)`` of Θ_i's four terms.
     neighbours_k
         Nearest neighbours in Θ_i's cohesion term.
+    neighbour_motion
+        ``static`` or ``constant_velocity``: where Θ_i's cohesion and
+        collision terms take the neighbours to be after the look-ahead — where
+        they are, or moved on at their observed velocities (see
+        docs/interpretation.md, "Chapter 3": 30 agents press together far
+        less with ``constant_velocity``).
     kernel
         ``auto | numpy | numba``: how Θ_i is evaluated (numba: the ``fast``
         extra; ``auto`` uses it when installed). Both give the same costs to
@@ -236,6 +242,7 @@ class APFStrategy(Strategy):
         theta_weights: list | None = None,
         neighbours_k: int = 6,
         kernel: str = "auto",
+        neighbour_motion: str = "static",
     ):
         self.k_a = k_a
         self.k_v = k_v
@@ -254,6 +261,7 @@ class APFStrategy(Strategy):
         self.theta_weights = theta_weights
         self.neighbours_k = neighbours_k
         self.kernel = kernel
+        self.neighbour_motion = neighbour_motion
 
     def validate(self) -> list[str]:
         p = self.get_params()
@@ -303,6 +311,8 @@ class APFStrategy(Strategy):
             or not all(isinstance(v, int | float) and not isinstance(v, bool) and v >= 0 for v in tw)
         ):
             problems.append(f"theta_weights: must be 4 numbers >= 0, got {tw!r}")
+        if p["neighbour_motion"] not in ("static", "constant_velocity"):
+            problems.append(f"neighbour_motion: must be 'static' or 'constant_velocity', got {p['neighbour_motion']!r}")
         try:
             backend(p["kernel"])
         except ValueError as err:
@@ -401,7 +411,7 @@ class APFStrategy(Strategy):
         objective = GainObjective(
             terms, x, obs.velocities, obs.hit_points, agents, nb, self.target_, horizon=self.lookahead,
             max_speed=self.vmax_, max_accel=self.amax_, r_s=self.r_s_, n_alive=len(agents), weights=self.weights_,
-            min_distance=self.min_dist_, kernel=self.kernel_,
+            min_distance=self.min_dist_, kernel=self.kernel_, neighbour_motion=self.neighbour_motion,
         )
         stalled = self.still_[agents] >= 1.0
         best, _ = self.tuner_.minimize(objective, len(agents), self.lo_, self.hi_, self.rng_,

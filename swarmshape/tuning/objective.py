@@ -12,7 +12,9 @@ Eq. 3.22 are evaluated there, as norms, with fixed weights:
 + w_r mean_j |‖x_i' − x_j‖ / (2 r_s) − 1| + w_o (r_s / d_i')²``
 
 with ``x̄' = x̄ + (x_i' − x_i) / N`` (only agent ``i`` moves in the
-prediction), the ``K`` nearest neighbours ``j`` within the neighbourhood and
+prediction; with ``neighbour_motion: constant_velocity`` the neighbours move
+on at their observed velocities, ``x_j' = x_j + v_j h``), the ``K`` nearest
+neighbours ``j`` within the neighbourhood and
 ``d_i'`` the distance from ``x_i'`` to the agent's nearest sensed point, plus
 a collision barrier ``1000 Σ_j max(0, 1 − ‖x_i' − x_j‖ / d_min)²`` for
 neighbours closer than ``d_min`` (two body radii and 15 %: the third term of
@@ -59,6 +61,10 @@ class GainObjective:
         Look-ahead time (s), the agents' limits, ``r^s`` and the swarm size.
     min_distance
         Centre distance below which two agents count as colliding (barrier).
+    neighbour_motion
+        Where the neighbours are taken to be at the end of the look-ahead:
+        ``static`` (where they are now) or ``constant_velocity``
+        (``x_j + v_j h``: each neighbour keeps its observed velocity).
     weights
         ``(w_T, w_v, w_r, w_o)``.
     kernel
@@ -69,7 +75,7 @@ class GainObjective:
 
     def __init__(self, terms, positions, velocities, hit_points, agents, neighbours, target, *, horizon: float,
                  max_speed: float, max_accel: float, r_s: float, n_alive: int, weights,
-                 min_distance: float = 0.0, kernel: str = "auto"):
+                 min_distance: float = 0.0, kernel: str = "auto", neighbour_motion: str = "static"):
         a = np.asarray(agents, dtype=np.int64)
         self.x = positions[a]
         self.v = velocities[a]
@@ -79,6 +85,10 @@ class GainObjective:
         self.xbar = terms["xbar"]
         nb = np.asarray(neighbours, dtype=np.int64)
         self.nbx = positions[np.maximum(nb, 0)]  # (B, K, 2)
+        if neighbour_motion == "constant_velocity":
+            self.nbx = self.nbx + velocities[np.maximum(nb, 0)] * float(horizon)
+        elif neighbour_motion != "static":
+            raise ValueError(f"neighbour_motion: must be 'static' or 'constant_velocity', got {neighbour_motion!r}")
         self.nbm = (nb >= 0).astype(float)  # which neighbour slots are real
         self.nbc = np.maximum(self.nbm.sum(axis=1), 1.0)
         hits = hit_points[a]
