@@ -1,0 +1,12 @@
+# Table 3.6 with the bat-tuned apf whose Θ_i moves the neighbours on at their observed
+# velocities (neighbour_motion: constant_velocity; docs/interpretation.md, Chapter 3):
+# the variant without the contacts of experiments/ch3-table-3-6-bat.yaml. Compiled Θ_i.
+scenarios: [ch3-open-40]
+strategies: [apf]
+agents: [6, 12, 30]
+seeds: 5
+workers: 1
+set:
+  goal_tolerance: 7.0
+  controller.params.tuner: bat
+  controller.params.neighbour_motion: constant_velocity
