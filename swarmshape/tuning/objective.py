@@ -136,7 +136,7 @@ class GainObjective:
             # points on the leading axis: reductions over them run over whole
             # contiguous (B, P) blocks (a strided last-axis min cost 10x more)
             "pts": np.ascontiguousarray(_planar(self.pts[rows]).T)[:, :, None],  # (K + m, B, 1)
-            "nbw": np.ascontiguousarray((nbm / self.nbc[rows][:, None]).T)[:, :, None],  # (K, B, 1)
+            "nbw": np.ascontiguousarray(self.nbw_[rows].T)[:, :, None],  # (K, B, 1)
             "nbm": np.ascontiguousarray(nbm.T)[:, :, None],
             "g0": complex(*(self.xbar - self.T)),
         }
