@@ -337,12 +337,13 @@ class SplitMergeStrategy(Strategy):
             dirs = np.array([(far - c) / max(float(np.linalg.norm(far - c)), 1e-9) for *_, far in geo])
             to_t = self.targets_ - c
             to_t = to_t / np.maximum(np.linalg.norm(to_t, axis=1), 1e-9)[:, None]
-            lane_target = np.argmax(dirs @ to_t.T, axis=1)
+            cos = dirs @ to_t.T  # (tracks, targets)
+            lane_target = np.argmax(cos, axis=1)
             if g.target is not None:
                 # a sub-swarm bound for one target splits only over the tracks
                 # that lead to it, never into a neighbouring target's lane
                 own = int(np.argmin(np.linalg.norm(self.targets_ - g.target, axis=1)))
-                cos = (dirs @ to_t.T)[lane_target == own]
+                cos = cos[lane_target == own]
                 geo = [x for x, k in zip(geo, lane_target, strict=True) if k == own]
                 if len(geo) < 2:
                     return None

@@ -94,8 +94,6 @@ class GainObjective:
         hits = hit_points[a]
         self.hits = np.where(np.isfinite(hits), hits, 1e6)  # no point: far away (B, m, 2)
         self.hits = self.hits[:, np.isfinite(hits[..., 0]).any(axis=0)] if len(a) else self.hits  # rays hitting
-        self.hit2 = np.einsum("bmc,bmc->bm", self.hits, self.hits)
-        self.nb2 = np.einsum("bkc,bkc->bk", self.nbx, self.nbx)
         self.T = np.asarray(target, dtype=float)
         self.h = float(horizon)
         self.vmax = float(max_speed)
@@ -107,7 +105,6 @@ class GainObjective:
         self.d0 = float(np.linalg.norm(self.xbar - self.T))
         # neighbours and sensed points in one array: one distance computation for both
         self.pts = np.concatenate([self.nbx, self.hits], axis=1)
-        self.pts2 = np.concatenate([self.nb2, self.hit2], axis=1)
         self.nbw_ = np.ascontiguousarray(self.nbm / self.nbc[:, None])  # neighbour weights (B, K)
         self.k = self.nbx.shape[1]
         self._cache: dict | None = None
