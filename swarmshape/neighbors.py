@@ -13,7 +13,7 @@ from scipy.spatial import cKDTree
 from .accel import backend, njit
 from .arrays import rowdot, rows, where_rows
 
-__all__ = ["NeighborList", "neighbor_pairs", "pair_sum", "scatter_add"]
+__all__ = ["NeighborList", "decay_pair_sum", "neighbor_pairs", "pair_sum", "scatter_add"]
 
 
 def neighbor_pairs(positions: np.ndarray, cutoff: float, mask: np.ndarray | None = None):
@@ -78,6 +78,18 @@ class NeighborList:
     def pairs(self, positions: np.ndarray, mask: np.ndarray | None = None):
         """Pairs ``(i, j, diff, d2)`` with ``|x_i - x_j| <= cutoff``; ``diff = x_i - x_j``."""
         x = np.asarray(positions, dtype=float)
+        i, j = self.candidates(x, mask)
+        if self.kernel_ == "numba":
+            return _filter_compiled(x, i, j, self.cutoff * self.cutoff)
+        return filter_pairs(x, i, j, self.cutoff * self.cutoff)
+
+    def candidates(self, positions: np.ndarray, mask: np.ndarray | None = None):
+        """The stored pairs ``(i, j)`` within ``cutoff + skin``, rebuilt first if stale.
+
+        A superset of the pairs within ``cutoff``, for callers that filter
+        them themselves (:func:`decay_pair_sum`).
+        """
+        x = np.asarray(positions, dtype=float)
         stale = (
             self._ref is None
             or self._ref.shape != x.shape
@@ -92,9 +104,7 @@ class NeighborList:
             self._ref = x.copy()
             self._mask = None if mask is None else np.asarray(mask).copy()
             self.rebuilds_ += 1
-        if self.kernel_ == "numba":
-            return _filter_compiled(x, self._i, self._j, self.cutoff * self.cutoff)
-        return filter_pairs(x, self._i, self._j, self.cutoff * self.cutoff)
+        return self._i, self._j
 
 
 def filter_pairs(x: np.ndarray, i: np.ndarray, j: np.ndarray, cutoff2: float):
@@ -131,6 +141,74 @@ def filter_pairs_loops(x, i, j, cutoff2):
 
 
 _filter_compiled = njit(filter_pairs_loops)
+
+
+def decay_pair_sum(
+    x: np.ndarray, neighbors: NeighborList, scale: np.ndarray, gain: float, mask: np.ndarray | None = None
+) -> np.ndarray:
+    """Cohesion of Eq. 4.41 summed over the pairs within the list's cutoff: ``(N, 2)``.
+
+    Agent ``i`` gets ``Σ_j gain · exp(-|x_i - x_j| / R_ij) (x_i - x_j)`` with
+    ``R_ij = (scale_i + scale_j) / 2`` (each agent's cohesion distance
+    ``R_s``, Eq. 4.45, in m).
+
+    With ``neighbors.kernel_ == "numba"`` the cutoff filter and the sums run
+    as compiled loops around numpy's ``exp``; the result is bit-identical to
+    the numpy expression (:func:`filter_pairs` then :func:`pair_sum`).
+    """
+    x = np.asarray(x, dtype=float)
+    n = len(x)
+    i, j = neighbors.candidates(x, mask)
+    c2 = neighbors.cutoff * neighbors.cutoff
+    scale = np.asarray(scale, dtype=float)
+    if neighbors.kernel_ == "numba":
+        i, j, diff, s = _decay_compiled(x, i, j, c2, scale)
+        return _sum_compiled(n, i, j, gain * np.exp(s), diff)
+    i, j, diff, d2 = filter_pairs(x, i, j, c2)
+    rp = 0.5 * (scale[i] + scale[j])
+    return pair_sum(n, i, j, (gain * np.exp(-np.sqrt(d2) / rp))[:, None] * diff)
+
+
+def decay_exponents_loops(x, i, j, cutoff2, scale):
+    """The kept pairs of :func:`decay_pair_sum` with their exponents ``-d / R_ij``: ``(i, j, diff, s)``."""
+    n = len(i)
+    oi = np.empty(n, dtype=np.int64)
+    oj = np.empty(n, dtype=np.int64)
+    od = np.empty((n, 2))
+    os = np.empty(n)
+    k = 0
+    for p in range(n):
+        a = i[p]
+        b = j[p]
+        dx = x[a, 0] - x[b, 0]
+        dy = x[a, 1] - x[b, 1]
+        d2 = dx * dx + dy * dy
+        # written unconditionally, kept by advancing k (no branch to mispredict)
+        oi[k] = a
+        oj[k] = b
+        od[k, 0] = dx
+        od[k, 1] = dy
+        os[k] = -np.sqrt(d2) / (0.5 * (scale[a] + scale[b]))
+        k += 1 if d2 <= cutoff2 else 0
+    return oi[:k], oj[:k], od[:k], os[:k]
+
+
+def weighted_pair_sum_loops(n, i, j, w, diff):
+    """``pair_sum(n, i, j, w[:, None] * diff)`` as one pass, summing in the same order as ``bincount``."""
+    plus = np.zeros((n, 2))
+    minus = np.zeros((n, 2))
+    for p in range(len(i)):
+        vx = w[p] * diff[p, 0]
+        vy = w[p] * diff[p, 1]
+        plus[i[p], 0] += vx
+        plus[i[p], 1] += vy
+        minus[j[p], 0] += vx
+        minus[j[p], 1] += vy
+    return plus - minus
+
+
+_decay_compiled = njit(decay_exponents_loops)
+_sum_compiled = njit(weighted_pair_sum_loops)
 
 
 def pair_sum(n: int, i: np.ndarray, j: np.ndarray, vec: np.ndarray) -> np.ndarray:

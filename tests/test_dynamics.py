@@ -129,3 +129,20 @@ def test_agent_overrun_by_a_moving_obstacle_walks_out():
     outside = np.array([[8.0, 10.0]])
     pos, blocked = resolve_motion(w, outside, outside - [[3.0, 0.0]], 0.3, 0.05)
     assert blocked[0] and pos[0, 0] == pytest.approx(7.3, abs=0.02)  # the circle is a polygon
+
+
+def test_clip_norm_kernels_agree_exactly():
+    import swarmshape.world.dynamics as dyn
+    from swarmshape.accel import have_numba
+
+    rng = np.random.default_rng(4)
+    v = rng.normal(0, 2.0, (2000, 2))
+    v[:3] = [[0.0, 0.0], [np.nan, 1.0], [np.inf, 0.0]]
+    v[3:6] *= 1e-300
+    impls = [dyn.clip_norm_loops] + ([dyn._clip_compiled] if have_numba() else [])
+    with np.errstate(invalid="ignore"):
+        ref = dyn.clip_norm_numpy(v, 1.5)
+        for impl in impls:
+            np.testing.assert_array_equal(impl(v, 1.5), ref)
+        np.testing.assert_array_equal(dyn.clip_norm(v, 1.5), ref)
+    assert np.nanmax(np.linalg.norm(ref[3:], axis=1)) <= 1.5 + 1e-12

@@ -111,3 +111,48 @@ def test_fan_of_five_sonars():
     # rays at -90, -45, 0, 45, 90 degrees: the walls are 10 m away straight ahead and to the sides
     np.testing.assert_allclose(rd.ranges[0, [0, 2, 4]], 10.0)
     np.testing.assert_allclose(rd.ranges[0, [1, 3]], 10.0 * np.sqrt(2))
+
+
+@pytest.mark.parametrize("with_ids", [True, False], ids=["ids", "no-ids"])
+def test_compiled_ray_casting_is_bit_identical(world, with_ids):
+    import swarmshape.world.sensing as sensing
+    from swarmshape.accel import have_numba
+
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(0.3, 19.7, size=(600, 2))
+    pts = pts[~world.inside_obstacle(pts)]
+    ang = ray_angles(rng.uniform(-np.pi, np.pi, len(pts)), 12, np.pi / 6)
+    ang[:5] = 0.0  # axis-parallel rays: ties between segments and zero denominators
+    ref = cast_rays(world, pts, ang, 4.0, with_ids=with_ids, kernel="numpy")
+    compiled = sensing._cast_compiled
+    impls = [sensing.cast_rays_loops] + ([compiled] if have_numba() else [])
+    try:
+        for impl in impls:
+            sensing._cast_compiled = impl
+            got = sensing.cast_rays(world, pts, ang, 4.0, with_ids=with_ids, kernel="numba" if have_numba() else "numpy")
+            if not have_numba():  # route through the loop entry point by hand
+                got = _loops_cast(sensing, world, pts, ang, with_ids)
+            np.testing.assert_array_equal(got[0], ref[0])
+            if with_ids:
+                np.testing.assert_array_equal(got[1], ref[1])
+            else:
+                assert got[1] is None
+    finally:
+        sensing._cast_compiled = compiled
+    assert np.isfinite(ref[0]).sum() > 100  # the check saw hits
+
+
+def _loops_cast(sensing, world, pts, ang, with_ids):
+    n, m = ang.shape
+    ranges = np.full((n, m), np.inf)
+    ids = np.full((n, m), -1, dtype=np.int64) if with_ids else np.empty((0, m), dtype=np.int64)
+    pi, si = world.query_segments(pts, 4.0, exact=False)
+    sensing.cast_rays_loops(pts, np.cos(ang), np.sin(ang), pi, si, *world.segment_components(), 4.0,
+                            ranges, ids, with_ids)
+    return ranges, ids if with_ids else None
+
+
+def test_sensor_model_rejects_unknown_kernel(world):
+    model = SensorModel(count=4, spacing=np.pi / 2, range_max=3.0, kernel="gpu")
+    with pytest.raises(ValueError, match="kernel: must be one of"):
+        model.sense(world, np.array([[1.0, 1.0]]), np.zeros(1), np.random.default_rng(0))

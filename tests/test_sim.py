@@ -259,3 +259,61 @@ def test_sensing_verlet_list_matches_fresh_world():
         w_fresh._verlet.clear()
         b, _ = cast_rays(w_fresh, x, ang, 5.0)
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("mask", [False, True], ids=["all", "masked"])
+def test_decay_pair_sum_kernels_agree_exactly(mask):
+    import swarmshape.neighbors as nb
+    from swarmshape.accel import have_numba
+
+    rng = np.random.default_rng(8)
+    n = 500
+    x = rng.uniform(0, 25, (n, 2))
+    scale = rng.uniform(0.4, 1.2, n)
+    m = rng.random(n) < 0.7 if mask else None
+    ref = nb.decay_pair_sum(x, nb.NeighborList(3.0, kernel="numpy"), scale, 2.0, m)
+    # the numpy path is Eq. 4.41 written out over all pairs
+    d = x[:, None] - x[None]
+    r = np.sqrt((d**2).sum(-1))
+    w = 2.0 * np.exp(-r / (0.5 * (scale[:, None] + scale[None]))) * (r <= 3.0)
+    np.fill_diagonal(w, 0.0)
+    if m is not None:
+        w = w * m[:, None] * m[None]
+    np.testing.assert_allclose(ref, (w[..., None] * d).sum(1), atol=1e-10)
+    saved = nb._decay_compiled, nb._sum_compiled
+    impls = [(nb.decay_exponents_loops, nb.weighted_pair_sum_loops)]
+    if have_numba():
+        impls.append(saved)
+    try:
+        for dec, summ in impls:
+            nb._decay_compiled, nb._sum_compiled = dec, summ
+            nl = nb.NeighborList(3.0, kernel="numpy")
+            nl.kernel_ = "numba"  # route through the loop entry points
+            assert np.array_equal(nb.decay_pair_sum(x, nl, scale, 2.0, m), ref)
+    finally:
+        nb._decay_compiled, nb._sum_compiled = saved
+
+
+def test_usable_readings_give_the_same_pooled_points():
+    import dataclasses
+
+    from swarmshape.control import Observation
+    from swarmshape.control.pooling import pooled_points, usable_readings
+
+    rng = np.random.default_rng(2)
+    n, m = 200, 8
+    x = rng.uniform(0, 30, (n, 2))
+    ranges = np.where(rng.random((n, m)) < 0.5, rng.uniform(0.5, 6.0, (n, m)), np.inf)
+    hits = x[:, None] + rng.normal(0, 3.0, (n, m, 2))
+    hits[:20, :, :] = x[rng.integers(0, n, 20)][:, None] + 0.1  # readings eclipsed by an agent
+    hits[~np.isfinite(ranges)] = np.nan
+    obs = Observation(t=0.0, positions=x, velocities=np.zeros((n, 2)), headings=np.zeros(n),
+                      alive=np.ones(n, bool), ranges=ranges, hit_points=hits, targets=np.zeros((1, 2)))
+    cached = dataclasses.replace(obs, usable=usable_readings(obs, (2.0, 5.0), 0.5))
+    for members in (np.ones(n, bool), rng.random(n) < 0.4, np.zeros(n, bool)):
+        ref = pooled_points(obs, members, (2.0, 5.0), 0.5)
+        assert np.array_equal(pooled_points(cached, members, (2.0, 5.0), 0.5), ref)
+        # other thresholds than the cached ones are computed afresh
+        assert np.array_equal(pooled_points(cached, members, (1.0, 5.0), 0.5),
+                              pooled_points(obs, members, (1.0, 5.0), 0.5))
+    assert len(pooled_points(obs, np.ones(n, bool), (2.0, 5.0), 0.5)) < int(((ranges >= 2) & (ranges <= 5)).sum())

@@ -29,6 +29,9 @@ class Observation:
     hit_points: np.ndarray  # (N, m, 2), nan where nothing was hit
     targets: np.ndarray  # (K, 2)
     ray_angles: np.ndarray | None = None  # (N, m) world-frame ray angles, radians
+    #: readings the planners may pool, computed once for several planners
+    #: (:func:`swarmshape.control.pooling.usable_readings`); None: each computes its own
+    usable: Any = None
 
     @property
     def n(self) -> int:

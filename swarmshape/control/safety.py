@@ -31,6 +31,7 @@ def separate_agents(
     gamma: float,
     neighbors: NeighborList,
     sweeps: int = 6,
+    pairs: tuple | None = None,
 ) -> np.ndarray:
     """Velocity commands ``(N, 2)`` with no agent closing on a neighbour faster than allowed.
 
@@ -53,9 +54,14 @@ def separate_agents(
         Its ``kernel_`` also picks how the sweeps run: the numpy expression
         below, or the same arithmetic compiled (:func:`separation_sweeps`),
         with bit-identical results.
+    sweeps
+        Jacobi sweeps before the deadlock rule.
+    pairs
+        ``neighbors.pairs(positions)`` when the caller already has them (the
+        filter chain separates twice at the same positions).
     """
     u = np.array(u, dtype=float, copy=True)
-    i, j, diff, d2 = neighbors.pairs(positions)
+    i, j, diff, d2 = neighbors.pairs(positions) if pairs is None else pairs
     if len(i) == 0:
         return u
     if neighbors.kernel_ == "numba":
@@ -218,7 +224,8 @@ class SafetyFilter:
         u = self._clip(np.asarray(u, dtype=float), self.max_speed)
         if pre is not None:
             u = pre(u)
-        u = separate_agents(positions, u, velocities, self.min_separation, self.gamma, self.neighbors)
+        close = self.neighbors.pairs(positions)
+        u = separate_agents(positions, u, velocities, self.min_separation, self.gamma, self.neighbors, pairs=close)
         u = keep_off_obstacles(positions, u, hit_points, self.obstacle_distance, self.gamma)
-        u = separate_agents(positions, u, velocities, self.min_separation, self.gamma, self.neighbors)
+        u = separate_agents(positions, u, velocities, self.min_separation, self.gamma, self.neighbors, pairs=close)
         return self._clip(u, self.max_speed)

@@ -38,7 +38,7 @@ import math
 
 import numpy as np
 
-from ..neighbors import NeighborList, pair_sum
+from ..neighbors import NeighborList, decay_pair_sum
 from ..regions.ellipse import normalized_radius
 from ..regions.subregions import (
     allocate_counts,
@@ -55,7 +55,7 @@ from ..regions.subregions import (
 from ..world.geometry import point_segment_distance
 from .base import Observation, Plan, Strategy, VirtualRegion, integers, positive
 from .ellipse import EllipseStrategy
-from .pooling import pooled_points
+from .pooling import pooled_points, usable_readings
 from .safety import SafetyFilter
 
 __all__ = ["SplitMergeStrategy"]
@@ -227,6 +227,8 @@ class SplitMergeStrategy(Strategy):
     def plan(self, obs: Observation) -> Plan:
         alive = np.asarray(obs.alive, dtype=bool)
         events: list[dict] = []
+        # the readings every group's pooling keeps, tested against the agents once
+        obs = dataclasses.replace(obs, usable=usable_readings(obs, self.range_, self.body_))
         # groups without a working member are gone
         keep = []
         for g in self.groups_:
@@ -549,9 +551,7 @@ class SplitMergeStrategy(Strategy):
         # Eq. 4.41 over all agents in one pass: members of other groups and
         # failed agents repel too; a pair uses the mean of its agents' R_s
         R[~np.isfinite(R)] = np.min(R) if np.isfinite(R).any() else self.r_s_
-        i, j, diff, d2 = self.cohesion_nl_.pairs(x)
-        rp = 0.5 * (R[i] + R[j])
-        coh = pair_sum(obs.n, i, j, (self.k_f * np.exp(-np.sqrt(d2) / rp))[:, None] * diff)
+        coh = decay_pair_sum(x, self.cohesion_nl_, R, self.k_f)
         coh[~driven] = 0.0
         u += coh
 

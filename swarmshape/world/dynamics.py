@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..accel import have_numba, njit
 from ..arrays import rowdot, rows
 from .geometry import swept_contact_fraction
 
@@ -37,10 +38,38 @@ COMMAND_KINDS = ("velocity", "acceleration", "wheels")
 
 
 def clip_norm(v: np.ndarray, vmax: float) -> np.ndarray:
-    """Scale rows of ``v`` ``(N, 2)`` down to norm ``<= vmax``."""
+    """Scale rows of ``v`` ``(N, 2)`` down to norm ``<= vmax``.
+
+    Runs compiled when numba is installed (:func:`clip_norm_loops`), with
+    bit-identical results.
+    """
+    v = np.asarray(v, dtype=float)
+    if v.ndim == 2 and v.shape[1] == 2 and have_numba():
+        return _clip_compiled(np.ascontiguousarray(v), float(vmax))
+    return clip_norm_numpy(v, vmax)
+
+
+def clip_norm_numpy(v: np.ndarray, vmax: float) -> np.ndarray:
+    """:func:`clip_norm` as numpy expressions (the reference)."""
     n = np.sqrt(np.einsum("ij,ij->i", v, v))
     scale = np.where(n > vmax, vmax / np.where(n > 0, n, 1.0), 1.0)
     return v * scale[:, None]
+
+
+def clip_norm_loops(v, vmax):
+    """:func:`clip_norm` as one pass over the rows (compiled with numba when installed)."""
+    out = np.empty_like(v)
+    for k in range(v.shape[0]):
+        x = v[k, 0]
+        y = v[k, 1]
+        n = np.sqrt(x * x + y * y)
+        scale = vmax / (n if n > 0 else 1.0) if n > vmax else 1.0
+        out[k, 0] = x * scale
+        out[k, 1] = y * scale
+    return out
+
+
+_clip_compiled = njit(clip_norm_loops)
 
 
 def wrap_angle(a: np.ndarray) -> np.ndarray:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..accel import backend, njit
 from ..arrays import rows
 
 __all__ = ["ray_angles", "cast_rays", "SensorModel", "Reading"]
@@ -35,7 +36,13 @@ def ray_angles(headings: np.ndarray, count: int, spacing: float, offset: float =
 
 
 def cast_rays(
-    world, origins: np.ndarray, angles: np.ndarray, range_max: float, directions=None, with_ids: bool = True
+    world,
+    origins: np.ndarray,
+    angles: np.ndarray,
+    range_max: float,
+    directions=None,
+    with_ids: bool = True,
+    kernel: str = "numpy",
 ):
     """Cast every ray against every obstacle segment near its origin.
 
@@ -54,6 +61,9 @@ def cast_rays(
     with_ids
         Also find which obstacle each ray hit (skipped when not needed, e.g.
         on steps that are not recorded).
+    kernel
+        ``numpy`` (the expression below) or ``numba``/``auto``: the same
+        arithmetic compiled (:func:`cast_rays_loops`), bit-identical.
 
     Returns
     -------
@@ -72,6 +82,12 @@ def cast_rays(
     if len(pi) == 0:
         return ranges, hit_ids
     sax, say, sex, sey, owner = world.segment_components()
+    if backend(kernel) == "numba":
+        cos, sin = directions if directions is not None else (np.cos(angles), np.sin(angles))
+        ids = hit_ids if with_ids else np.empty((0, m), dtype=np.int64)
+        _cast_compiled(np.ascontiguousarray(origins), np.ascontiguousarray(cos), np.ascontiguousarray(sin),
+                       pi, si, sax, say, sex, sey, owner, float(range_max), ranges, ids, bool(with_ids))
+        return ranges, hit_ids
     # back-face culling: obstacle rings are counter-clockwise (walls clockwise),
     # so a ray from outside first meets an edge whose right side holds the origin
     facing = sex[si] * (origins[pi, 1] - say[si]) - sey[si] * (origins[pi, 0] - sax[si]) <= 0
@@ -104,6 +120,47 @@ def cast_rays(
     return ranges, hit_ids
 
 
+def cast_rays_loops(origins, cos, sin, pi, si, sax, say, sex, sey, owner, range_max, ranges, ids, with_ids):
+    """:func:`cast_rays` after the segment query as loops (compiled with numba when installed).
+
+    The same arithmetic per (agent, segment, ray) as the numpy expression;
+    the minimum over segments is exact, and the id of a ray's hit is the
+    largest owner among the segments at that minimum, as there. Fills
+    ``ranges`` (and ``ids`` when ``with_ids``) in place.
+    """
+    m = cos.shape[1]
+    for p in range(len(pi)):
+        a = pi[p]
+        s = si[p]
+        ox = origins[a, 0]
+        oy = origins[a, 1]
+        ex = sex[s]
+        ey = sey[s]
+        if not ex * (oy - say[s]) - ey * (ox - sax[s]) <= 0:
+            continue  # back face
+        wx = sax[s] - ox
+        wy = say[s] - oy
+        for r in range(m):
+            dx = cos[a, r]
+            dy = sin[a, r]
+            den = dx * ey - dy * ex
+            if not abs(den) > 1e-12:
+                continue
+            t = (wx * ey - wy * ex) / den
+            u = (wx * dy - wy * dx) / den
+            if t >= 0.0 and t <= range_max and u >= -1e-12 and u <= 1.0 + 1e-12:
+                cur = ranges[a, r]
+                if t < cur:
+                    ranges[a, r] = t
+                    if with_ids:
+                        ids[a, r] = owner[s]
+                elif t == cur and with_ids and owner[s] > ids[a, r]:
+                    ids[a, r] = owner[s]
+
+
+_cast_compiled = njit(cast_rays_loops)
+
+
 @dataclass(frozen=True)
 class Reading:
     """One sensing cycle of all agents."""
@@ -127,6 +184,9 @@ class SensorModel:
         Standard deviation of additive Gaussian noise on each reading.
     dropout
         Probability that a reading is lost (reads ``inf``).
+    kernel
+        ``auto | numpy | numba``: how the rays are cast (:func:`cast_rays`);
+        the results are bit-identical.
 
     Notes
     -----
@@ -144,6 +204,7 @@ class SensorModel:
         range_max: float,
         noise_std: float = 0.0,
         dropout: float = 0.0,
+        kernel: str = "auto",
     ):
         self.count = count
         self.spacing = spacing
@@ -151,6 +212,7 @@ class SensorModel:
         self.range_max = range_max
         self.noise_std = noise_std
         self.dropout = dropout
+        self.kernel = kernel
 
     @classmethod
     def from_config(cls, sensors) -> SensorModel:
@@ -181,7 +243,8 @@ class SensorModel:
         angles = ray_angles(headings, self.count, self.spacing, self.offset)
         cos, sin = np.cos(angles), np.sin(angles)
         ranges, ids = cast_rays(
-            world, positions, angles, self.range_max, directions=(cos, sin), with_ids=with_ids
+            world, positions, angles, self.range_max, directions=(cos, sin), with_ids=with_ids,
+            kernel=self.kernel,
         )
         if self.noise_std > 0:
             fin = np.isfinite(ranges)
