@@ -124,6 +124,8 @@ def test_compiled_ray_casting_is_bit_identical(world, with_ids):
     ang = ray_angles(rng.uniform(-np.pi, np.pi, len(pts)), 12, np.pi / 6)
     ang[:5] = 0.0  # axis-parallel rays: ties between segments and zero denominators
     ref = cast_rays(world, pts, ang, 4.0, with_ids=with_ids, kernel="numpy")
+    given = cast_rays(world, pts, ang, 4.0, directions=(np.cos(ang), np.sin(ang)), with_ids=with_ids)
+    np.testing.assert_array_equal(given[0], ref[0])  # directions passed in or computed for the agents near walls
     compiled = sensing._cast_compiled
     impls = [sensing.cast_rays_loops] + ([compiled] if have_numba() else [])
     try:
@@ -147,7 +149,7 @@ def _loops_cast(sensing, world, pts, ang, with_ids):
     ranges = np.full((n, m), np.inf)
     ids = np.full((n, m), -1, dtype=np.int64) if with_ids else np.empty((0, m), dtype=np.int64)
     pi, si = world.query_segments(pts, 4.0, exact=False)
-    sensing.cast_rays_loops(pts, np.cos(ang), np.sin(ang), pi, si, *world.segment_components(), 4.0,
+    sensing.cast_rays_loops(pts, np.cos(ang), np.sin(ang), pi, pi, si, *world.segment_components(), 4.0,
                             ranges, ids, with_ids)
     return ranges, ids if with_ids else None
 
@@ -156,3 +158,31 @@ def test_sensor_model_rejects_unknown_kernel(world):
     model = SensorModel(count=4, spacing=np.pi / 2, range_max=3.0, kernel="gpu")
     with pytest.raises(ValueError, match="kernel: must be one of"):
         model.sense(world, np.array([[1.0, 1.0]]), np.zeros(1), np.random.default_rng(0))
+
+
+@pytest.mark.parametrize("exact", [True, False], ids=["exact", "boxes"])
+def test_grid_query_kernels_agree_exactly(exact):
+    import swarmshape.world.grid as grid_mod
+    from swarmshape.accel import have_numba
+
+    rng = np.random.default_rng(5)
+    segs = rng.uniform(0, 40, (120, 2, 2))
+    segs[:5, 1] = segs[:5, 0]  # degenerate segments (points)
+    grid = SegmentGrid(segs, reach=3.0, bounds=(0, 0, 40, 40))
+    pts = rng.uniform(-2, 42, (800, 2))  # some outside the bounds: border cells
+    saved = grid_mod.have_numba
+    try:
+        grid_mod.have_numba = lambda: False
+        ref = grid.query(pts, 2.5, exact=exact)
+    finally:
+        grid_mod.have_numba = saved
+    o = grid.starts, grid.counts
+    got = grid_mod.grid_query_loops(pts, grid.origin[0], grid.origin[1], 1.0 / grid.cell, int(grid._max_ij[0]),
+                                    int(grid._max_ij[1]), grid.shape[1], *o, grid.flat,
+                                    *grid.grown_boxes(2.5), grid._ends, 2.5, exact)
+    for a, b in zip(got, ref, strict=True):
+        np.testing.assert_array_equal(a, b)
+    if have_numba():
+        for a, b in zip(grid.query(pts, 2.5, exact=exact), ref, strict=True):
+            np.testing.assert_array_equal(a, b)
+    assert len(ref[0]) > 200

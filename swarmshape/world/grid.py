@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..accel import have_numba, njit
 from ..arrays import rows as take_rows
 from .geometry import point_segment_distance
 
@@ -79,6 +80,7 @@ class SegmentGrid:
         self.lo = self.segments.min(axis=1) if len(self.segments) else np.zeros((0, 2))
         self.hi = self.segments.max(axis=1) if len(self.segments) else np.zeros((0, 2))
         self._boxes: dict[float, tuple[np.ndarray, ...]] = {}
+        self._ends = np.ascontiguousarray(self.segments.reshape(-1, 4))  # (ax, ay, bx, by) rows
 
     def grown_boxes(self, radius: float) -> tuple[np.ndarray, ...]:
         """Segment bounding boxes grown by ``radius``: ``(xmin, ymin, xmax, ymax)``, cached."""
@@ -122,6 +124,14 @@ class SegmentGrid:
             # World sizes its grids so that its own queries never come here
             rows = np.repeat(np.arange(len(points)), len(self.segments))
             segs = np.tile(np.arange(len(self.segments)), len(points))
+        elif have_numba():
+            # the same pairs in the same order, in one compiled pass
+            lo = self.grown_boxes(radius)
+            return _query_compiled(
+                np.ascontiguousarray(points), float(self.origin[0]), float(self.origin[1]), 1.0 / self.cell,
+                int(self._max_ij[0]), int(self._max_ij[1]), int(self.shape[1]), self.starts, self.counts,
+                self.flat, lo[0], lo[1], lo[2], lo[3], self._ends, float(radius), bool(exact),
+            )
         else:
             rows, segs = self.candidates(points)
         px = points[rows, 0]
@@ -135,3 +145,56 @@ class SegmentGrid:
         d = point_segment_distance(take_rows(points, rows), seg[:, 0], seg[:, 1])
         keep = d <= radius
         return rows[keep], segs[keep]
+
+
+def grid_query_loops(points, ox, oy, inv_cell, max_i, max_j, ny, starts, counts, flat,
+                     x0, y0, x1, y1, ends, radius, exact):
+    """:meth:`SegmentGrid.query` for queries within ``reach`` as loops (compiled with numba when installed).
+
+    Per point (in order), the segments of its cell (in cell order) whose
+    grown bounding box holds it; with ``exact`` also within ``radius`` by
+    the arithmetic of :func:`~swarmshape.world.geometry.point_segment_distance`.
+    Returns ``(rows, segs)``, the same pairs in the same order as the numpy path.
+    """
+    n = points.shape[0]
+    cell = np.empty(n, dtype=np.int64)
+    total = 0
+    for k in range(n):
+        i = int((points[k, 0] - ox) * inv_cell)
+        j = int((points[k, 1] - oy) * inv_cell)
+        i = min(max(i, 0), max_i)
+        j = min(max(j, 0), max_j)
+        cell[k] = i * ny + j
+        total += counts[cell[k]]
+    rows = np.empty(total, dtype=np.int64)
+    segs = np.empty(total, dtype=np.int64)
+    m = 0
+    for k in range(n):
+        px = points[k, 0]
+        py = points[k, 1]
+        c = cell[k]
+        for q in range(starts[c], starts[c] + counts[c]):
+            s = flat[q]
+            if not (px >= x0[s] and px <= x1[s] and py >= y0[s] and py <= y1[s]):
+                continue
+            if exact:
+                ax = ends[s, 0]
+                ay = ends[s, 1]
+                abx = ends[s, 2] - ax
+                aby = ends[s, 3] - ay
+                apx = px - ax
+                apy = py - ay
+                denom = abx * abx + aby * aby
+                t = (apx * abx + apy * aby) / (denom if denom > 0 else 1.0)
+                t = min(max(t, 0.0), 1.0)
+                dx = px - (ax + t * abx)
+                dy = py - (ay + t * aby)
+                if not np.sqrt(dx * dx + dy * dy) <= radius:
+                    continue
+            rows[m] = k
+            segs[m] = s
+            m += 1
+    return rows[:m], segs[:m]
+
+
+_query_compiled = njit(grid_query_loops)

@@ -82,25 +82,33 @@ def cast_rays(
     if len(pi) == 0:
         return ranges, hit_ids
     sax, say, sex, sey, owner = world.segment_components()
+    if directions is not None:
+        cos, sin = directions
+        crow = pi
+    else:
+        # directions only of the agents near a segment (the others read nothing);
+        # pairs come grouped by agent
+        starts = np.flatnonzero(np.r_[True, pi[1:] != pi[:-1]])
+        near = rows(angles, pi[starts])
+        cos, sin = np.cos(near), np.sin(near)
+        crow = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, len(pi)]))
     if backend(kernel) == "numba":
-        cos, sin = directions if directions is not None else (np.cos(angles), np.sin(angles))
         ids = hit_ids if with_ids else np.empty((0, m), dtype=np.int64)
-        _cast_compiled(np.ascontiguousarray(origins), np.ascontiguousarray(cos), np.ascontiguousarray(sin),
+        _cast_compiled(np.ascontiguousarray(origins), np.ascontiguousarray(cos), np.ascontiguousarray(sin), crow,
                        pi, si, sax, say, sex, sey, owner, float(range_max), ranges, ids, bool(with_ids))
         return ranges, hit_ids
     # back-face culling: obstacle rings are counter-clockwise (walls clockwise),
     # so a ray from outside first meets an edge whose right side holds the origin
     facing = sex[si] * (origins[pi, 1] - say[si]) - sey[si] * (origins[pi, 0] - sax[si]) <= 0
-    pi, si = pi[facing], si[facing]
+    pi, si, crow = pi[facing], si[facing], crow[facing]
     if len(pi) == 0:
         return ranges, hit_ids
     ex = sex[si][:, None]
     ey = sey[si][:, None]
     wx = (sax[si] - origins[pi, 0])[:, None]
     wy = (say[si] - origins[pi, 1])[:, None]
-    cos, sin = directions if directions is not None else (np.cos(angles), np.sin(angles))
-    dx = rows(cos, pi)
-    dy = rows(sin, pi)
+    dx = rows(cos, crow)
+    dy = rows(sin, crow)
     # p + t d = a + s e  (Eqs. 5.4 / 6.2 rays against segments), vectorised over (pair, ray)
     den = dx * ey - dy * ex
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
@@ -120,18 +128,21 @@ def cast_rays(
     return ranges, hit_ids
 
 
-def cast_rays_loops(origins, cos, sin, pi, si, sax, say, sex, sey, owner, range_max, ranges, ids, with_ids):
+def cast_rays_loops(origins, cos, sin, crow, pi, si, sax, say, sex, sey, owner, range_max, ranges, ids, with_ids):
     """:func:`cast_rays` after the segment query as loops (compiled with numba when installed).
 
     The same arithmetic per (agent, segment, ray) as the numpy expression;
     the minimum over segments is exact, and the id of a ray's hit is the
-    largest owner among the segments at that minimum, as there. Fills
-    ``ranges`` (and ``ids`` when ``with_ids``) in place.
+    largest owner among the segments at that minimum, as there. Pair ``p``
+    (agent ``pi[p]``, segment ``si[p]``) takes its ray directions from row
+    ``crow[p]`` of ``cos``/``sin``. Fills ``ranges`` (and ``ids`` when
+    ``with_ids``) in place.
     """
     m = cos.shape[1]
     for p in range(len(pi)):
         a = pi[p]
         s = si[p]
+        c = crow[p]
         ox = origins[a, 0]
         oy = origins[a, 1]
         ex = sex[s]
@@ -141,8 +152,8 @@ def cast_rays_loops(origins, cos, sin, pi, si, sax, say, sex, sey, owner, range_
         wx = sax[s] - ox
         wy = say[s] - oy
         for r in range(m):
-            dx = cos[a, r]
-            dy = sin[a, r]
+            dx = cos[c, r]
+            dy = sin[c, r]
             den = dx * ey - dy * ex
             if not abs(den) > 1e-12:
                 continue
@@ -241,11 +252,7 @@ class SensorModel:
         obstacle each reading came from, for the metrics.
         """
         angles = ray_angles(headings, self.count, self.spacing, self.offset)
-        cos, sin = np.cos(angles), np.sin(angles)
-        ranges, ids = cast_rays(
-            world, positions, angles, self.range_max, directions=(cos, sin), with_ids=with_ids,
-            kernel=self.kernel,
-        )
+        ranges, ids = cast_rays(world, positions, angles, self.range_max, with_ids=with_ids, kernel=self.kernel)
         if self.noise_std > 0:
             fin = np.isfinite(ranges)
             noisy = np.maximum(ranges[fin] + self.noise_std * rng.standard_normal(int(fin.sum())), 0.0)
@@ -259,8 +266,12 @@ class SensorModel:
         finite = np.isfinite(ranges)
         if ids is not None:
             ids[~finite] = -1
-        r = np.where(finite, ranges, np.nan)  # nan propagates to the points read nothing
-        hits = np.empty(ranges.shape + (2,))
-        np.add(positions[:, 0, None], r * cos, out=hits[..., 0])
-        np.add(positions[:, 1, None], r * sin, out=hits[..., 1])
+        # the points read: p_i + d [cos, sin] (nan where nothing was read)
+        hits = np.full(ranges.shape + (2,), np.nan)
+        ag, ray = np.nonzero(finite)
+        if len(ag):
+            ang = angles[ag, ray]
+            r = ranges[ag, ray]
+            hits[ag, ray, 0] = positions[ag, 0] + r * np.cos(ang)
+            hits[ag, ray, 1] = positions[ag, 1] + r * np.sin(ang)
         return Reading(ranges=ranges, hit_points=hits, hit_ids=ids, angles=angles)
