@@ -34,15 +34,17 @@ def neighbor_pairs(positions: np.ndarray, cutoff: float, mask: np.ndarray | None
         Integer arrays of equal length, indices into ``positions``.
     """
     positions = np.asarray(positions, dtype=float)
-    idx = np.arange(len(positions)) if mask is None else np.flatnonzero(mask)
-    if len(idx) < 2:
+    idx = None if mask is None else np.flatnonzero(mask)
+    if (len(positions) if idx is None else len(idx)) < 2:
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty
-    tree = cKDTree(positions[idx], balanced_tree=False, compact_nodes=False)
+    tree = cKDTree(positions if idx is None else positions[idx], balanced_tree=False, compact_nodes=False)
     pairs = tree.query_pairs(cutoff, output_type="ndarray")
     if len(pairs) == 0:
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty
+    if idx is None:
+        return pairs[:, 0].astype(np.int64), pairs[:, 1].astype(np.int64)
     return idx[pairs[:, 0]], idx[pairs[:, 1]]
 
 

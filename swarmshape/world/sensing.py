@@ -88,10 +88,12 @@ def cast_rays(
     else:
         # directions only of the agents near a segment (the others read nothing);
         # pairs come grouped by agent
-        starts = np.flatnonzero(np.r_[True, pi[1:] != pi[:-1]])
-        near = rows(angles, pi[starts])
+        first = np.empty(len(pi), dtype=bool)
+        first[0] = True
+        np.not_equal(pi[1:], pi[:-1], out=first[1:])
+        crow = np.cumsum(first) - 1  # row of each pair's agent among those near a segment
+        near = rows(angles, pi[first])
         cos, sin = np.cos(near), np.sin(near)
-        crow = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, len(pi)]))
     if backend(kernel) == "numba":
         ids = hit_ids if with_ids else np.empty((0, m), dtype=np.int64)
         _cast_compiled(np.ascontiguousarray(origins), np.ascontiguousarray(cos), np.ascontiguousarray(sin), crow,
