@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import functools
 import importlib.util
+import os
 
 __all__ = ["KERNELS", "backend", "have_numba", "njit"]
 
@@ -23,9 +24,20 @@ __all__ = ["KERNELS", "backend", "have_numba", "njit"]
 KERNELS = ("auto", "numpy", "numba")
 
 
-@functools.cache
 def have_numba() -> bool:
-    """Whether numba can be imported (the ``fast`` extra is installed)."""
+    """Whether the compiled kernels are used: numba is installed (the ``fast`` extra).
+
+    The environment variable ``SWARMSHAPE_NO_NUMBA=1`` makes it ``False``
+    (every ``auto`` kernel then runs its numpy twin — the results are the
+    same, only slower; for benchmarks and for checking that claim).
+    """
+    if os.environ.get("SWARMSHAPE_NO_NUMBA", "") not in ("", "0"):
+        return False
+    return _numba_installed()
+
+
+@functools.cache
+def _numba_installed() -> bool:
     return importlib.util.find_spec("numba") is not None
 
 
@@ -37,7 +49,7 @@ def backend(kernel: str) -> str:
     """
     if kernel not in KERNELS:
         raise ValueError(f"kernel: must be one of {', '.join(KERNELS)}, got {kernel!r}")
-    if kernel == "numba" and not have_numba():
+    if kernel == "numba" and not _numba_installed():
         raise ValueError("kernel: 'numba' needs numba (pip install 'swarmshape[fast]')")
     if kernel == "auto":
         return "numba" if have_numba() else "numpy"

@@ -317,3 +317,20 @@ def test_usable_readings_give_the_same_pooled_points():
         assert np.array_equal(pooled_points(cached, members, (1.0, 5.0), 0.5),
                               pooled_points(obs, members, (1.0, 5.0), 0.5))
     assert len(pooled_points(obs, np.ones(n, bool), (2.0, 5.0), 0.5)) < int(((ranges >= 2) & (ranges <= 5)).sum())
+
+
+@pytest.mark.parametrize("scenario", ["ch6-split-rejoin-40", "ch6-dynamic-targets", "ch4-maze-80"])
+def test_compiled_and_numpy_kernels_give_the_same_run(scenario, monkeypatch):
+    """The compiled kernels are bit-identical to their numpy twins over a whole run."""
+    from swarmshape.accel import have_numba
+
+    if not have_numba():
+        pytest.skip("numba not installed: only the numpy kernels exist")
+    sc = load_scenario(scenario, ["run.max_time=12"])
+    fast = Simulation(sc, seed=3).run()
+    monkeypatch.setenv("SWARMSHAPE_NO_NUMBA", "1")
+    assert not have_numba()
+    slow = Simulation(sc, seed=3).run()
+    assert np.array_equal(fast.frames["positions"], slow.frames["positions"])
+    assert fast.summary["agent_collisions"] == slow.summary["agent_collisions"]
+    assert [e["kind"] for e in fast.events] == [e["kind"] for e in slow.events]
