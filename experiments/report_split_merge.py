@@ -32,20 +32,27 @@ def table(path: Path, thesis: dict[int, float] | None) -> str:
     df = pd.read_parquet(path)
     ok = df[df["status"] == "ok"]
     lines = [
-        "| N | runs | success | obstacle / agent collisions | splits | merges | mission time mean (std, COV) | "
-        "Q1 / median / Q3 | min / max | thesis mean | wall time mean (max) | structural density 6.25 |",
-        "|---:|---:|---:|---|---:|---:|---|---|---|---:|---|---:|",
+        "| N | runs | success | agents arrived mean (min) | obstacle / agent collisions | splits | merges | "
+        "mission time mean (std, COV) | Q1 / median / Q3 | min / max | thesis mean | wall time mean (max) | "
+        "structural density 6.25 |",
+        "|---:|---:|---:|---|---|---:|---:|---|---|---|---:|---|---:|",
     ]
     for n, g in ok.groupby("agents"):
         mt = describe(g.loc[g["success"], "mission_time"].to_numpy(float))
         wt = describe(g["wall_time"].to_numpy(float))
         sd = g["structural_density_6_25_mean"].to_numpy(float).mean()
         th = f"{thesis[int(n)]:.2f}" if thesis and int(n) in thesis else "–"
+        arrived = g["reached_fraction"].to_numpy(float)
+        if g["success"].any():
+            times = (f"{mt['mean']:.1f} ({mt['std']:.2f}, {mt['cov']:.3f}) | "
+                     f"{mt['q1']:.1f} / {mt['median']:.1f} / {mt['q3']:.1f} | {mt['min']:.1f} / {mt['max']:.1f}")
+        else:
+            times = "– | – | –"  # no run succeeded: no mission time
         lines.append(
-            f"| {int(n)} | {len(g)} | {int(g['success'].sum())} | {int(g['obstacle_collisions'].sum())} / "
+            f"| {int(n)} | {len(g)} | {int(g['success'].sum())} | {100 * arrived.mean():.1f} % "
+            f"({100 * arrived.min():.1f} %) | {int(g['obstacle_collisions'].sum())} / "
             f"{int(g['agent_collisions'].sum())} | {g['splits'].mean():.1f} | {g['merges'].mean():.1f} | "
-            f"{mt['mean']:.1f} ({mt['std']:.2f}, {mt['cov']:.3f}) | {mt['q1']:.1f} / {mt['median']:.1f} / {mt['q3']:.1f} | "
-            f"{mt['min']:.1f} / {mt['max']:.1f} | {th} | {wt['mean']:.1f} s ({wt['max']:.1f} s) | {sd:.4f} |"
+            f"{times} | {th} | {wt['mean']:.1f} s ({wt['max']:.1f} s) | {sd:.4f} |"
         )
     errors = df[df["status"] != "ok"]
     if len(errors):
