@@ -99,8 +99,12 @@ class NeighborList:
             or (mask is not None and not np.array_equal(mask, self._mask))
         )
         if not stale:
-            d = x - self._ref
-            stale = float(np.max(rowdot(d, d), initial=0.0)) > (0.5 * self.skin) ** 2
+            if self.kernel_ == "numba":
+                moved2 = _moved_compiled(x, self._ref)
+            else:
+                d = x - self._ref
+                moved2 = float(np.max(rowdot(d, d), initial=0.0))
+            stale = moved2 > (0.5 * self.skin) ** 2
         if stale:
             self._i, self._j = neighbor_pairs(x, self.cutoff + self.skin, mask)
             self._ref = x.copy()
@@ -143,6 +147,21 @@ def filter_pairs_loops(x, i, j, cutoff2):
 
 
 _filter_compiled = njit(filter_pairs_loops)
+
+
+def max_moved2_loops(x, ref):
+    """Largest squared displacement ``max |x_k - ref_k|²`` (0 for no rows), one pass."""
+    m = 0.0
+    for k in range(x.shape[0]):
+        dx = x[k, 0] - ref[k, 0]
+        dy = x[k, 1] - ref[k, 1]
+        d2 = dx * dx + dy * dy
+        if d2 > m:
+            m = d2
+    return m
+
+
+_moved_compiled = njit(max_moved2_loops)
 
 
 def decay_pair_sum(

@@ -334,3 +334,26 @@ def test_compiled_and_numpy_kernels_give_the_same_run(scenario, monkeypatch):
     assert np.array_equal(fast.frames["positions"], slow.frames["positions"])
     assert fast.summary["agent_collisions"] == slow.summary["agent_collisions"]
     assert [e["kind"] for e in fast.events] == [e["kind"] for e in slow.events]
+
+
+def test_small_kernels_agree_exactly():
+    import swarmshape.neighbors as nb
+    import swarmshape.regions.ellipse as ell
+    from swarmshape.accel import have_numba
+
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        p = rng.normal(0, 30, (int(rng.integers(17, 2000)), 2))
+        c = rng.normal(0, 10, 2)
+        a, b = rng.uniform(0.5, 40, 2)
+        th = float(rng.uniform(-7, 7))
+        ref = ell.normalized_radius_numpy(p, c, a, b, th)
+        got = ell.normalized_radius_loops(p, c[0], c[1], float(np.cos(th)), float(np.sin(th)), a, b)
+        assert np.array_equal(got, ref)
+        assert np.array_equal(ell.normalized_radius(p, c, a, b, th), ref)
+        q = p + rng.normal(0, 0.1, p.shape)
+        d = q - p
+        assert nb.max_moved2_loops(q, p) == float(np.max(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]))
+    assert nb.max_moved2_loops(np.zeros((0, 2)), np.zeros((0, 2))) == 0.0
+    if have_numba():
+        assert nb._moved_compiled(q, p) == nb.max_moved2_loops(q, p)

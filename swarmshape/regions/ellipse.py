@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..accel import have_numba, njit
+
 __all__ = [
     "to_local",
     "normalized_radius",
@@ -31,9 +33,38 @@ def to_local(points: np.ndarray, center, theta: float) -> np.ndarray:
 
 
 def normalized_radius(points: np.ndarray, center, a: float, b: float, theta: float) -> np.ndarray:
-    """``sqrt((ξ/a)² + (η/b)²)`` of each point: < 1 inside, 1 on, > 1 outside the ellipse."""
+    """``sqrt((ξ/a)² + (η/b)²)`` of each point: < 1 inside, 1 on, > 1 outside the ellipse.
+
+    Runs as one compiled pass when numba is installed
+    (:func:`normalized_radius_loops`), with bit-identical results.
+    """
+    p = np.asarray(points, dtype=float)
+    if p.ndim == 2 and p.shape[1] == 2 and len(p) > 16 and have_numba():
+        c0, c1 = (float(v) for v in np.asarray(center, dtype=float).reshape(2))
+        return _radius_compiled(np.ascontiguousarray(p), c0, c1, float(np.cos(theta)), float(np.sin(theta)),
+                                float(a), float(b))
+    return normalized_radius_numpy(p, center, a, b, theta)
+
+
+def normalized_radius_numpy(points: np.ndarray, center, a: float, b: float, theta: float) -> np.ndarray:
+    """:func:`normalized_radius` as numpy expressions (the reference)."""
     loc = to_local(points, center, theta)
     return np.sqrt((loc[:, 0] / a) ** 2 + (loc[:, 1] / b) ** 2)
+
+
+def normalized_radius_loops(p, c0, c1, c, s, a, b):
+    """:func:`normalized_radius` over the rows of ``p`` (compiled with numba when installed)."""
+    out = np.empty(p.shape[0])
+    for k in range(p.shape[0]):
+        d0 = p[k, 0] - c0
+        d1 = p[k, 1] - c1
+        u = (c * d0 + s * d1) / a
+        v = (-s * d0 + c * d1) / b
+        out[k] = np.sqrt(u * u + v * v)
+    return out
+
+
+_radius_compiled = njit(normalized_radius_loops)
 
 
 def ellipse_polygon(center, a: float, b: float, theta: float, k: int = 64) -> np.ndarray:
