@@ -357,3 +357,34 @@ def test_small_kernels_agree_exactly():
     assert nb.max_moved2_loops(np.zeros((0, 2)), np.zeros((0, 2))) == 0.0
     if have_numba():
         assert nb._moved_compiled(q, p) == nb.max_moved2_loops(q, p)
+
+
+def test_obstacle_limit_kernels_agree_exactly(monkeypatch):
+    import swarmshape.control.safety as safety
+    from swarmshape.accel import have_numba
+
+    rng = np.random.default_rng(12)
+    n, m = 400, 8
+    x = rng.uniform(0, 40, (n, 2))
+    u = rng.normal(0, 1.5, (n, 2))
+    hits = x[:, None] + rng.normal(0, 1.2, (n, m, 2))
+    hits[rng.random((n, m)) < 0.6] = np.nan  # most rays read nothing
+    monkeypatch.setattr(safety, "have_numba", lambda: False)
+    ref = safety.keep_off_obstacles(x, u, hits, 0.8, 10.0)
+    assert not np.array_equal(ref, u)  # the limits acted
+    got = safety.obstacle_limits_loops(x, u.copy(), hits, 0.8, 10.0)
+    assert np.array_equal(got, ref)
+    if have_numba():
+        monkeypatch.setattr(safety, "have_numba", lambda: True)
+        assert np.array_equal(safety.keep_off_obstacles(x, u, hits, 0.8, 10.0), ref)
+
+
+def test_readings_within_agrees_with_the_row_minimum():
+    import swarmshape.control.ellipse as ell
+
+    rng = np.random.default_rng(13)
+    r = np.where(rng.random((500, 8)) < 0.3, rng.uniform(0, 5, (500, 8)), np.inf)
+    ref = np.min(r, axis=1, initial=np.inf) <= 0.65
+    assert ref.any() and not ref.all()
+    assert np.array_equal(ell.readings_within_loops(r, 0.65), ref)
+    assert np.array_equal(ell.readings_within(r, 0.65), ref)

@@ -32,6 +32,7 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..accel import have_numba, njit
 from ..neighbors import NeighborList, pair_sum
 from ..regions.ellipse import (
     average_distance,
@@ -51,6 +52,28 @@ __all__ = ["EllipseStrategy", "region_metric", "ellipse_local_control"]
 
 def _wrap(a: float) -> float:
     return math.atan2(math.sin(a), math.cos(a))
+
+
+def readings_within(ranges: np.ndarray, distance: float) -> np.ndarray:
+    """``(N,)`` bool: rows of ``ranges`` ``(N, m)`` with a reading ``<= distance`` (compiled when numba is installed)."""
+    r = np.asarray(ranges, dtype=float)
+    if r.ndim == 2 and have_numba():
+        return _within_compiled(np.ascontiguousarray(r), float(distance))
+    return np.min(r, axis=1, initial=np.inf) <= distance
+
+
+def readings_within_loops(ranges, distance):
+    """:func:`readings_within` as one pass."""
+    out = np.zeros(ranges.shape[0], dtype=np.bool_)
+    for k in range(ranges.shape[0]):
+        for j in range(ranges.shape[1]):
+            if ranges[k, j] <= distance:
+                out[k] = True
+                break
+    return out
+
+
+_within_compiled = njit(readings_within_loops)
 
 
 def region_metric(a: float, b: float, theta: float, r_c: float) -> np.ndarray:
@@ -643,4 +666,4 @@ class EllipseStrategy(Strategy):
 
     def touching(self, obs: Observation) -> np.ndarray:
         """``(N,)`` bool: agents with a range reading within 1.3 body radii."""
-        return np.min(obs.ranges, axis=1, initial=np.inf) <= 1.3 * self.body_
+        return readings_within(obs.ranges, 1.3 * self.body_)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..accel import njit
+from ..accel import have_numba, njit
 from ..arrays import rowdot, rows, where_rows
 from ..neighbors import NeighborList, scatter_add
 
@@ -168,9 +168,14 @@ def keep_off_obstacles(
 
     ``hit_points`` is ``(N, m, 2)`` (``nan`` where nothing was sensed); for
     each sensed point at distance ``d`` the approach speed is limited to
-    ``gamma (d - min_distance)`` (negative: the agent backs off).
+    ``gamma (d - min_distance)`` (negative: the agent backs off). Runs as
+    compiled loops when numba is installed (:func:`obstacle_limits_loops`),
+    with bit-identical results.
     """
     u = np.array(u, dtype=float, copy=True)
+    if have_numba() and u.ndim == 2 and hit_points.ndim == 3:
+        return _obstacle_compiled(np.ascontiguousarray(positions, dtype=float), u,
+                                  np.ascontiguousarray(hit_points, dtype=float), float(min_distance), float(gamma))
     ag, ray = np.nonzero(np.isfinite(hit_points[..., 0]))
     if len(ag) == 0:
         return u
@@ -190,6 +195,64 @@ def keep_off_obstacles(
             break
         u += scatter_add(len(u), ag[bad], excess[bad, None] * nrm[bad])
     return u
+
+
+def obstacle_limits_loops(positions, u, hits, min_distance, gamma):
+    """:func:`keep_off_obstacles` as loops (compiled with numba when installed); updates ``u`` in place.
+
+    The sensed points near each agent in (agent, ray) order, then two Jacobi
+    passes whose corrections are summed per agent in that order, as
+    ``np.bincount`` sums them.
+    """
+    n, m = hits.shape[0], hits.shape[1]
+    cap = 0
+    for a in range(n):
+        for r in range(m):
+            if np.isfinite(hits[a, r, 0]):
+                cap += 1
+    ag = np.empty(cap, dtype=np.int64)
+    nx = np.empty(cap)
+    ny = np.empty(cap)
+    lim = np.empty(cap)
+    reach = min_distance + 5.0 * max(min_distance, 1e-9)
+    k = 0
+    for a in range(n):
+        for r in range(m):
+            if not np.isfinite(hits[a, r, 0]):
+                continue
+            rx = positions[a, 0] - hits[a, r, 0]
+            ry = positions[a, 1] - hits[a, r, 1]
+            d = np.sqrt(rx * rx + ry * ry)
+            if not d < reach:
+                continue
+            dd = max(d, 1e-12)
+            ag[k] = a
+            nx[k] = rx / dd
+            ny[k] = ry / dd
+            lim[k] = gamma * (d - min_distance)
+            k += 1
+    if k == 0:
+        return u
+    acc = np.zeros((n, 2))
+    for _ in range(2):
+        acc[:] = 0.0
+        any_bad = False
+        for q in range(k):
+            a = ag[q]
+            excess = -(u[a, 0] * nx[q] + u[a, 1] * ny[q]) - lim[q]
+            if excess > 0:
+                acc[a, 0] += excess * nx[q]
+                acc[a, 1] += excess * ny[q]
+                any_bad = True
+        if not any_bad:
+            break
+        for a in range(n):
+            u[a, 0] += acc[a, 0]
+            u[a, 1] += acc[a, 1]
+    return u
+
+
+_obstacle_compiled = njit(obstacle_limits_loops)
 
 
 class SafetyFilter:
