@@ -18,7 +18,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .accel import have_numba, njit
+
 __all__ = [
+    "at_a_target",
     "pair_count_within",
     "pair_counts",
     "pair_metrics",
@@ -328,3 +331,35 @@ def path_lengths(trajectory: np.ndarray) -> np.ndarray:
     if len(t) < 2:
         return np.zeros(t.shape[1] if t.ndim == 3 else 0)
     return np.sum(np.linalg.norm(np.diff(t, axis=0), axis=-1), axis=0)
+
+
+def at_a_target(positions: np.ndarray, targets: np.ndarray, tolerance: float) -> np.ndarray:
+    """``(N,)`` bool: agents within ``tolerance`` (m) of some target ``(K, 2)`` (the mission's goal test).
+
+    Compiled when numba is installed (:func:`at_a_target_loops`), with the
+    same distances bit for bit.
+    """
+    p = np.asarray(positions, dtype=float)
+    t = np.asarray(targets, dtype=float).reshape(-1, 2)
+    if have_numba() and p.ndim == 2:
+        return _targets_compiled(np.ascontiguousarray(p), np.ascontiguousarray(t), float(tolerance))
+    d = np.linalg.norm(p[:, None, :] - t[None, :, :], axis=-1)
+    return d.min(axis=1, initial=np.inf) <= tolerance
+
+
+def at_a_target_loops(p, t, tolerance):
+    """:func:`at_a_target` as one pass over agents and targets."""
+    out = np.zeros(p.shape[0], dtype=np.bool_)
+    for k in range(p.shape[0]):
+        best = np.inf
+        for q in range(t.shape[0]):
+            dx = p[k, 0] - t[q, 0]
+            dy = p[k, 1] - t[q, 1]
+            d = np.sqrt(dx * dx + dy * dy)
+            if d < best:
+                best = d
+        out[k] = best <= tolerance
+    return out
+
+
+_targets_compiled = njit(at_a_target_loops)

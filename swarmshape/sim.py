@@ -146,8 +146,7 @@ class Simulation:
         close_nl: NeighborList | None = None  # pairs closer than the running minimum distance
 
         def goal_status(p: np.ndarray) -> np.ndarray:
-            d = np.linalg.norm(p[:, None, :] - targets[None, :, :], axis=-1)
-            return d.min(axis=1) <= tol
+            return M.at_a_target(p, targets, tol)
 
         for step in range(max_steps):
             t = step * dt
@@ -195,7 +194,8 @@ class Simulation:
             if np.any(blocked):
                 vel = vel.copy()
                 vel[blocked] = (new_pos[blocked] - state.positions[blocked]) / dt
-            path += np.linalg.norm(new_pos - state.positions, axis=1)
+            moved = new_pos - state.positions
+            path += np.sqrt(moved[:, 0] * moved[:, 0] + moved[:, 1] * moved[:, 1])  # = np.linalg.norm(axis=1)
             state = AgentState(new_pos, vel, intended.headings)
             world.step(dt)
             t = (step + 1) * dt

@@ -106,3 +106,17 @@ def test_close_pair_distances():
     d = np.linalg.norm(x[:, None] - x[None], axis=-1)[np.triu_indices(200, 1)]
     got = np.sort(M.close_pair_distances(x, 0.3))
     np.testing.assert_allclose(got, np.sort(d[d <= 0.3]))
+
+
+def test_at_a_target_matches_the_norm_expression():
+    from swarmshape.metrics import at_a_target, at_a_target_loops
+
+    rng = np.random.default_rng(14)
+    p = rng.uniform(0, 50, (3000, 2))
+    t = rng.uniform(0, 50, (3, 2))
+    ref = np.linalg.norm(p[:, None] - t[None], axis=-1).min(axis=1) <= 6.0
+    assert ref.any() and not ref.all()
+    assert np.array_equal(at_a_target_loops(p, t, 6.0), ref)
+    assert np.array_equal(at_a_target(p, t, 6.0), ref)
+    d = rng.normal(0, 3, (5000, 2))
+    assert np.array_equal(np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]), np.linalg.norm(d, axis=1))
