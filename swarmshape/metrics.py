@@ -22,7 +22,6 @@ from .accel import have_numba, njit
 
 __all__ = [
     "at_a_target",
-    "close_pair_stats",
     "pair_count_within",
     "pair_counts",
     "pair_metrics",
@@ -364,83 +363,3 @@ def at_a_target_loops(p, t, tolerance):
 
 
 _targets_compiled = njit(at_a_target_loops)
-
-
-def close_pair_stats_loops(x, bound, touch):
-    """Over the agent pairs with ``|x_i - x_j|² <= bound²``: the smallest distance and how many are ``< touch``.
-
-    One pass over a cell list of side ``bound`` (agents sorted by cell, the
-    nine cells around each agent found by binary search); ``(inf, 0)`` when
-    no pair is that close. Distances are ``sqrt(dx² + dy²)`` as everywhere.
-    """
-    n = x.shape[0]
-    best = np.inf
-    count = 0
-    if n < 2:
-        return best, count
-    minx = x[0, 0]
-    miny = x[0, 1]
-    for k in range(n):
-        minx = min(minx, x[k, 0])
-        miny = min(miny, x[k, 1])
-    inv = 1.0 / bound
-    cx = np.empty(n, dtype=np.int64)
-    cy = np.empty(n, dtype=np.int64)
-    top = 0
-    for k in range(n):
-        cx[k] = int((x[k, 0] - minx) * inv)
-        cy[k] = int((x[k, 1] - miny) * inv)
-        top = max(top, cy[k])
-    h = top + 3  # a key one row past a column's end holds nobody
-    key = cx * h + cy
-    order = np.argsort(key)
-    sk = key[order]
-    b2 = bound * bound
-    for k in range(n):
-        for ox in range(-1, 2):
-            for oy in range(-1, 2):
-                kk = (cx[k] + ox) * h + cy[k] + oy
-                lo = np.searchsorted(sk, kk)
-                hi = np.searchsorted(sk, kk + 1)
-                for q in range(lo, hi):
-                    j = order[q]
-                    if j <= k:
-                        continue
-                    dx = x[k, 0] - x[j, 0]
-                    dy = x[k, 1] - x[j, 1]
-                    d2 = dx * dx + dy * dy
-                    if d2 <= b2:
-                        d = np.sqrt(d2)
-                        if d < best:
-                            best = d
-                        if d < touch:
-                            count += 1
-    return best, count
-
-
-_close_compiled = njit(close_pair_stats_loops)
-
-
-def close_pair_stats(positions: np.ndarray, bound: float, touch: float) -> tuple[float, int]:
-    """:func:`close_pair_stats_loops` (compiled when numba is installed; else a KD-tree).
-
-    The collision metric of a run: the running minimum agent distance and
-    the agent pairs in contact (``touch`` = two body radii), over the pairs
-    within ``bound`` (m). Both are independent of the order pairs are
-    visited in, so the two paths agree exactly.
-    """
-    x = np.ascontiguousarray(positions, dtype=float)
-    if have_numba():
-        best, count = _close_compiled(x, float(bound), float(touch))
-        return float(best), int(count)
-    if len(x) < 2:
-        return float("inf"), 0
-    pairs = _tree(x).query_pairs(bound, output_type="ndarray")
-    if len(pairs) == 0:
-        return float("inf"), 0
-    d = x[pairs[:, 0]] - x[pairs[:, 1]]
-    d2 = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
-    d = np.sqrt(d2[d2 <= bound * bound])
-    if len(d) == 0:
-        return float("inf"), 0
-    return float(d.min()), int(np.count_nonzero(d < touch))

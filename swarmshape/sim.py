@@ -14,7 +14,6 @@ from collections.abc import Callable
 import numpy as np
 
 from . import metrics as M
-from .accel import have_numba
 from .config import Scenario
 from .control import Observation, Plan, Strategy, strategies
 from .errors import ParameterError, ScenarioError, SwarmshapeError
@@ -207,22 +206,15 @@ class Simulation:
             if not math.isfinite(min_dist):
                 min_dist = M.min_pair_distance(state.positions)
             bound = max(min_dist, 2 * body_r) if math.isfinite(min_dist) else 2 * body_r
-            if have_numba():
-                # one compiled pass over a cell list (the minimum and the count
-                # do not depend on the order pairs are visited in)
-                close_min, touching = M.close_pair_stats(state.positions, bound, 2 * body_r)
-                min_dist = min(min_dist, close_min)
-                agent_collisions += touching
-            else:
-                if close_nl is None or bound > close_nl.cutoff:
-                    # the bound only shrinks, so one list serves; a skin as wide as
-                    # the bound keeps rebuilds (a KD-tree each) rare
-                    close_nl = NeighborList(bound, skin=max(bound, 0.2))
-                _, _, _, close_d2 = close_nl.pairs(state.positions)
-                close_d = np.sqrt(close_d2[close_d2 <= bound * bound])
-                if len(close_d):
-                    min_dist = min(min_dist, float(close_d.min()))
-                    agent_collisions += int(np.count_nonzero(close_d < 2 * body_r))
+            if close_nl is None or bound > close_nl.cutoff:
+                # the bound only shrinks, so one list serves; a skin as wide as
+                # the bound keeps rebuilds (a KD-tree each) rare
+                close_nl = NeighborList(bound, skin=max(bound, 0.2))
+            _, _, _, close_d2 = close_nl.pairs(state.positions)
+            close_d = np.sqrt(close_d2[close_d2 <= bound * bound])
+            if len(close_d):
+                min_dist = min(min_dist, float(close_d.min()))
+                agent_collisions += int(np.count_nonzero(close_d < 2 * body_r))
             reached = goal_status(state.positions)
             working = faults.actuator_ok
             done = bool(np.any(working)) and bool(np.all(reached[working]))

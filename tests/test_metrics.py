@@ -120,26 +120,3 @@ def test_at_a_target_matches_the_norm_expression():
     assert np.array_equal(at_a_target(p, t, 6.0), ref)
     d = rng.normal(0, 3, (5000, 2))
     assert np.array_equal(np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]), np.linalg.norm(d, axis=1))
-
-
-@pytest.mark.parametrize("spread", [30.0, 6.0], ids=["sparse", "crowded"])
-def test_close_pair_stats_paths_agree(spread):
-    import swarmshape.metrics as metrics
-
-    rng = np.random.default_rng(15)
-    x = rng.uniform(0, spread, (700, 2))
-    ref = metrics.close_pair_stats(x, 0.4, 0.3) if not metrics.have_numba() else None
-    got = metrics.close_pair_stats_loops(x, 0.4, 0.3)
-    d = np.sqrt(((x[:, None] - x[None]) ** 2).sum(-1))
-    iu = np.triu_indices(len(x), 1)
-    close = d[iu][d[iu] <= 0.4]
-    assert got[0] == (close.min() if len(close) else np.inf)
-    assert got[1] == int((close < 0.3).sum())
-    saved = metrics.have_numba
-    try:
-        metrics.have_numba = lambda: False
-        assert metrics.close_pair_stats(x, 0.4, 0.3) == (float(got[0]), int(got[1]))
-    finally:
-        metrics.have_numba = saved
-    assert metrics.close_pair_stats(x, 0.4, 0.3) == (float(got[0]), int(got[1]))
-    assert ref is None or ref == (float(got[0]), int(got[1]))
