@@ -388,3 +388,15 @@ def test_readings_within_agrees_with_the_row_minimum():
     assert ref.any() and not ref.all()
     assert np.array_equal(ell.readings_within_loops(r, 0.65), ref)
     assert np.array_equal(ell.readings_within(r, 0.65), ref)
+
+
+def test_region_terms_kernel_agrees_exactly():
+    import swarmshape.control.ellipse as ell
+
+    rng = np.random.default_rng(16)
+    me = rng.normal(0, 5, (3000, 2))
+    me[:3] = 0.0
+    q = rng.uniform(0, 2, 3000)
+    ref = -0.4 * me
+    ref -= ell._boundary_term(me, q, 3.0, 7.5)
+    assert np.array_equal(ell.region_terms_loops(me, q, 0.4, 3.0, 7.5), ref)

@@ -76,6 +76,31 @@ def readings_within_loops(ranges, distance):
 _within_compiled = njit(readings_within_loops)
 
 
+def _boundary_term(me: np.ndarray, q: np.ndarray, k_b: float, r_c: float) -> np.ndarray:
+    """The pull back inside the region of agents beyond ``0.9`` of its radius (subtracted from ``u``)."""
+    norm_me = np.sqrt(np.einsum("ij,ij->i", me, me))
+    out = np.maximum(q - 0.9, 0.0)
+    return (k_b * out / np.maximum(norm_me, 1e-9))[:, None] * me * r_c  # keep members inside
+
+
+def region_terms_loops(me, q, k_c, k_b, r_c):
+    """``-k_c me`` minus :func:`_boundary_term` in one pass, the same arithmetic per row."""
+    u = np.empty_like(me)
+    nk = -k_c
+    for k in range(me.shape[0]):
+        m0 = me[k, 0]
+        m1 = me[k, 1]
+        norm = np.sqrt(m0 * m0 + m1 * m1)
+        out = max(q[k] - 0.9, 0.0)
+        w = k_b * out / max(norm, 1e-9)
+        u[k, 0] = nk * m0 - w * m0 * r_c
+        u[k, 1] = nk * m1 - w * m1 * r_c
+    return u
+
+
+_region_terms_compiled = njit(region_terms_loops)
+
+
 def region_metric(a: float, b: float, theta: float, r_c: float) -> np.ndarray:
     """Gain matrix ``M = R diag((r_c/a)², (r_c/b)²) Rᵀ`` of the convergence term.
 
@@ -132,17 +157,19 @@ def ellipse_local_control(
     e = x - center
     M = region_metric(a, b, theta, r_c)
     me = e @ M.T
-    if edges is None:
+    q = normalized_radius(x, center, a, b, theta)
+    if edges is None and have_numba():
+        # Eq. 4.4 and the boundary term in one compiled pass (bit-identical)
+        u = _region_terms_compiled(np.ascontiguousarray(me), q, float(k_c), float(k_b), float(r_c))
+    elif edges is None:
         u = -k_c * me  # Eq. 4.4 in the region's metric
+        u -= _boundary_term(me, q, k_b, r_c)
     else:
         # with a formation, Eq. 4.4 pulls the formation's centroid to O_e so the
         # formation term alone sets the inter-agent distances (Theorem 2, e_f -> 0)
         centroid = x[members].mean(axis=0) if np.any(members) else center
         u = np.repeat((-k_c * (centroid - center) @ M.T)[None], n, axis=0)
-    q = normalized_radius(x, center, a, b, theta)
-    norm_me = np.sqrt(np.einsum("ij,ij->i", me, me))
-    out = np.maximum(q - 0.9, 0.0)
-    u -= (k_b * out / np.maximum(norm_me, 1e-9))[:, None] * me * r_c  # keep members inside
+        u -= _boundary_term(me, q, k_b, r_c)
     if edges is not None:
         i, j, rho = edges
         diff = x[i] - x[j]
