@@ -186,3 +186,24 @@ def test_grid_query_kernels_agree_exactly(exact):
         for a, b in zip(grid.query(pts, 2.5, exact=exact), ref, strict=True):
             np.testing.assert_array_equal(a, b)
     assert len(ref[0]) > 200
+
+
+@pytest.mark.parametrize("noise", [0.0, 0.05], ids=["exact", "noisy"])
+def test_sensor_model_kernels_agree_exactly(world, noise):
+    from swarmshape.accel import have_numba
+
+    if not have_numba():
+        pytest.skip("numba not installed: only the numpy kernels exist")
+    rng = np.random.default_rng(9)
+    pts = rng.uniform(0.3, 19.7, size=(500, 2))
+    pts = pts[~world.inside_obstacle(pts)]
+    heads = rng.uniform(-np.pi, np.pi, len(pts))
+    out = []
+    for kernel in ("numpy", "numba"):
+        model = SensorModel(count=8, spacing=np.pi / 4, range_max=4.0, noise_std=noise, dropout=0.1, kernel=kernel)
+        out.append(model.sense(world, pts, heads, np.random.default_rng(1), with_ids=True))
+    a, b = out
+    np.testing.assert_array_equal(a.ranges, b.ranges)
+    np.testing.assert_array_equal(a.hit_points, b.hit_points)
+    np.testing.assert_array_equal(a.hit_ids, b.hit_ids)
+    assert np.isfinite(a.ranges).sum() > 100

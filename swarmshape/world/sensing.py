@@ -74,17 +74,29 @@ def cast_rays(
     hit_ids : numpy.ndarray or None
         ``(N, m)`` id of the obstacle hit, ``-1`` if none; ``None`` unless ``with_ids``.
     """
+    ranges, hit_ids, _ = _cast_rays(world, origins, angles, range_max, directions, with_ids, kernel)
+    return ranges, hit_ids
+
+
+def _cast_rays(world, origins, angles, range_max, directions, with_ids, kernel):
+    """:func:`cast_rays`, also returning ``(cos, sin, row_of_agent)``: the ray directions it computed.
+
+    ``row_of_agent[i]`` is agent ``i``'s row of ``cos``/``sin`` (``-1``:
+    none computed; such an agent read nothing); ``None`` when no agent is
+    near a segment.
+    """
     origins = np.asarray(origins, dtype=float).reshape(-1, 2)
     n, m = angles.shape
     ranges = np.full((n, m), np.inf)
     hit_ids = np.full((n, m), -1, dtype=np.int64) if with_ids else None
     pi, si = world.query_segments(origins, range_max, exact=False)
     if len(pi) == 0:
-        return ranges, hit_ids
+        return ranges, hit_ids, None
     sax, say, sex, sey, owner = world.segment_components()
     if directions is not None:
         cos, sin = directions
         crow = pi
+        row_of = np.arange(n)
     else:
         # directions only of the agents near a segment (the others read nothing);
         # pairs come grouped by agent
@@ -92,19 +104,23 @@ def cast_rays(
         first[0] = True
         np.not_equal(pi[1:], pi[:-1], out=first[1:])
         crow = np.cumsum(first) - 1  # row of each pair's agent among those near a segment
-        near = rows(angles, pi[first])
+        near_agents = pi[first]
+        near = rows(angles, near_agents)
         cos, sin = np.cos(near), np.sin(near)
+        row_of = np.full(n, -1, dtype=np.int64)
+        row_of[near_agents] = np.arange(len(near_agents))
+    dirs = (cos, sin, row_of)
     if backend(kernel) == "numba":
         ids = hit_ids if with_ids else np.empty((0, m), dtype=np.int64)
         _cast_compiled(np.ascontiguousarray(origins), np.ascontiguousarray(cos), np.ascontiguousarray(sin), crow,
                        pi, si, sax, say, sex, sey, owner, float(range_max), ranges, ids, bool(with_ids))
-        return ranges, hit_ids
+        return ranges, hit_ids, dirs
     # back-face culling: obstacle rings are counter-clockwise (walls clockwise),
     # so a ray from outside first meets an edge whose right side holds the origin
     facing = sex[si] * (origins[pi, 1] - say[si]) - sey[si] * (origins[pi, 0] - sax[si]) <= 0
     pi, si, crow = pi[facing], si[facing], crow[facing]
     if len(pi) == 0:
-        return ranges, hit_ids
+        return ranges, hit_ids, dirs
     ex = sex[si][:, None]
     ey = sey[si][:, None]
     wx = (sax[si] - origins[pi, 0])[:, None]
@@ -127,7 +143,7 @@ def cast_rays(
         best = (t == tmin[group]) & hit
         ids = np.where(best, owner[si][:, None], -1)
         hit_ids[agents] = np.maximum.reduceat(ids, starts, axis=0)
-    return ranges, hit_ids
+    return ranges, hit_ids, dirs
 
 
 def cast_rays_loops(origins, cos, sin, crow, pi, si, sax, say, sex, sey, owner, range_max, ranges, ids, with_ids):
@@ -172,6 +188,29 @@ def cast_rays_loops(origins, cos, sin, crow, pi, si, sax, say, sex, sey, owner, 
 
 
 _cast_compiled = njit(cast_rays_loops)
+
+
+def hit_points_loops(positions, ranges, cos, sin, row_of):
+    """Hit points ``p_i + d [cos, sin]`` ``(N, m, 2)`` of the finite readings (``nan`` elsewhere), one pass.
+
+    ``cos``/``sin`` hold the ray directions of the agents near a segment,
+    agent ``i`` in row ``row_of[i]`` (only those agents can read anything).
+    """
+    n, m = ranges.shape
+    hits = np.full((n, m, 2), np.nan)
+    for a in range(n):
+        c = row_of[a]
+        if c < 0:
+            continue
+        for r in range(m):
+            d = ranges[a, r]
+            if np.isfinite(d):
+                hits[a, r, 0] = positions[a, 0] + d * cos[c, r]
+                hits[a, r, 1] = positions[a, 1] + d * sin[c, r]
+    return hits
+
+
+_hits_compiled = njit(hit_points_loops)
 
 
 @dataclass(frozen=True)
@@ -254,7 +293,7 @@ class SensorModel:
         obstacle each reading came from, for the metrics.
         """
         angles = ray_angles(headings, self.count, self.spacing, self.offset)
-        ranges, ids = cast_rays(world, positions, angles, self.range_max, with_ids=with_ids, kernel=self.kernel)
+        ranges, ids, dirs = _cast_rays(world, positions, angles, self.range_max, None, with_ids, self.kernel)
         if self.noise_std > 0:
             fin = np.isfinite(ranges)
             noisy = np.maximum(ranges[fin] + self.noise_std * rng.standard_normal(int(fin.sum())), 0.0)
@@ -269,6 +308,9 @@ class SensorModel:
         if ids is not None:
             ids[~finite] = -1
         # the points read: p_i + d [cos, sin] (nan where nothing was read)
+        if dirs is not None and backend(self.kernel) == "numba":
+            hits = _hits_compiled(np.ascontiguousarray(positions, dtype=float), ranges, dirs[0], dirs[1], dirs[2])
+            return Reading(ranges=ranges, hit_points=hits, hit_ids=ids, angles=angles)
         hits = np.full(ranges.shape + (2,), np.nan)
         ag, ray = np.nonzero(finite)
         if len(ag):
