@@ -4,6 +4,7 @@ Usage::
 
     swarmshape sweep experiments/ch6-table-6-2.yaml
     swarmshape sweep experiments/ch6-table-6-3.yaml
+    swarmshape sweep experiments/ch6-table-6-3-tol14.yaml   # optional: the same runs, 14 m goal tolerance
     python experiments/report_split_merge.py            # tables (Markdown) on stdout
     python experiments/report_split_merge.py --figures  # also docs/results/figures/ch6-*.png
 
@@ -83,7 +84,8 @@ def figures() -> None:
 
 def main() -> None:
     for tag, label, thesis in (("6-2", "Table 6.2 (scenario 1, ch6-split-rejoin-40)", THESIS_62),
-                               ("6-3", "Table 6.3 (scenario 2, ch6-dynamic-targets)", None)):
+                               ("6-3", "Table 6.3 (scenario 2, ch6-dynamic-targets)", None),
+                               ("6-3-tol14", "Table 6.3's runs with a 14 m goal tolerance (N = 250, 1,000)", None)):
         path = HERE / f"ch6-table-{tag}.parquet"
         if path.exists():
             print(f"### {label}\n")
