@@ -191,7 +191,12 @@ def decay_pair_sum(
 
 
 def decay_exponents_loops(x, i, j, cutoff2, scale):
-    """The kept pairs of :func:`decay_pair_sum` with their exponents ``-d / R_ij``: ``(i, j, diff, s)``."""
+    """The kept pairs of :func:`decay_pair_sum` with their exponents ``-d / R_ij``: ``(i, j, diff, s)``.
+
+    :func:`filter_pairs_loops` fused with the exponent (one pass over the
+    candidates instead of a filter and a second pass over the kept pairs;
+    the cohesion sum runs every step).
+    """
     n = len(i)
     oi = np.empty(n, dtype=np.int64)
     oj = np.empty(n, dtype=np.int64)
