@@ -95,7 +95,6 @@ def _cast_rays(world, origins, angles, range_max, directions, with_ids, kernel):
     sax, say, sex, sey, owner = world.segment_components()
     if directions is not None:
         cos, sin = directions
-        crow = pi
         row_of = np.arange(n)
     else:
         # directions only of the agents near a segment (the others read nothing);
@@ -103,12 +102,12 @@ def _cast_rays(world, origins, angles, range_max, directions, with_ids, kernel):
         first = np.empty(len(pi), dtype=bool)
         first[0] = True
         np.not_equal(pi[1:], pi[:-1], out=first[1:])
-        crow = np.cumsum(first) - 1  # row of each pair's agent among those near a segment
         near_agents = pi[first]
         near = rows(angles, near_agents)
         cos, sin = np.cos(near), np.sin(near)
         row_of = np.full(n, -1, dtype=np.int64)
         row_of[near_agents] = np.arange(len(near_agents))
+    crow = row_of[pi]  # each pair's row of cos/sin
     dirs = (cos, sin, row_of)
     if backend(kernel) == "numba":
         ids = hit_ids if with_ids else np.empty((0, m), dtype=np.int64)
