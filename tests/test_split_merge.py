@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from swarmshape import Simulation, load_scenario, strategies
+from swarmshape.control.base import Observation
 from swarmshape.errors import ParameterError
 from swarmshape.regions.subregions import depth_profile, find_lanes, lane_geometry
 from swarmshape.start import scale_world, with_agent_count
@@ -58,7 +59,8 @@ def test_params_rejected_by_name():
         strategies.make("split_merge", {"min_group": 0, "nope": 1}, "controller.params")
     assert any("controller.params.nope: unknown parameter" in p for p in exc.value.problems)
     with pytest.raises(ParameterError) as exc:
-        strategies.make("split_merge", {"min_group": 0, "deep": 1.5, "bins": 2.5, "k_c": -1, "resplit": "yes"},
+        strategies.make("split_merge", {"min_group": 0, "deep": 1.5, "bins": 2.5, "k_c": -1, "resplit": "yes",
+                                         "stall": 0},
                         "controller.params")
     text = "\n".join(exc.value.problems)
     assert "controller.params.min_group: must be an integer >= 1, got 0" in text
@@ -66,6 +68,7 @@ def test_params_rejected_by_name():
     assert "controller.params.bins: must be an integer >= 8, got 2.5" in text
     assert "controller.params.k_c" in text
     assert "controller.params.resplit: must be true or false, got 'yes'" in text
+    assert "controller.params.stall: must be > 0, got 0" in text
 
 
 def _splits_and_merges(events):
@@ -169,3 +172,47 @@ def test_groups_merge_only_where_free_space_joins_their_centres():
     assert not st._joined(a, b)
     st.memory_ = {a.gid: [wall + [0.0, 5.0]], b.gid: []}  # the same obstacle, off to the side
     assert st._joined(a, b)
+
+
+def _wedged_group(progress_t):
+    """A 50-agent group bound for the middle target of ``ch6-dynamic-targets``, its region
+    (radius 12 m) in front of the middle lane's 14 m mouth, the three lanes' fronts sensed."""
+    sc = load_scenario("ch6-dynamic-targets")
+    st = strategies.make("split_merge")
+    st.reset(sc, np.random.default_rng(0))
+    n = sc.swarm.count
+    rng = np.random.default_rng(1)
+    ang, rad = rng.uniform(0, 2 * np.pi, n), 10.0 * np.sqrt(rng.uniform(0, 1, n))
+    x = np.stack([50 + rad * np.cos(ang), 35 + rad * np.sin(ang)], axis=1)
+    g = st._new_group(st._planner(n, np.pi * 12.0**2), np.asarray(sc.targets[1], float), None, 0, 0.0)
+    g.from_split, g.progress_t = True, progress_t
+    g.planner.center_ = np.array([50.0, 35.0])
+    st.groups_, st.group_[:] = [g], g.gid
+    fronts = np.concatenate([np.linspace(37, 43, 13), np.linspace(57, 63, 13)])
+    pts = np.stack([fronts, np.full_like(fronts, 45.0)], axis=1)  # the lane walls' bottom faces
+    st._points = lambda *_: pts
+    m = 8
+    obs = Observation(t=100.0, positions=x, velocities=np.zeros((n, 2)), headings=np.zeros(n),
+                      alive=np.ones(n, bool), ranges=np.full((n, m), np.inf),
+                      hit_points=np.full((n, m, 2), np.nan), targets=np.asarray(sc.targets, float))
+    return st, g, obs
+
+
+def test_a_group_wedged_at_a_narrow_mouth_hands_its_surplus_to_the_lanes_beside_it():
+    # Table 6.3, N = 500: the middle sub-swarm (267 agents) wedged at its lane's mouth
+    st, g, obs = _wedged_group(progress_t=0.0)  # no progress for 100 s
+    events = []
+    children = st._try_split(g, obs, obs.alive, events)
+    assert children is not None and len(children) == 3
+    split = events[-1]
+    assert sum(split["sizes"]) == 50
+    assert sorted(map(tuple, split["targets"])) == sorted(map(tuple, st.targets_.tolist()))
+    middle = split["targets"].index(list(st.targets_[1]))
+    assert split["widths"][middle] == pytest.approx(14.0, abs=2.5)  # the mouth, to a strip
+    # a group that advanced a moment ago is not wedged: its one track is its own
+    st, g, obs = _wedged_group(progress_t=90.0)
+    assert st._try_split(g, obs, obs.alive, []) is None
+    # nor is a group narrow enough for the mouth
+    st, g, obs = _wedged_group(progress_t=0.0)
+    g.planner.area_ = np.pi * 5.0**2
+    assert st._try_split(g, obs, obs.alive, []) is None

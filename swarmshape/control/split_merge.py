@@ -75,6 +75,8 @@ class _Group:
     leader: int
     born: float
     from_split: bool = False  # made by a split (splits again only with ``resplit``)
+    best: float = math.inf  # the region centre's smallest distance to its goal so far
+    progress_t: float = 0.0  # when that distance last shrank by a metre
 
 
 class SplitMergeStrategy(Strategy):
@@ -108,6 +110,11 @@ class SplitMergeStrategy(Strategy):
     resplit
         Whether a sub-swarm made by a split may split again (around an
         obstacle inside its track, a moving one included).
+    stall
+        Seconds without progress (its region's centre not 1 m nearer its
+        target) after which a sub-swarm bound for one target may split over
+        tracks leading to other targets too: a group too large for its lane
+        hands the surplus to the lanes beside it.
     """
 
     name = "split_merge"
@@ -134,6 +141,7 @@ class SplitMergeStrategy(Strategy):
         lost: float = 2.5,
         waypoint_timeout: float = 15.0,
         resplit: bool = True,
+        stall: float = 30.0,
     ):
         self.k_c = k_c
         self.k_f = k_f
@@ -152,6 +160,7 @@ class SplitMergeStrategy(Strategy):
         self.lost = lost
         self.waypoint_timeout = waypoint_timeout
         self.resplit = resplit
+        self.stall = stall
 
     # ------------------------------------------------------------------ params
     def _planner_params(self) -> dict:
@@ -160,7 +169,7 @@ class SplitMergeStrategy(Strategy):
     def validate(self) -> list[str]:
         p = self.get_params()
         problems = EllipseStrategy(**self._planner_params()).validate()
-        problems += positive(p, ("prominence", "deep", "blocked", "lost", "waypoint_timeout"))
+        problems += positive(p, ("prominence", "deep", "blocked", "lost", "waypoint_timeout", "stall"))
         problems += positive(p, ("cooldown",), allow_zero=True)
         for name in ("prominence", "deep", "blocked"):
             v = p[name]
@@ -204,7 +213,7 @@ class SplitMergeStrategy(Strategy):
         return pl
 
     def _new_group(self, planner, target, waypoint, leader, t) -> _Group:
-        g = _Group(self.next_gid_, planner, target, waypoint, int(leader), float(t))
+        g = _Group(self.next_gid_, planner, target, waypoint, int(leader), float(t), progress_t=float(t))
         self.next_gid_ += 1
         self._aim(g)
         return g
@@ -273,6 +282,9 @@ class SplitMergeStrategy(Strategy):
                     g.waypoint = None
                     self._aim(g)
             sub = pl.plan(dataclasses.replace(obs, alive=members))
+            d_goal = float(np.linalg.norm(pl.center_ - self._goal(g, pl.center_)))
+            if d_goal < g.best - 1.0:
+                g.best, g.progress_t = d_goal, float(obs.t)
             for ev in sub.events:
                 events.append({**ev, "group": g.gid})
             usable = members & ~pl.failed_
@@ -341,7 +353,25 @@ class SplitMergeStrategy(Strategy):
             to_t = to_t / np.maximum(np.linalg.norm(to_t, axis=1), 1e-9)[:, None]
             cos = dirs @ to_t.T  # (tracks, targets)
             lane_target = np.argmax(cos, axis=1)
-            if g.target is not None:
+            wedged = False
+            if g.target is not None and obs.t - g.progress_t >= self.stall:
+                # a bound group that has not advanced for `stall` seconds with
+                # one track to its target, narrower than its region, is
+                # wedged at that lane's mouth: it hands the surplus to the
+                # tracks beside it, each sub-swarm heading for its track's target
+                own = int(np.argmin(np.linalg.norm(self.targets_ - g.target, axis=1)))
+                mine = np.flatnonzero(lane_target == own)
+                # free space must join the region's centre to the other
+                # tracks' entrances: from inside a lane, the unsensed space
+                # behind its walls looks like tracks to the other targets
+                wedged = (
+                    len(mine) == 1 and len(geo) > 1
+                    and geo[int(mine[0])][3] < 2.0 * (pl.r_c_ + pl.clear_)
+                    and all(self._free_between(c, x[4], pts) for k, x in enumerate(geo) if k != mine[0])
+                )
+            if wedged:
+                several = True
+            elif g.target is not None:
                 # a sub-swarm bound for one target splits only over the tracks
                 # that lead to it, never into a neighbouring target's lane
                 own = int(np.argmin(np.linalg.norm(self.targets_ - g.target, axis=1)))
@@ -473,10 +503,14 @@ class SplitMergeStrategy(Strategy):
         """
         pts = [np.vstack(self.memory_[g.gid]) for g in (gi, gj) if self.memory_.get(g.gid)]
         pts = np.vstack(pts) if pts else np.zeros((0, 2))
+        return self._free_between(gi.planner.center_, gj.planner.center_, pts)
+
+    def _free_between(self, a, b, pts: np.ndarray) -> bool:
+        """Whether the segment ``a``–``b`` keeps ``b_min`` clear of every point of ``pts``."""
         if len(pts) == 0:
             return True
-        a = np.asarray(gi.planner.center_, float)
-        b = np.asarray(gj.planner.center_, float)
+        a = np.asarray(a, float)
+        b = np.asarray(b, float)
         d = point_segment_distance(pts, a[None], b[None])
         return bool(np.all(d > max(self.r_s_, 1.5 * self.body_)))
 
