@@ -216,3 +216,25 @@ def test_a_group_wedged_at_a_narrow_mouth_hands_its_surplus_to_the_lanes_beside_
     st, g, obs = _wedged_group(progress_t=0.0)
     g.planner.area_ = np.pi * 5.0**2
     assert st._try_split(g, obs, obs.alive, []) is None
+
+
+def test_a_region_that_lost_all_its_members_comes_back_to_them():
+    # Table 6.3, N = 500, seed 3: a sub-swarm's region slid into a lane wall's unsensed inside,
+    # held no member, and with none following never moved again
+    sc = load_scenario("ch6-split-rejoin-40")
+    st = strategies.make("split_merge")
+    st.reset(sc, np.random.default_rng(0))
+    g = st.groups_[0]
+    x = np.random.default_rng(2).uniform(-3, 3, (sc.swarm.count, 2)) + [10.0, 10.0]
+    g.planner.center_ = np.array([30.0, 30.0])
+    members = np.ones(len(x), bool)
+    for _ in range(g.planner.failure_window - 1):
+        st._regroup(g, x, members)
+    assert np.array_equal(g.planner.center_, [30.0, 30.0])  # a moment away is not lost
+    st._regroup(g, x, members)
+    c = x.mean(axis=0)
+    assert np.array_equal(g.planner.center_, x[np.argmin(np.linalg.norm(x - c, axis=1))])
+    g.planner.center_ = np.array([30.0, 30.0])
+    st._regroup(g, x, members)
+    st._regroup(g, np.vstack([x[:-1], [[30.0, 31.0]]]), members)  # one member near it again
+    assert g.lost == 0

@@ -18,7 +18,11 @@ At each replan (:meth:`SplitMergeStrategy.plan`):
    blocked: areas in proportion to the openings (6.8), member counts by
    largest remainder (6.11–6.12), members by a capacity-constrained assignment
    to the openings' centres (6.10, 6.13), a leader each (6.14); each
-   sub-swarm first heads into its track, then to the target it leads to;
+   sub-swarm first heads into its track, then to the target it leads to.
+   A sub-swarm bound for one target splits only over tracks leading to it,
+   unless it is wedged: ``stall`` seconds without progress in front of a
+   single track to its target narrower than its region, with free space
+   to the tracks beside it — then it hands members to those tracks too;
 4. two groups bound for the same target whose next regions intersect, after
    having been apart, merge into one ellipse with ``b = max bⁱ`` and
    ``a = ΣAⁱ/(π b)`` (6.15–6.18); Theorem 1 (``A ≥ π r_s² ΣQⁱ``) is checked;
@@ -77,6 +81,7 @@ class _Group:
     from_split: bool = False  # made by a split (splits again only with ``resplit``)
     best: float = math.inf  # the region centre's smallest distance to its goal so far
     progress_t: float = 0.0  # when that distance last shrank by a metre
+    lost: int = 0  # consecutive replans with no member near the region
 
 
 class SplitMergeStrategy(Strategy):
@@ -282,6 +287,7 @@ class SplitMergeStrategy(Strategy):
                     g.waypoint = None
                     self._aim(g)
             sub = pl.plan(dataclasses.replace(obs, alive=members))
+            self._regroup(g, obs.positions, members & ~pl.failed_)
             d_goal = float(np.linalg.norm(pl.center_ - self._goal(g, pl.center_)))
             if d_goal < g.best - 1.0:
                 g.best, g.progress_t = d_goal, float(obs.t)
@@ -296,6 +302,26 @@ class SplitMergeStrategy(Strategy):
                                    "previous": old if old >= 0 else None})
             plans.append(sub)
         return plans
+
+    def _regroup(self, g: _Group, x: np.ndarray, members: np.ndarray) -> None:
+        """Bring back a region that has lost all its members.
+
+        A region slid sideways into space its members never sensed (the
+        inside of an obstacle whose face nobody saw) holds no member and,
+        with none following, never moves again. After ``failure_window``
+        replans with no member inside the region grown by 30 %, its centre
+        jumps to the member nearest the members' centroid (a free point).
+        """
+        pl = g.planner
+        if not np.any(members):
+            return
+        xm = x[members]
+        near = normalized_radius(xm, pl.center_, 1.3 * pl.a_, 1.3 * pl.b_, pl.theta_) <= 1.0
+        g.lost = 0 if np.any(near) else g.lost + 1
+        if g.lost >= pl.failure_window:
+            c = xm.mean(axis=0)
+            pl.center_ = xm[int(np.argmin(np.sum((xm - c) ** 2, axis=1)))].copy()
+            g.lost = 0
 
     # ---------------------------------------------------------------- split
     def _points(self, g: _Group, obs: Observation, members: np.ndarray) -> np.ndarray:
