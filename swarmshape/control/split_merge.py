@@ -379,13 +379,13 @@ class SplitMergeStrategy(Strategy):
             to_t = to_t / np.maximum(np.linalg.norm(to_t, axis=1), 1e-9)[:, None]
             cos = dirs @ to_t.T  # (tracks, targets)
             lane_target = np.argmax(cos, axis=1)
+            own = None if g.target is None else int(np.argmin(np.linalg.norm(self.targets_ - g.target, axis=1)))
             wedged = False
-            if g.target is not None and obs.t - g.progress_t >= self.stall:
+            if own is not None and obs.t - g.progress_t >= self.stall:
                 # a bound group that has not advanced for `stall` seconds with
                 # one track to its target, narrower than its region, is
                 # wedged at that lane's mouth: it hands the surplus to the
                 # tracks beside it, each sub-swarm heading for its track's target
-                own = int(np.argmin(np.linalg.norm(self.targets_ - g.target, axis=1)))
                 mine = np.flatnonzero(lane_target == own)
                 # free space must join the region's centre to the other
                 # tracks' entrances: from inside a lane, the unsensed space
@@ -393,14 +393,13 @@ class SplitMergeStrategy(Strategy):
                 wedged = (
                     len(mine) == 1 and len(geo) > 1
                     and geo[int(mine[0])][3] < 2.0 * (pl.r_c_ + pl.clear_)
-                    and all(self._free_between(c, x[4], pts) for k, x in enumerate(geo) if k != mine[0])
+                    and all(self._free_between(c, tr[4], pts) for k, tr in enumerate(geo) if k != mine[0])
                 )
             if wedged:
                 several = True
-            elif g.target is not None:
+            elif own is not None:
                 # a sub-swarm bound for one target splits only over the tracks
                 # that lead to it, never into a neighbouring target's lane
-                own = int(np.argmin(np.linalg.norm(self.targets_ - g.target, axis=1)))
                 cos = cos[lane_target == own]
                 geo = [x for x, k in zip(geo, lane_target, strict=True) if k == own]
                 if len(geo) < 2:
