@@ -3,7 +3,7 @@
 # not for a group that took most of the swarm (uneven splits: docs/interpretation.md, "A group larger
 # than the goal disc"); 14 m holds the whole 50-agent region (radius 13.7 m). split_merge does not use
 # the tolerance, so the trajectories are those of Table 6.3 up to the (earlier) end of each run.
-# N = 250 and 1,000: where Table 6.3's failures leave 0.2-10 % of the agents out.
+# N = 250 and 1,000: where most of Table 6.3's failures leave only a few per cent of the agents out.
 scenarios: [ch6-dynamic-targets]
 strategies: [split_merge]
 agents: [250, 1000]
