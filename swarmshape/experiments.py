@@ -19,9 +19,11 @@ error and the sweep goes on.
 
 from __future__ import annotations
 
+import contextlib
+import multiprocessing
 import os
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -193,6 +195,34 @@ def _write_table(rows: list[dict[str, Any]], out: Path) -> None:
     os.replace(tmp, out)
 
 
+#: thread-count variables of the BLAS/OpenMP libraries numpy and scipy may load
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def _single_threaded_workers() -> Iterator[multiprocessing.context.BaseContext]:
+    """A ``spawn`` context whose workers start with one BLAS thread each.
+
+    The pool already runs one cell per core; a BLAS that also threads each
+    worker oversubscribes the cores (λ_min's dense eigen-decomposition of a
+    250-agent frame took 252 ms with two workers on two cores, 5.6 ms alone).
+    The variables are read when a worker imports numpy, so workers are
+    spawned (not forked from this process, whose BLAS is already set up);
+    values the user set are kept, and the parent's environment is restored.
+    """
+    saved = {k: os.environ.get(k) for k in _THREAD_VARS}
+    for k in _THREAD_VARS:
+        os.environ.setdefault(k, "1")
+    try:
+        yield multiprocessing.get_context("spawn")
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
 def run_sweep(
     spec: SweepSpec,
     retry_failed: bool = False,
@@ -231,7 +261,7 @@ def run_sweep(
             if on_row:
                 on_row(row, k + 1, total)
     else:
-        with ProcessPoolExecutor(max_workers=spec.workers) as pool:
+        with _single_threaded_workers() as ctx, ProcessPoolExecutor(max_workers=spec.workers, mp_context=ctx) as pool:
             futures = [pool.submit(run_cell, cell, spec.overrides, spec.scale_world) for cell in todo]
             for k, fut in enumerate(as_completed(futures)):
                 row = fut.result()

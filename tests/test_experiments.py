@@ -1,3 +1,5 @@
+import os
+
 import pandas as pd
 import pytest
 import yaml
@@ -77,3 +79,18 @@ def test_stats_cli(tmp_path, tiny_scenario_dict, capsys):
     table = stats_table(pd.read_parquet(out), metrics=["path_length_mean"])
     assert len(table) == 2  # two agent counts
     assert main(["stats", str(out), "--metric", "nope"]) == 2
+
+
+def test_sweep_workers_start_with_one_blas_thread(monkeypatch):
+    # a BLAS threading inside each of the pool's per-core workers oversubscribes the cores
+    from concurrent.futures import ProcessPoolExecutor
+
+    from swarmshape.experiments import _single_threaded_workers
+
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    monkeypatch.setenv("MKL_NUM_THREADS", "3")  # the user's own setting is kept
+    with _single_threaded_workers() as ctx, ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
+        seen = pool.submit(os.getenv, "OPENBLAS_NUM_THREADS").result()
+        mkl = pool.submit(os.getenv, "MKL_NUM_THREADS").result()
+    assert (seen, mkl) == ("1", "3")
+    assert "OPENBLAS_NUM_THREADS" not in os.environ and os.environ["MKL_NUM_THREADS"] == "3"
