@@ -212,6 +212,13 @@ def test_a_group_wedged_at_a_narrow_mouth_hands_its_surplus_to_the_lanes_beside_
     # a group that advanced a moment ago is not wedged: its one track is its own
     st, g, obs = _wedged_group(progress_t=90.0)
     assert st._try_split(g, obs, obs.alive, []) is None
+    # nor is one that no free space joins to the other tracks (from inside a lane,
+    # the unsensed space behind its walls looks like tracks to the other targets)
+    st, g, obs = _wedged_group(progress_t=0.0)
+    fronts = st._points()
+    wall = np.stack([np.full(21, 40.0), np.linspace(35, 45, 21)], axis=1)  # between it and the left track
+    st._points = lambda *_: np.vstack([fronts, wall])
+    assert st._try_split(g, obs, obs.alive, []) is None
     # nor is a group narrow enough for the mouth
     st, g, obs = _wedged_group(progress_t=0.0)
     g.planner.area_ = np.pi * 5.0**2
