@@ -8,11 +8,14 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+import signal
 import sys
 import time
 from pathlib import Path
 
 from .errors import ScenarioError, SwarmshapeError
+from .limits import MAX_AGENTS, MAX_INT
 
 DEMO_SCENARIO = "ch3-open-40"
 DEMO_STRATEGY = "apf"
@@ -87,24 +90,51 @@ def _build_scenario(args):
     return scenario
 
 
+def _check_ranges(args) -> None:
+    """One line per out-of-range numeric option, before anything is loaded."""
+    problems = []
+    seed = getattr(args, "seed", None)
+    if seed is not None and not 0 <= seed <= MAX_INT:
+        problems.append(f"--seed: must be an integer in 0..2**63-1, got {seed}")
+    agents = getattr(args, "agents", None)
+    if agents is not None and not 1 <= agents <= MAX_AGENTS:
+        problems.append(f"--agents: must be an integer in 1..{MAX_AGENTS}, got {agents}")
+    max_time = getattr(args, "max_time", None)
+    if max_time is not None and not (math.isfinite(max_time) and max_time > 0):
+        problems.append(f"--max-time: must be a finite number > 0, got {max_time}")
+    if problems:
+        raise ScenarioError(problems)
+
+
+def default_run_dir(scenario_name: str, strategy_name: str, seed: int) -> Path:
+    """``runs/<scenario>-<strategy>-<seed>``, each part made a safe file name."""
+    from .rundir import safe_name
+
+    return Path("runs") / f"{safe_name(scenario_name)}-{safe_name(strategy_name, 'strategy')}-{seed}"
+
+
 def cmd_run(args) -> int:
+    from .rundir import RunDirWriter
     from .sim import Simulation, make_strategy
 
+    _check_ranges(args)
     scenario = _build_scenario(args)
     strategy = make_strategy(scenario, args.strategy)  # validates params before anything runs
     seed = scenario.seed if args.seed is None else args.seed
-    out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{strategy.name}-{seed}"
-    if out.exists() and out.is_dir() and not ((out / "summary.json").is_file() or not any(out.iterdir())):
-        raise ScenarioError(f"--out: {out} exists and is not a swarmshape run directory")
-    if out.exists() and not out.is_dir():
-        raise ScenarioError(f"--out: {out} exists and is a file")
-    progress = _Progress(enabled=not args.quiet)
-    sim = Simulation(scenario, strategy, seed=seed, progress=progress)
+    out = Path(args.out) if args.out else default_run_dir(scenario.name, strategy.name, seed)
+    writer = RunDirWriter(out, where="--out")
+    writer.open()  # refuses a bad --out before the run, not after it
     try:
-        result = sim.run()
-    finally:
-        progress.close()
-    result.save(out, plot=not args.no_plot, animate=getattr(args, "animate", False))
+        progress = _Progress(enabled=not args.quiet)
+        sim = Simulation(scenario, strategy, seed=seed, progress=progress)
+        try:
+            result = sim.run()
+        finally:
+            progress.close()
+        result.save(out, plot=not args.no_plot, animate=getattr(args, "animate", False), writer=writer)
+    except BaseException:
+        writer.abort()
+        raise
     if not args.quiet:
         print(f"swarmshape run: {scenario.name} with {strategy.name}")
     print_summary(result.summary, out)
@@ -181,7 +211,9 @@ def cmd_sweep(args) -> int:
     if args.out:
         from dataclasses import replace
 
-        spec = replace(spec, out=Path(args.out))
+        from .experiments import check_table_path
+
+        spec = replace(spec, out=check_table_path(Path(args.out), "--out"))
 
     def on_row(row, k, total):
         if not args.quiet:
@@ -198,15 +230,9 @@ def cmd_sweep(args) -> int:
 def cmd_stats(args) -> int:
     import pandas as pd
 
-    from .experiments import stats_table
+    from .experiments import read_table, stats_table
 
-    path = Path(args.table)
-    if not path.exists():
-        raise ScenarioError(f"{path}: no such file")
-    try:
-        df = pd.read_parquet(path)
-    except (OSError, ValueError) as exc:
-        raise ScenarioError(f"{path}: not a readable Parquet table ({type(exc).__name__})") from None
+    df = read_table(Path(args.table))
     by = args.by.split(",") if args.by else None
     metrics = args.metric.split(",") if args.metric else None
     table = stats_table(df, by, metrics)
@@ -218,9 +244,16 @@ def cmd_stats(args) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with usage errors as one line (``swarmshape run: --seed: ...``), exit 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="swarmshape", description=__doc__.split("\n")[0])
-    sub = p.add_subparsers(dest="command", required=True)
+    p = _Parser(prog="swarmshape", description=__doc__.split("\n")[0])
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     def run_opts(sp, scenario=True):
         if scenario:
@@ -269,24 +302,83 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+def _on_sigterm(signum, frame):
+    """Remove staged output and exit at once.
+
+    An exception raised from a handler can be swallowed (a signal that lands
+    inside a ctypes callback, as numba's compiler uses, is only printed), so
+    the handler cleans up and leaves itself instead of raising.
+    """
+    from .rundir import abort_open_writers
+
+    abort_open_writers()
+    sys.stderr.write("terminated; no partial output left\n")
+    sys.stderr.flush()
+    os._exit(_EXIT_SIGTERM)
+
+
+#: exit status of a run stopped by Ctrl-C or SIGTERM (128 + signal number, as shells report)
+_EXIT_SIGINT = 128 + signal.SIGINT
+_EXIT_SIGTERM = 128 + signal.SIGTERM
+
+
+def _quiet_stdout() -> None:
+    """Point stdout at /dev/null so the interpreter's final flush cannot fail again."""
     try:
-        return int(args.func(args) or 0)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        return
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run one command; every failure is one line on stderr and an exit status.
+
+    0 success; 2 bad input (one ``field.path: reason`` line per problem) or a
+    closed output pipe; 1 a run that failed at run time or ran out of memory;
+    130 / 143 when stopped by Ctrl-C / SIGTERM (staged output removed).
+    A sweep's table is only ever replaced whole, so a stopped sweep keeps
+    every finished cell.
+    """
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as stop:  # usage errors (one line, 2) and --help (0)
+        return int(stop.code or 0)
+    previous = None
+    if threading_is_main():
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        status = int(args.func(args) or 0)
+        sys.stdout.flush()
+        return status
     except ScenarioError as err:
         for line in err.problems:
             print(line, file=sys.stderr)
         return 2
-    except FileExistsError as err:
-        print(str(err), file=sys.stderr)
-        return 2
     except SwarmshapeError as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
+    except BrokenPipeError:
+        _quiet_stdout()
+        print("swarmshape: output closed before the command finished (broken pipe)", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print("error: out of memory; make the scenario or sweep smaller", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+        print("interrupted; no partial output left", file=sys.stderr)
+        return _EXIT_SIGINT
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def threading_is_main() -> bool:
+    """Signal handlers can only be installed from the main thread."""
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
 
 
 if __name__ == "__main__":  # pragma: no cover

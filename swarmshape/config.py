@@ -1,4 +1,4 @@
-"""Scenario schema and loader: the public scenario-file contract (DESIGN §4).
+"""Scenario schema and loader: the public scenario-file contract (docs/scenarios.md).
 
 A scenario is a YAML mapping validated by the pydantic models below. Unknown
 keys are errors, every problem is reported as ``field.path: reason`` and the
@@ -15,7 +15,6 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import yaml
 from pydantic import (
     AfterValidator,
     BaseModel,
@@ -26,6 +25,19 @@ from pydantic import (
 )
 
 from .errors import ScenarioError
+from .limits import (
+    MAX_AGENTS,
+    MAX_COORDINATE,
+    MAX_INT,
+    MAX_LIST_ITEMS,
+    MAX_NAME_LENGTH,
+    MAX_OBSTACLES,
+    MAX_STEPS,
+    MAX_VERTICES,
+    load_yaml_text,
+    read_yaml_file,
+    short_repr,
+)
 
 __all__ = [
     "Scenario",
@@ -39,6 +51,8 @@ __all__ = [
 def _finite(v: float) -> float:
     if not math.isfinite(v):
         raise ValueError("must be a finite number")
+    if abs(v) > MAX_COORDINATE:
+        raise ValueError(f"must lie within +-{MAX_COORDINATE:g}")
     return v
 
 
@@ -88,6 +102,8 @@ def _valid_polygon(points: list[tuple[float, float]]) -> list[tuple[float, float
 
     if len(points) < 3:
         raise ValueError(f"a polygon needs at least 3 vertices, got {len(points)}")
+    if len(points) > MAX_VERTICES:
+        raise ValueError(f"a polygon takes at most {MAX_VERTICES} vertices, got {len(points)}")
     poly = Polygon(points)
     if not poly.is_valid or poly.area <= 0:
         raise ValueError("polygon is self-intersecting or has zero area")
@@ -112,7 +128,7 @@ class _ShapeChoice(_Model):
 
 class MovingObstacle(_ShapeChoice):
     velocity: Point | None = None
-    waypoints: list[Point] | None = None
+    waypoints: Annotated[list[Point], Field(max_length=MAX_VERTICES)] | None = None
     speed: Positive | None = None
     loop: bool = True
 
@@ -148,7 +164,7 @@ class StartDisc(_Model):
 class Start(_Model):
     disc: StartDisc | None = None
     rectangle: RectangleShape | None = None
-    positions: list[Point] | None = None
+    positions: Annotated[list[Point], Field(max_length=MAX_AGENTS)] | None = None
 
     @model_validator(mode="after")
     def _check(self) -> Start:
@@ -157,7 +173,7 @@ class Start(_Model):
 
 
 class Swarm(_Model):
-    count: Annotated[int, Field(ge=1)]
+    count: Annotated[int, Field(ge=1, le=MAX_AGENTS)]
     start: Start
     body_radius: Positive = 0.2
     repulsion_radius: Positive = 0.5
@@ -169,6 +185,11 @@ class Swarm(_Model):
 
     @model_validator(mode="after")
     def _check(self) -> Swarm:
+        if self.repulsion_radius < self.body_radius:
+            raise ValueError(
+                f"repulsion_radius ({short_repr(self.repulsion_radius)}) must be >= body_radius "
+                f"({short_repr(self.body_radius)}): agents kept r^s apart would still overlap"
+            )
         if self.start.positions is not None and len(self.start.positions) != self.count:
             raise ValueError(
                 f"start.positions has {len(self.start.positions)} points but count is {self.count}"
@@ -225,9 +246,9 @@ class Controller(_Model):
 class Fault(_Model):
     at: NonNegative
     kind: Literal["actuator", "sensor", "leader"]
-    count: Annotated[int, Field(ge=1)] | None = None
+    count: Annotated[int, Field(ge=1, le=MAX_AGENTS)] | None = None
     fraction: Annotated[Finite, Field(gt=0, le=1)] | None = None
-    agents: list[Annotated[int, Field(ge=0)]] | None = None
+    agents: Annotated[list[Annotated[int, Field(ge=0, le=MAX_AGENTS)]], Field(max_length=MAX_AGENTS)] | None = None
 
     @model_validator(mode="after")
     def _check(self) -> Fault:
@@ -244,7 +265,7 @@ class Run(_Model):
     dt: Positive = 0.05
     replan_period: Positive = 0.25
     max_time: Positive = 400.0
-    record_every: Annotated[int, Field(ge=1)] | None = None
+    record_every: Annotated[int, Field(ge=1, le=MAX_STEPS)] | None = None
 
     @model_validator(mode="after")
     def _check(self) -> Run:
@@ -252,6 +273,11 @@ class Run(_Model):
             raise ValueError(f"replan_period ({self.replan_period}) must be >= dt ({self.dt})")
         if self.max_time < self.dt:
             raise ValueError(f"max_time ({self.max_time}) must be >= dt ({self.dt})")
+        if self.max_time / self.dt > MAX_STEPS:
+            raise ValueError(
+                f"max_time / dt = {self.max_time / self.dt:.3g} steps exceeds the {MAX_STEPS:,} a run may take; "
+                "raise dt or lower max_time"
+            )
         return self
 
 
@@ -269,20 +295,20 @@ _LENGTH_DEFAULTS: dict[tuple[str, ...], float] = {
 
 
 class Scenario(_Model):
-    """A validated scenario (DESIGN §4)."""
+    """A validated scenario (docs/scenarios.md)."""
 
-    name: Annotated[str, Field(min_length=1)]
-    description: str = ""
-    seed: Annotated[int, Field(ge=0)] = 0
+    name: Annotated[str, Field(min_length=1, max_length=MAX_NAME_LENGTH)]
+    description: Annotated[str, Field(max_length=100_000)] = ""
+    seed: Annotated[int, Field(ge=0, le=MAX_INT)] = 0
     units: Literal["m", "cm"] = "m"
     arena: Arena
-    obstacles: list[ObstacleItem] = Field(default_factory=list)
-    targets: Annotated[list[Point], Field(min_length=1)]
+    obstacles: Annotated[list[ObstacleItem], Field(max_length=MAX_OBSTACLES)] = Field(default_factory=list)
+    targets: Annotated[list[Point], Field(min_length=1, max_length=MAX_LIST_ITEMS)]
     goal_tolerance: Positive = 3.0
     swarm: Swarm
     sensors: Sensors = Field(default_factory=Sensors)
     controller: Controller = Field(default_factory=Controller)
-    faults: list[Fault] = Field(default_factory=list)
+    faults: Annotated[list[Fault], Field(max_length=MAX_LIST_ITEMS)] = Field(default_factory=list)
     run: Run = Field(default_factory=Run)
 
     @model_validator(mode="before")
@@ -359,9 +385,7 @@ def _loc_path(loc: tuple[Any, ...], prefix: str = "") -> str:
     return path or "(root)"
 
 
-def _short(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
+_short = short_repr
 
 
 def format_validation_error(err: ValidationError, prefix: str = "") -> list[str]:
@@ -408,29 +432,26 @@ def parse_scenario(data: Any, source: str = "scenario") -> Scenario:
     if not isinstance(data, Mapping):
         raise ScenarioError(f"(root): {source} must be a mapping of fields, got {type(data).__name__}")
     try:
-        return Scenario.model_validate(dict(data))
+        scenario = Scenario.model_validate(dict(data))
     except ValidationError as err:
         raise ScenarioError(format_validation_error(err)) from None
-    except ScenarioError:
-        raise
+    except RecursionError:
+        raise ScenarioError(f"(root): {source} is nested too deeply") from None
+    from .resources import resource_problems
+
+    problems = resource_problems(scenario)
+    if problems:
+        raise ScenarioError(problems)
+    return scenario
 
 
 def read_yaml(path: str | Path) -> Any:
-    """Read a YAML file; syntax errors become a one-line :class:`ScenarioError`."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ScenarioError(f"{p}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{p}: cannot be read ({exc.__class__.__name__})") from None
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or "invalid YAML"
-        raise ScenarioError(f"{p}: YAML syntax error{where}: {problem}") from None
+    """Read a YAML file within the input limits (:mod:`swarmshape.limits`).
+
+    Syntax errors, bad tags, too deep a nesting, too many nodes and too large
+    a file each become a one-line :class:`ScenarioError`.
+    """
+    return read_yaml_file(path)
 
 
 def load_scenario_file(path: str | Path, overrides: list[str] | None = None) -> Scenario:
@@ -442,9 +463,10 @@ def load_scenario_file(path: str | Path, overrides: list[str] | None = None) -> 
 
 
 def _parse_value(text: str) -> Any:
+    """A ``--set`` value as YAML (within the input limits), or the text itself if it is not YAML."""
     try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError:
+        return load_yaml_text(text, "--set")
+    except ScenarioError:
         return text
 
 

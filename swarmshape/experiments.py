@@ -33,8 +33,12 @@ import numpy as np
 import pandas as pd
 
 from .errors import ScenarioError, SwarmshapeError
+from .limits import MAX_AGENTS, MAX_INT, MAX_SWEEP_CELLS, short_repr
 
-__all__ = ["SweepSpec", "load_sweep_spec", "run_sweep", "run_cell", "describe", "stats_table", "KEY_COLUMNS"]
+__all__ = [
+    "SweepSpec", "load_sweep_spec", "run_sweep", "run_cell", "describe", "stats_table", "KEY_COLUMNS",
+    "check_table_path", "read_table",
+]
 
 KEY_COLUMNS = ["scenario", "strategy", "agents", "seed"]
 _SPEC_KEYS = {"scenarios", "strategies", "agents", "seeds", "set", "workers", "out", "max_time", "scale_world"}
@@ -82,7 +86,7 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
         if isinstance(v, str):
             v = [v]
         if not isinstance(v, list) or not v or not all(isinstance(x, str) and x for x in v):
-            problems.append(f"{key}: must be a non-empty list of names, got {v!r}")
+            problems.append(f"{key}: must be a non-empty list of names, got {short_repr(v)}")
             return [None]
         return v
 
@@ -94,24 +98,24 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
         if isinstance(agents_raw, int) and not isinstance(agents_raw, bool):
             agents_raw = [agents_raw]
         if not isinstance(agents_raw, list) or not agents_raw or not all(
-            isinstance(a, int) and not isinstance(a, bool) and a >= 1 for a in agents_raw
+            isinstance(a, int) and not isinstance(a, bool) and 1 <= a <= MAX_AGENTS for a in agents_raw
         ):
-            problems.append(f"agents: must be a list of integers >= 1, got {agents_raw!r}")
+            problems.append(f"agents: must be a list of integers in 1..{MAX_AGENTS}, got {short_repr(agents_raw)}")
         else:
             agents = list(agents_raw)
     seeds_raw = data.get("seeds", 1)
     seeds: list[int] = [0]
     if isinstance(seeds_raw, int) and not isinstance(seeds_raw, bool):
-        if seeds_raw < 1:
-            problems.append(f"seeds: a count must be >= 1, got {seeds_raw}")
+        if not 1 <= seeds_raw <= MAX_SWEEP_CELLS:
+            problems.append(f"seeds: a count must be in 1..{MAX_SWEEP_CELLS}, got {short_repr(seeds_raw)}")
         else:
             seeds = list(range(seeds_raw))
     elif isinstance(seeds_raw, list) and seeds_raw and all(
-        isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds_raw
+        isinstance(s, int) and not isinstance(s, bool) and 0 <= s <= MAX_INT for s in seeds_raw
     ):
         seeds = list(seeds_raw)
     else:
-        problems.append(f"seeds: must be a count or a list of integers >= 0, got {seeds_raw!r}")
+        problems.append(f"seeds: must be a count or a list of integers in 0..2**63-1, got {short_repr(seeds_raw)}")
     overrides: list[str] = []
     raw_set = data.get("set") or {}
     if isinstance(raw_set, dict):
@@ -126,18 +130,26 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
     if data.get("max_time") is not None:
         overrides.append(f"run.max_time={data['max_time']}")
     workers = data.get("workers", min(2, os.cpu_count() or 1))
-    if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
-        problems.append(f"workers: must be an integer >= 1, got {workers!r}")
+    if not isinstance(workers, int) or isinstance(workers, bool) or not 1 <= workers <= MAX_WORKERS:
+        problems.append(f"workers: must be an integer in 1..{MAX_WORKERS}, got {short_repr(workers)}")
         workers = 1
     out = data.get("out")
     if out is not None and not isinstance(out, str):
-        problems.append(f"out: must be a file path, got {out!r}")
+        problems.append(f"out: must be a file path, got {short_repr(out)}")
         out = None
     out_path = (p.parent / out) if out else p.with_suffix(".parquet")
+    try:
+        check_table_path(out_path, "out")
+    except ScenarioError as err:
+        problems += err.problems
     scale = data.get("scale_world", False)
     if not isinstance(scale, bool):
-        problems.append(f"scale_world: must be true or false, got {scale!r}")
+        problems.append(f"scale_world: must be true or false, got {short_repr(scale)}")
         scale = False
+    n_cells = len(scenarios) * len(strategies) * len(agents) * len(seeds)
+    if n_cells > MAX_SWEEP_CELLS:
+        problems.append(f"(root): {n_cells:,} cells (scenarios x strategies x agents x seeds) exceed {MAX_SWEEP_CELLS:,}")
+    problems += _unknown_strategies(strategies)
     if problems:
         raise ScenarioError(problems)
     spec = SweepSpec(scenarios, strategies, agents, seeds, overrides, workers, out_path, scale)
@@ -152,6 +164,57 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
     if problems:
         raise ScenarioError(problems)
     return spec
+
+
+def _unknown_strategies(names: list[str | None]) -> list[str]:
+    from .control import strategies as registry
+
+    known = ", ".join(registry.names())
+    return [f"strategies: unknown strategy {n!r} (known: {known})" for n in names if n is not None and n not in registry]
+
+
+def check_table_path(path: Path, where: str) -> Path:
+    """A sweep table's path: a ``.parquet`` file that is not a directory."""
+    if path.suffix.lower() != ".parquet":
+        raise ScenarioError(f"{where}: the sweep table must be a .parquet file, got {path.name!r}")
+    if path.is_dir():
+        raise ScenarioError(f"{where}: {path} is a directory")
+    return path
+
+
+#: Largest table ``stats`` reads (rows x columns); a sweep has one row per cell.
+MAX_TABLE_ROWS = 10 * MAX_SWEEP_CELLS
+MAX_TABLE_COLUMNS = 10_000
+#: Process-pool size cap (more workers than this is a typo, not a cluster).
+MAX_WORKERS = 1024
+
+
+def read_table(path: Path) -> pd.DataFrame:
+    """Read a Parquet table for ``stats``, checking its size from the footer first."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    if not path.exists():
+        raise ScenarioError(f"{path}: no such file")
+    if path.is_dir():
+        raise ScenarioError(f"{path}: is a directory, not a Parquet file")
+    try:
+        meta = pq.ParquetFile(path).metadata
+        if meta.num_rows > MAX_TABLE_ROWS or meta.num_columns > MAX_TABLE_COLUMNS:
+            raise ScenarioError(
+                f"{path}: {meta.num_rows:,} rows x {meta.num_columns:,} columns exceed "
+                f"{MAX_TABLE_ROWS:,} x {MAX_TABLE_COLUMNS:,}"
+            )
+        return pd.read_parquet(path)
+    except (OSError, ValueError, TypeError, pa.ArrowException) as exc:
+        raise ScenarioError(f"{path}: not a readable Parquet table ({type(exc).__name__})") from None
+
+
+def _scalar_column(df: pd.DataFrame, col: str) -> bool:
+    """True when every value of ``col`` is a scalar (no lists, arrays or mappings)."""
+    if df[col].dtype != object:
+        return True
+    return all(v is None or isinstance(v, str | int | float | bool | np.generic) for v in df[col])
 
 
 def run_cell(cell: dict[str, Any], overrides: list[str], scale_world: bool = False) -> dict[str, Any]:
@@ -232,7 +295,13 @@ def run_sweep(
     rows: list[dict[str, Any]] = []
     done: set[tuple] = set()
     if spec.out.exists():
-        old = pd.read_parquet(spec.out)
+        old = read_table(spec.out)
+        missing = [c for c in (*KEY_COLUMNS, "status") if c not in old.columns]
+        if missing:
+            raise ScenarioError(
+                f"out: {spec.out} exists and is not a sweep table (no {', '.join(missing)} column); "
+                "choose another out"
+            )
         for r in old.to_dict("records"):
             if retry_failed and r.get("status") != "ok":
                 continue
@@ -306,6 +375,12 @@ def stats_table(df: pd.DataFrame, by: list[str] | None = None, metrics: list[str
     metrics = metrics or [m for m in DEFAULT_STATS_METRICS if m in df.columns]
     problems = [f"--by: no column {c!r}" for c in by if c not in df.columns]
     problems += [f"--metric: no column {m!r}" for m in metrics if m not in df.columns]
+    problems += [
+        f"{opt}: column {c!r} holds lists or mappings, not single values"
+        for opt, cols in (("--by", by), ("--metric", metrics))
+        for c in cols
+        if c in df.columns and not _scalar_column(df, c)
+    ]
     if problems:
         raise ScenarioError(problems)
     ok = df[df["status"] == "ok"] if "status" in df.columns else df

@@ -1,4 +1,4 @@
-"""Thesis metrics as pure functions over arrays (DESIGN §7).
+"""Thesis metrics as pure functions over arrays.
 
 Positions are ``(N, 2)`` arrays; pair counts use a KD-tree, so every metric
 is O(N log N) in the number of agents (``lambda_min`` excepted, see there).

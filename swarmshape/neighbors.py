@@ -1,4 +1,4 @@
-"""Neighbour search with a cutoff (DESIGN §8): KD-tree pairs, O(N log N).
+"""Neighbour search with a cutoff: KD-tree pairs, O(N log N).
 
 Pair terms of the local controllers decay exponentially; they are evaluated
 only for pairs closer than a cutoff where the term has fallen to ~1e-3 of its

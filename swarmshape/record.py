@@ -1,18 +1,17 @@
-"""Recording, run results and the run-directory contract (DESIGN §5).
+"""Recording, run results and the run-directory contract (docs/architecture.md).
 
 A run directory holds ``summary.json``, ``timeseries.parquet``,
 ``trajectory.npz``, ``events.jsonl``, the resolved ``scenario.yaml`` and the
-figures. It is written to a temporary sibling and renamed into place, so a
-failure never leaves a half-written directory.
+figures, and the manifest ``.swarmshape-run.json`` naming them. It is written
+to a staging sibling and renamed into place (:mod:`swarmshape.rundir`), so a
+failure never leaves a half-written directory and no file swarmshape did not
+write is ever deleted.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import os
-import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -21,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 from . import metrics as M
+from .rundir import RunDirWriter
 
 __all__ = ["Recorder", "RunResult", "write_run", "load_run", "RUN_FILES"]
 
@@ -207,9 +207,9 @@ class RunResult:
 
         animate(self, path, **kw)
 
-    def save(self, out_dir: str | Path, plot: bool = True, animate: bool = False) -> Path:
+    def save(self, out_dir: str | Path, plot: bool = True, animate: bool = False, writer=None) -> Path:
         """Write the run directory (see :func:`write_run`)."""
-        return write_run(self, out_dir, plot=plot, animate=animate)
+        return write_run(self, out_dir, plot=plot, animate=animate, writer=writer)
 
 
 def _json_default(o):
@@ -220,69 +220,74 @@ def _json_default(o):
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
-def _looks_like_run(path: Path) -> bool:
-    return (path / "summary.json").is_file() or not any(path.iterdir())
+def write_run(
+    result: RunResult,
+    out_dir: str | Path,
+    plot: bool = True,
+    animate: bool = False,
+    writer: RunDirWriter | None = None,
+) -> Path:
+    """Write a run directory atomically, never deleting a file swarmshape did not write.
 
-
-def write_run(result: RunResult, out_dir: str | Path, plot: bool = True, animate: bool = False) -> Path:
-    """Write a run directory atomically.
-
-    An existing ``out_dir`` is replaced only if it is an earlier run directory
-    (has ``summary.json``) or empty; anything else is refused, so no user data
-    is ever overwritten. ``animate`` adds ``animation.gif``.
+    The outputs are written into a staging directory beside ``out_dir`` and
+    swapped into place (:class:`~swarmshape.rundir.RunDirWriter`): an
+    existing ``out_dir`` is replaced only when it is empty or an earlier run
+    directory holding nothing but its manifest's files; anything else is
+    refused with a one-line :class:`~swarmshape.errors.ScenarioError`.
+    ``writer`` is one already opened (the command line opens it before the
+    run, so a bad ``--out`` fails at once). ``animate`` adds ``animation.gif``.
     """
+    writer = writer if writer is not None else RunDirWriter(out_dir)
+    tmp = writer.staging if writer.staging is not None else writer.open()
+    try:
+        _write_outputs(result, tmp, plot=plot, animate=animate)
+        return writer.commit()
+    except BaseException:
+        writer.abort()
+        raise
+
+
+def _write_outputs(result: RunResult, tmp: Path, plot: bool, animate: bool) -> None:
+    """Every file of the run directory, written into ``tmp``."""
     import yaml
 
-    out = Path(out_dir)
-    if out.exists() and (not out.is_dir() or not _looks_like_run(out)):
-        raise FileExistsError(f"--out: {out} exists and is not a swarmshape run directory")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
-    try:
-        with open(tmp / "summary.json", "w", encoding="utf-8") as fh:
-            json.dump(result.summary, fh, indent=2, default=_json_default)
-            fh.write("\n")
-        result.timeseries.to_parquet(tmp / "timeseries.parquet", index=False)
-        arrays = dict(result.frames)
-        arrays["events"] = np.array([json.dumps(e, default=_json_default) for e in result.events], dtype=str)
-        if result.path_lengths is not None:
-            arrays["path_lengths"] = np.asarray(result.path_lengths, dtype=np.float32)
-        np.savez_compressed(tmp / "trajectory.npz", **arrays)
-        with open(tmp / "events.jsonl", "w", encoding="utf-8") as fh:
-            for e in result.events:
-                fh.write(json.dumps(e, default=_json_default) + "\n")
-        if result.scenario is not None:
-            with open(tmp / "scenario.yaml", "w", encoding="utf-8") as fh:
-                yaml.safe_dump(result.scenario.model_dump(mode="json", exclude_none=True), fh, sort_keys=False)
-        if plot:
-            import matplotlib
+    with open(tmp / "summary.json", "w", encoding="utf-8") as fh:
+        json.dump(result.summary, fh, indent=2, default=_json_default)
+        fh.write("\n")
+    result.timeseries.to_parquet(tmp / "timeseries.parquet", index=False)
+    arrays = dict(result.frames)
+    arrays["events"] = np.array([json.dumps(e, default=_json_default) for e in result.events], dtype=str)
+    if result.path_lengths is not None:
+        arrays["path_lengths"] = np.asarray(result.path_lengths, dtype=np.float32)
+    np.savez_compressed(tmp / "trajectory.npz", **arrays)
+    with open(tmp / "events.jsonl", "w", encoding="utf-8") as fh:
+        for e in result.events:
+            fh.write(json.dumps(e, default=_json_default) + "\n")
+    if result.scenario is not None:
+        with open(tmp / "scenario.yaml", "w", encoding="utf-8") as fh:
+            yaml.safe_dump(result.scenario.model_dump(mode="json", exclude_none=True), fh, sort_keys=False)
+    if plot:
+        _write_figures(result, tmp)
+    if animate:
+        result.animate(tmp / "animation.gif")
 
-            matplotlib.use("Agg", force=True)
-            import matplotlib.pyplot as plt
 
-            kinds = ["trajectory", "metrics"]
-            ts = result.timeseries
-            if "region_area" in ts and ts["region_area"].notna().any():
-                kinds.append("region")
-            if "formation_error_4_22" in ts and ts["formation_error_4_22"].notna().any():
-                kinds.append("formation")
-            for kind in kinds:
-                fig = result.plot(kind)
-                fig.savefig(tmp / f"{kind}.png", dpi=130)
-                plt.close(fig)
-        if animate:
-            result.animate(tmp / "animation.gif")
-        if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
-            os.replace(out, old / "run")
-            os.replace(tmp, out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out
+def _write_figures(result: RunResult, tmp: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    kinds = ["trajectory", "metrics"]
+    ts = result.timeseries
+    if "region_area" in ts and ts["region_area"].notna().any():
+        kinds.append("region")
+    if "formation_error_4_22" in ts and ts["formation_error_4_22"].notna().any():
+        kinds.append("formation")
+    for kind in kinds:
+        fig = result.plot(kind)
+        fig.savefig(tmp / f"{kind}.png", dpi=130)
+        plt.close(fig)
 
 
 def load_run(run_dir: str | Path) -> RunResult:

@@ -1,4 +1,4 @@
-"""The simulation loop (DESIGN §1): sense → plan (every replan period) → act → integrate.
+"""The simulation loop: sense → plan (every replan period) → act → integrate.
 
 :class:`Simulation` wires a validated scenario to a strategy, a world, a
 sensor model and a dynamics model (all passed in or built from the scenario)

@@ -11,7 +11,7 @@ from swarmshape import load_run
 from swarmshape.cli import main
 from swarmshape.record import RUN_FILES
 
-DESIGN_SUMMARY_KEYS = {
+SUMMARY_CONTRACT_KEYS = {
     "scenario", "strategy", "agents", "seed", "success", "reached_fraction", "mission_time", "steps",
     "wall_time", "obstacle_collisions", "agent_collisions", "min_agent_distance",
     "structural_density_mean", "tvi", "path_length_mean", "failed_agents", "splits", "merges",
@@ -31,7 +31,7 @@ def test_run_writes_every_file(tmp_path, tiny_scenario_dict, capsys):
     for name in RUN_FILES + ("trajectory.png", "metrics.png"):
         assert (out / name).is_file(), name
     s = json.loads((out / "summary.json").read_text())
-    assert DESIGN_SUMMARY_KEYS <= set(s)
+    assert SUMMARY_CONTRACT_KEYS <= set(s)
     assert s["seed"] == 2
     ts = pd.read_parquet(out / "timeseries.parquet")
     assert {"t", "structural_density_6_25", "cohesion_index", "region_area"} <= set(ts.columns)

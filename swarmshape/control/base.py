@@ -1,7 +1,7 @@
 """The controller interface: Observation → Plan (global) → commands (local).
 
 Controllers never see the simulator: they get an :class:`Observation`, which
-the simulator or the real-robot bridge fills in the same way (DESIGN §1–2).
+the simulator or the real-robot bridge fills in the same way.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ..limits import MAX_INT, is_finite_number, short_repr
 from ..registry import Parameters
 
 __all__ = ["Observation", "Plan", "VirtualRegion", "Strategy"]
@@ -132,10 +133,10 @@ def positive(params: dict[str, Any], names: tuple[str, ...], *, allow_zero: bool
     problems = []
     for name in names:
         v = params[name]
-        if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
-            problems.append(f"{name}: must be a finite number, got {v!r}")
+        if not is_finite_number(v):
+            problems.append(f"{name}: must be a finite number, got {short_repr(v)}")
         elif (v < 0) if allow_zero else (v <= 0):
-            problems.append(f"{name}: must be {'>= 0' if allow_zero else '> 0'}, got {v!r}")
+            problems.append(f"{name}: must be {'>= 0' if allow_zero else '> 0'}, got {short_repr(v)}")
     return problems
 
 
@@ -144,6 +145,6 @@ def integers(params: dict[str, Any], bounds: dict[str, int]) -> list[str]:
     problems = []
     for name, lo in bounds.items():
         v = params[name]
-        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-            problems.append(f"{name}: must be an integer >= {lo}, got {v!r}")
+        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= MAX_INT:
+            problems.append(f"{name}: must be an integer >= {lo}, got {short_repr(v)}")
     return problems

@@ -10,7 +10,7 @@
   fill narrow polygons the lattice cannot; the better of the two is returned,
   so it never packs fewer than the lattice.
 * :func:`assign_circles` — a distinct circle per agent by minimum total
-  distance (``linear_sum_assignment``; DESIGN on Eq. 5.10).
+  distance (``linear_sum_assignment``).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Θ_i of Eq. 3.22 on the look-ahead state: the cost the ``apf`` tuners minimise.
 
 Eq. 3.22 multiplies each term by a gain, so minimising it as printed just
-picks the bounds (DESIGN, "Known defects"). Here the gains act only through
+picks the bounds (docs/interpretation.md, Chapter 3). Here the gains act only through
 the state they produce: for candidate gains ``g = (k_a, k_v, k_r, k_oa)`` the
 agent's command ``u(g) = −k_a A − k_v W + k_r R + k_oa O + G`` (linear in
 ``g``, see :func:`swarmshape.control.apf.apf_terms`) is held for

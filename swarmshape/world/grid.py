@@ -1,4 +1,4 @@
-"""Uniform-grid index of static segments for radius queries (DESIGN §8).
+"""Uniform-grid index of static segments for radius queries.
 
 Each cell stores every segment whose bounding box comes within ``reach`` of
 the cell, deduplicated at build time, so a query is one cell lookup per point
@@ -12,6 +12,7 @@ import numpy as np
 
 from ..accel import have_numba, njit
 from ..arrays import rows as take_rows
+from ..resources import grid_shape
 from .geometry import point_segment_distance
 
 __all__ = ["SegmentGrid", "expand_csr"]
@@ -58,10 +59,7 @@ class SegmentGrid:
         xmin, ymin, xmax, ymax = bounds
         pad = self.reach
         self.origin = np.array([xmin - pad, ymin - pad])
-        self.shape = (
-            max(1, int(np.ceil((xmax - xmin + 2 * pad) / self.cell))),
-            max(1, int(np.ceil((ymax - ymin + 2 * pad) / self.cell))),
-        )
+        self.shape = grid_shape(xmax - xmin, ymax - ymin, pad, self.cell)
         nx, ny = self.shape
         self._max_ij = np.array([nx - 1, ny - 1], dtype=np.int64)
         per_cell: list[list[int]] = [[] for _ in range(nx * ny)]

@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..config import Scenario
+from ..limits import MAX_GRID_CELLS
+from ..resources import grid_shape
 from .geometry import circle_polygon, point_segment_distance, polygon_segments
 from .grid import SegmentGrid
 
@@ -241,9 +243,15 @@ class World:
     # ---------------------------------------------------------------- queries
     FINE_REACH = 1.0
 
+    def _fine_grid_fits(self) -> bool:
+        """Whether the fine grid stays within the grid-cell cap (else the coarse grid serves)."""
+        xmin, ymin, xmax, ymax = self.bounds
+        nx, ny = grid_shape(xmax - xmin, ymax - ymin, self.FINE_REACH, self.FINE_REACH)
+        return nx * ny <= MAX_GRID_CELLS
+
     def _grid_for(self, radius: float) -> SegmentGrid:
         """The coarse grid (sensing range) or, for short queries, a finer one."""
-        if radius <= self.FINE_REACH < self.grid.reach:
+        if radius <= self.FINE_REACH < self.grid.reach and self._fine_grid_fits():
             if self._fine_grid is None:
                 self._fine_grid = SegmentGrid(self.static_segments, self.FINE_REACH, self.bounds)
             return self._fine_grid
