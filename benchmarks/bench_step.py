@@ -23,6 +23,7 @@ import numpy as np
 
 from swarmshape.config import parse_scenario
 from swarmshape.control.apf import APFStrategy
+from swarmshape.runtime import MissionContext
 from swarmshape.world import AgentState, SensorModel, World, make_dynamics, resolve_motion
 
 
@@ -53,7 +54,7 @@ def build(n: int, seed: int = 0):
     pts = pts[world.free_mask(pts, 0.5)][:n]
     state = AgentState(pts, np.zeros((n, 2)), rng.uniform(-np.pi, np.pi, n))
     strat = APFStrategy()
-    strat.reset(sc, rng)
+    strat.reset(MissionContext.from_scenario(sc, strat.command_kind), rng)
     return sc, world, state, strat
 
 

@@ -154,8 +154,9 @@ def load_yaml_text(text: str, source: str) -> Any:
         raise ScenarioError(f"{source}: YAML syntax error{where}: {problem}") from None
     except yaml.YAMLError as exc:
         raise ScenarioError(f"{source}: YAML error: {_first_line(exc)}") from None
-    except (ValueError, TypeError, OverflowError) as exc:
-        # a tag whose text does not convert (``!!int abc``, a 5,000-digit integer)
+    except (ValueError, TypeError, OverflowError, AttributeError, KeyError, IndexError) as exc:
+        # a tag whose text does not convert (``!!int abc``, a 5,000-digit
+        # integer; PyYAML's ``!!timestamp x`` fails with AttributeError)
         raise ScenarioError(f"{source}: a value cannot be read ({_first_line(exc)})") from None
 
 

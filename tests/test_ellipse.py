@@ -29,6 +29,7 @@ from swarmshape.regions.ellipse import (
     region_clear,
     two_means,
 )
+from swarmshape.runtime import MissionContext
 
 
 def test_normalized_radius_and_threshold_rule():
@@ -195,7 +196,7 @@ def _obs(positions, points, t):
 def test_region_waits_while_a_moving_obstacle_closes_the_gap():
     sc = load_scenario("ch4-six", ["swarm.start={disc: {center: [10, 10], radius: 2}}", "targets=[[10, 30]]"])
     st = EllipseStrategy(initial_radius=1.2)
-    st.reset(sc, np.random.default_rng(0))
+    st.reset(MissionContext.from_scenario(sc), np.random.default_rng(0))
     x = np.array([[9.0, 9.5], [10.0, 9.5], [11.0, 9.5], [9.5, 10.5], [10.5, 10.5], [10.0, 11.2]])
     left = np.stack([np.linspace(5, 8.5, 12), np.full(12, 13.0)], axis=1)
     right = np.stack([np.linspace(11.5, 15, 12), np.full(12, 13.0)], axis=1)
@@ -228,7 +229,7 @@ def test_an_agent_held_against_an_obstacle_is_not_a_failure(held):
     """Eq. 4.46 flags an agent that does not move as commanded, unless an obstacle holds it."""
     sc = load_scenario("ch4-six", ["swarm.start={disc: {center: [10, 10], radius: 2}}", "targets=[[10, 30]]"])
     st = EllipseStrategy(initial_radius=1.2)
-    st.reset(sc, np.random.default_rng(0))
+    st.reset(MissionContext.from_scenario(sc), np.random.default_rng(0))
     x = np.array([[9.0, 9.5], [10.0, 9.5], [11.0, 9.5], [9.5, 10.5], [10.5, 10.5], [10.0, 11.2]])
     body = sc.swarm.body_radius
     pts = np.array([[9.0 - 1.1 * body, 9.5]]) if held else np.zeros((0, 2))
@@ -238,7 +239,7 @@ def test_an_agent_held_against_an_obstacle_is_not_a_failure(held):
     for k in range(12):
         obs = _obs(x, pts, 0.25 * k)
         plan = st.plan(obs)
-        flagged += [a for e in plan.events if e["kind"] == "failure_detected" for a in e["agents"]]
+        flagged += [a for e in plan.events if e.kind == "failure_detected" for a in e.agents]
         for _ in range(5):
             st.note_command(obs, u)
     assert flagged == ([] if held else [0])
@@ -248,7 +249,7 @@ def test_an_agent_held_against_an_obstacle_is_not_a_failure(held):
 def test_gap_memory_keeps_squeezing_when_the_walls_drop_out_of_sight(memory):
     sc = load_scenario("ch4-six", ["swarm.start={disc: {center: [10, 10], radius: 2}}", "targets=[[10, 30]]"])
     st = EllipseStrategy(initial_radius=2.0, gap_memory=memory)
-    st.reset(sc, np.random.default_rng(0))
+    st.reset(MissionContext.from_scenario(sc), np.random.default_rng(0))
     x = np.array([[9.0, 9.5], [10.0, 9.5], [11.0, 9.5], [9.5, 10.5], [10.5, 10.5], [10.0, 11.2]])
     left = np.stack([np.linspace(4, 8.0, 12), np.full(12, 13.0)], axis=1)
     right = np.stack([np.linspace(12.0, 16, 12), np.full(12, 13.0)], axis=1)

@@ -126,8 +126,9 @@ def test_deep_nesting_and_alias_bomb_refused_fast():
     )
     with pytest.raises(ScenarioError, match="aliases are expanded"):
         load_yaml_text(bomb, "f.yaml")
-    with pytest.raises(ScenarioError, match="cannot be read"):
-        load_yaml_text("x: !!int abc", "f.yaml")
+    for tagged in ("!!int abc", "!!timestamp x", "!!float y", "!!bool maybe"):
+        with pytest.raises(ScenarioError, match="cannot be read|YAML"):
+            load_yaml_text(f"x: {tagged}", "f.yaml")
     with pytest.raises(ScenarioError, match="cannot be read"):
         load_yaml_text("x: " + "1" * 6000, "f.yaml")
 

@@ -9,6 +9,7 @@ from swarmshape import Simulation, load_scenario, strategies
 from swarmshape.control.base import Observation
 from swarmshape.errors import ParameterError
 from swarmshape.regions.subregions import depth_profile, find_lanes, lane_geometry
+from swarmshape.runtime import MissionContext
 from swarmshape.start import scale_world, with_agent_count
 
 
@@ -163,7 +164,7 @@ def test_scale_world_keeps_proportions():
 def test_groups_merge_only_where_free_space_joins_their_centres():
     sc = load_scenario("ch6-split-rejoin-40")
     st = strategies.make("split_merge")
-    st.reset(sc, np.random.default_rng(0))
+    st.reset(MissionContext.from_scenario(sc), np.random.default_rng(0))
     a = st._new_group(st._planner(10, 50.0), np.array([0.0, 0.0]), None, 0, 0.0)
     b = st._new_group(st._planner(10, 50.0), np.array([0.0, 0.0]), None, 1, 0.0)
     a.planner.center_, b.planner.center_ = np.array([0.0, 0.0]), np.array([6.0, 0.0])
@@ -179,7 +180,7 @@ def _wedged_group(progress_t):
     (radius 12 m) in front of the middle lane's 14 m mouth, the three lanes' fronts sensed."""
     sc = load_scenario("ch6-dynamic-targets")
     st = strategies.make("split_merge")
-    st.reset(sc, np.random.default_rng(0))
+    st.reset(MissionContext.from_scenario(sc), np.random.default_rng(0))
     n = sc.swarm.count
     rng = np.random.default_rng(1)
     ang, rad = rng.uniform(0, 2 * np.pi, n), 10.0 * np.sqrt(rng.uniform(0, 1, n))
@@ -205,10 +206,10 @@ def test_a_group_wedged_at_a_narrow_mouth_hands_its_surplus_to_the_lanes_beside_
     children = st._try_split(g, obs, obs.alive, events)
     assert children is not None and len(children) == 3
     split = events[-1]
-    assert sum(split["sizes"]) == 50
-    assert sorted(map(tuple, split["targets"])) == sorted(map(tuple, st.targets_.tolist()))
-    middle = split["targets"].index(list(st.targets_[1]))
-    assert split["widths"][middle] == pytest.approx(14.0, abs=2.5)  # the mouth, to a strip
+    assert sum(split.sizes) == 50
+    assert sorted(map(tuple, split.targets)) == sorted(map(tuple, st.targets_.tolist()))
+    middle = split.targets.index(list(st.targets_[1]))
+    assert split.widths[middle] == pytest.approx(14.0, abs=2.5)  # the mouth, to a strip
     # a group that advanced a moment ago is not wedged: its one track is its own
     st, g, obs = _wedged_group(progress_t=90.0)
     assert st._try_split(g, obs, obs.alive, []) is None
@@ -230,7 +231,7 @@ def test_a_region_that_lost_all_its_members_comes_back_to_them():
     # held no member, and with none following never moved again
     sc = load_scenario("ch6-split-rejoin-40")
     st = strategies.make("split_merge")
-    st.reset(sc, np.random.default_rng(0))
+    st.reset(MissionContext.from_scenario(sc), np.random.default_rng(0))
     g = st.groups_[0]
     x = np.random.default_rng(2).uniform(-3, 3, (sc.swarm.count, 2)) + [10.0, 10.0]
     g.planner.center_ = np.array([30.0, 30.0])

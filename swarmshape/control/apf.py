@@ -221,6 +221,7 @@ class APFStrategy(Strategy):
     name = "apf"
     command_kind = "acceleration"
     structural_density = "6.25"
+    timing_keys = ("tune_time", "tune_time_per_step")
 
     def __init__(
         self,
@@ -319,17 +320,17 @@ class APFStrategy(Strategy):
             problems.append(str(err))
         return problems
 
-    def reset(self, scenario, rng: np.random.Generator) -> None:
-        self.r_s_ = float(scenario.swarm.repulsion_radius)
-        self.target_ = np.asarray(scenario.targets[0], dtype=float)
-        self.speed_ = self.goal_speed * float(scenario.swarm.max_speed)
-        self.slow_ = float(self.goal_slow_radius or scenario.goal_tolerance)
+    def reset(self, context, rng: np.random.Generator) -> None:
+        self.r_s_ = float(context.repulsion_radius)
+        self.target_ = np.asarray(context.targets[0], dtype=float)
+        self.speed_ = self.goal_speed * float(context.max_speed)
+        self.slow_ = float(self.goal_slow_radius or context.goal_tolerance)
         cutoff = np.sqrt(self.delta * np.log(1e3))  # exp(-x²/(δ r²)) = 1e-3
         self.neighbor_radius_ = float(self.neighbor_radius or cutoff) * self.r_s_
         self.oa_range_ = float(np.sqrt(np.log(1e3))) * self.r_s_ * 1.5
-        self.oa_range_ = max(self.oa_range_, 2.0 * float(scenario.swarm.body_radius))
+        self.oa_range_ = max(self.oa_range_, 2.0 * float(context.body_radius))
         self.neighbors_ = NeighborList(self.neighbor_radius_)
-        n = scenario.swarm.count
+        n = context.count
         self.gains_ = np.tile(np.array([self.k_a, self.k_v, self.k_r, self.k_oa], dtype=float), (n, 1))
         self.tuner_ = None
         if self.tuner != "none":
@@ -342,11 +343,11 @@ class APFStrategy(Strategy):
         self.weights_ = np.asarray(self.theta_weights if self.theta_weights is not None else [1.0] * 4, float)
         self.rng_ = rng
         self.kernel_ = backend(self.kernel)
-        self.dt_ = float(scenario.run.dt)
-        self.vmax_ = float(scenario.swarm.max_speed)
-        self.amax_ = float(scenario.swarm.max_accel)
-        self.tol_ = float(scenario.goal_tolerance)
-        self.min_dist_ = 2.0 * float(scenario.swarm.body_radius) * 1.15
+        self.dt_ = float(context.dt)
+        self.vmax_ = float(context.max_speed)
+        self.amax_ = float(context.max_accel)
+        self.tol_ = float(context.goal_tolerance)
+        self.min_dist_ = 2.0 * float(context.body_radius) * 1.15
         self.still_ = np.zeros(n)
         self.steps_ = 0
         self.tune_time_ = 0.0

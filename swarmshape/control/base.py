@@ -11,6 +11,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ..events import Event
 from ..limits import MAX_INT, is_finite_number, short_repr
 from ..registry import Parameters
 
@@ -85,8 +86,11 @@ class Plan:
     goals: np.ndarray  # (N, 2) point each agent is driven to
     leaders: np.ndarray  # (len(regions),) agent ids, -1 if none
     formation: Any = None
-    events: list[dict[str, Any]] = field(default_factory=list)
+    events: list[Event] = field(default_factory=list)  # typed (:mod:`swarmshape.events`)
     info: dict[str, float] = field(default_factory=dict)
+    #: (N,) bool or None: agents the local controller walks out of a pocket
+    #: (a detour heading) instead of driving toward their region
+    stuck: np.ndarray | None = None
 
 
 class Strategy(Parameters):
@@ -104,18 +108,26 @@ class Strategy(Parameters):
     structural_density
         Which structural density the run summary reports (``4.50``,
         ``5.13`` or ``6.25``, see :mod:`swarmshape.metrics`).
+    timing_keys
+        Keys of :meth:`report` measured on the wall clock (left out when
+        runs are compared for reproducibility, like ``wall_time``).
     """
 
     name: ClassVar[str] = "base"
     command_kind: ClassVar[str] = "velocity"
     structural_density: ClassVar[str] = "6.25"
+    #: keys of :meth:`report` that are wall-clock figures (not reproducible run to run)
+    timing_keys: ClassVar[tuple[str, ...]] = ()
 
-    def validate_for(self, scenario) -> list[str]:
-        """Problems of the parameters with this scenario (e.g. agent counts), ``name: reason``."""
+    def validate_for(self, context) -> list[str]:
+        """Problems of the parameters with this mission (e.g. agent counts), ``name: reason``.
+
+        ``context`` is a :class:`~swarmshape.runtime.MissionContext`.
+        """
         return []
 
-    def reset(self, scenario, rng: np.random.Generator) -> None:
-        """Prepare for a run of ``scenario``."""
+    def reset(self, context, rng: np.random.Generator) -> None:
+        """Prepare for a mission: ``context`` is a :class:`~swarmshape.runtime.MissionContext`."""
 
     def report(self) -> dict[str, Any]:
         """Strategy-specific figures of the finished run, merged into ``summary.json``."""
@@ -125,7 +137,20 @@ class Strategy(Parameters):
         raise NotImplementedError
 
     def act(self, obs: Observation, plan: Plan) -> np.ndarray:  # pragma: no cover - interface
+        """Commands ``(N, 2)`` of :attr:`command_kind` from ``obs`` and ``plan`` alone.
+
+        ``act`` may keep the local controller's own per-agent memory (what each
+        robot keeps on board, e.g. a detour heading or tuned gains), but never
+        reads what :meth:`plan` computed outside the Plan.
+        """
         raise NotImplementedError
+
+    def observe_command(self, obs: Observation, command: np.ndarray) -> None:
+        """The commands sent this step, for the planner's accounting (Eq. 4.46 compares motion with them).
+
+        Called by the runtime after :meth:`act`; on robots the central
+        computer calls it with the commands the robots report.
+        """
 
 
 def positive(params: dict[str, Any], names: tuple[str, ...], *, allow_zero: bool = False) -> list[str]:

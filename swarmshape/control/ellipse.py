@@ -33,6 +33,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..accel import have_numba, njit
+from ..events import Event, FailureDetected, FormationSwitched
 from ..neighbors import NeighborList, pair_sum
 from ..regions.ellipse import (
     average_distance,
@@ -320,24 +321,24 @@ class EllipseStrategy(Strategy):
             problems += [f"formation{q}" for q in check_formation_spec(p["formation"])]
         return problems
 
-    def validate_for(self, scenario) -> list[str]:
+    def validate_for(self, context) -> list[str]:
         if self.formation is None:
             return []
         from ..formation import check_formation_spec
 
-        return [f"formation{q}" for q in check_formation_spec(self.formation, scenario.swarm.count)]
+        return [f"formation{q}" for q in check_formation_spec(self.formation, context.count)]
 
     # ------------------------------------------------------------------- reset
-    def reset(self, scenario, rng: np.random.Generator) -> None:
-        sw = scenario.swarm
+    def reset(self, context, rng: np.random.Generator) -> None:
+        sw = context
         self.n_ = sw.count
         self.r_s_ = float(sw.repulsion_radius)
         self.body_ = float(sw.body_radius)
         self.vmax_ = float(sw.max_speed)
-        self.dt_ = float(scenario.run.dt)
-        self.period_ = float(scenario.run.replan_period)
-        self.range_ = (float(scenario.sensors.range_min), float(scenario.sensors.range_max))
-        self.targets_ = np.asarray(scenario.targets, dtype=float)
+        self.dt_ = float(context.dt)
+        self.period_ = float(context.replan_period)
+        self.range_ = (float(context.range_min), float(context.range_max))
+        self.targets_ = np.asarray(context.targets, dtype=float)
         r_c = self.initial_radius or initial_radius(self.n_, self.r_s_, self.packing)
         self.area0_ = math.pi * r_c * r_c
         self.area_ = self.area0_
@@ -406,7 +407,7 @@ class EllipseStrategy(Strategy):
     def plan(self, obs: Observation) -> Plan:
         members = obs.alive & ~self.failed_
         x = obs.positions
-        events: list[dict] = []
+        events: list[Event] = []
         if self.center_ is None:
             self.center_ = x[members].mean(axis=0) if np.any(members) else x.mean(axis=0)
             to_t = self.targets_[0] - self.center_
@@ -417,10 +418,7 @@ class EllipseStrategy(Strategy):
             members = obs.alive & ~self.failed_
             n_alive = int(members.sum())
             self.area_ = self.area0_ * n_alive / self.count_  # Eq. 4.47
-            events.append(
-                {"kind": "failure_detected", "agents": failed_now, "area": self.area_,
-                 "working": n_alive}
-            )
+            events.append(FailureDetected(agents=failed_now, area=self.area_, working=n_alive))
         oe = self.center_
         # members left outside the region that have not moved for a while are
         # stuck against something (a local minimum): act() walks them around it
@@ -569,6 +567,7 @@ class EllipseStrategy(Strategy):
             formation=self.formation_,
             events=events,
             info=info,
+            stuck=self.stuck_,
         )
 
     def _update_formation(self, t: float) -> list[dict]:
@@ -580,7 +579,7 @@ class EllipseStrategy(Strategy):
         if fits_region(cur.layout, self.a_, self.b_, margin):
             if cur is not base and self.b_ >= 0.98 * self.r_c_ and fits_region(base.layout, self.a_, self.b_, margin):
                 self.formation_ = base
-                return [{"kind": "formation_switched", "formation": base.name, "reason": "restored"}]
+                return [FormationSwitched(formation=base.name, reason="restored")]
             return []
         if self.b_ >= 0.98 * self.r_c_:
             return []  # a circle: Algorithm 1 acts only on squeezed regions
@@ -588,9 +587,9 @@ class EllipseStrategy(Strategy):
         if np.array_equal(new.adjacency, cur.adjacency):
             return []
         self.formation_ = new
-        return [{"kind": "formation_switched", "formation": new.name, "reason": "does not fit",
-                 "zeta": info["zeta"], "candidates": info["candidates"],
-                 "spanning_trees": info["spanning_trees"], "a": self.a_, "b": self.b_}]
+        return [FormationSwitched(formation=new.name, reason="does not fit", zeta=info["zeta"],
+                                  candidates=info["candidates"], spanning_trees=info["spanning_trees"],
+                                  a=self.a_, b=self.b_)]
 
     # --------------------------------------------------------------------- act
     def _detour(
@@ -638,17 +637,18 @@ class EllipseStrategy(Strategy):
         return math.sqrt(region.a * region.b / max(1, n_members))
 
     def local_velocity(self, positions: np.ndarray, members: np.ndarray, region: VirtualRegion,
-                       cohesion: bool = True) -> np.ndarray:
+                       cohesion: bool = True, formation=None) -> np.ndarray:
         """The local controller's velocities toward ``region``, before the safety filters.
 
         ``positions`` may be every agent (with ``members`` the driven ones) or
         just a group's members (``members`` all true, ``cohesion=False``: the
         caller adds the cohesion term over all agents; no formation then).
+        ``formation`` is the Plan's formation (None: cohesion mode, Eq. 4.41).
         """
         r_c = math.sqrt(region.area / math.pi)
         n_m = max(1, int(np.count_nonzero(members)))
         R_s = self.cohesion_distance(region, n_m)  # Eq. 4.45
-        edges = self.formation_.edges() if self.formation_ is not None else None
+        edges = formation.edges() if formation is not None else None
         # the pull of Eq. 4.4 builds a pressure ~ k_c r_c² at the centre that
         # the short-range cohesion term must carry; r_c² grows with N, so the
         # gain is k_c for up to 50 agents and falls as 50/N beyond
@@ -667,16 +667,19 @@ class EllipseStrategy(Strategy):
         return v
 
     def act(self, obs: Observation, plan: Plan) -> np.ndarray:
-        members = obs.alive & ~self.failed_
+        """The local controller toward ``plan.regions[0]`` for the agents of ``plan.group`` 0, then safety."""
+        members = obs.alive & (plan.group >= 0)
         reg = plan.regions[0]
-        u = self.local_velocity(obs.positions, members, reg)
+        u = self.local_velocity(obs.positions, members, reg, formation=plan.formation)
+        stuck = plan.stuck if plan.stuck is not None else np.zeros(obs.n, dtype=bool)
 
         def detour(v: np.ndarray) -> np.ndarray:
-            return self.detour_velocities(v, obs.positions, self.stuck_, reg.center, obs.hit_points, obs.t)
+            return self.detour_velocities(v, obs.positions, stuck, reg.center, obs.hit_points, obs.t)
 
-        u = self.safety_(obs.positions, u, obs.velocities, obs.hit_points, pre=detour)
-        self.note_command(obs, u)
-        return u
+        return self.safety_(obs.positions, u, obs.velocities, obs.hit_points, pre=detour)
+
+    def observe_command(self, obs: Observation, command: np.ndarray) -> None:
+        self.note_command(obs, command)
 
     def note_command(self, obs: Observation, u: np.ndarray, touching: np.ndarray | None = None) -> None:
         """Record the step's filtered commands for Eq. 4.46 and which agents touch an obstacle.

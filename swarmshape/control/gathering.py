@@ -155,18 +155,18 @@ class GatheringStrategy(Strategy):
         problems += integers(p, {"max_neighbours": 1, "iterations": 1})
         return problems
 
-    def reset(self, scenario, rng: np.random.Generator) -> None:
-        sw = scenario.swarm
+    def reset(self, context, rng: np.random.Generator) -> None:
+        sw = context
         self.n_ = sw.count
         self.r_s_ = float(sw.repulsion_radius)
         self.vmax_ = float(sw.max_speed)
-        self.vis_ = float(self.visibility if self.visibility is not None else scenario.sensors.range_max)
-        self.target_ = np.asarray(scenario.targets[0], dtype=float)
-        self.tol_ = float(scenario.goal_tolerance)
+        self.vis_ = float(self.visibility if self.visibility is not None else context.range_max)
+        self.target_ = np.asarray(context.targets[0], dtype=float)
+        self.tol_ = float(context.goal_tolerance)
         self.packed_ = self.r_s_ * math.sqrt(self.n_ / 0.9069)
-        self.safety_ = SafetyFilter(body_radius=float(sw.body_radius), max_speed=self.vmax_, dt=float(scenario.run.dt))
+        self.safety_ = SafetyFilter(body_radius=float(sw.body_radius), max_speed=self.vmax_, dt=float(context.dt))
         self.migrating_ = np.zeros(self.n_, dtype=bool)
-        self.dt_ = float(scenario.run.dt)
+        self.dt_ = float(context.dt)
 
     def plan(self, obs: Observation) -> Plan:
         n = obs.n

@@ -29,6 +29,7 @@ import math
 
 import numpy as np
 
+from ..events import PackingShort
 from ..neighbors import NeighborList, pair_sum
 from ..regions.efa import efa_fit, free_space_profile, profile_contour
 from ..regions.ellipse import free_space_gap
@@ -121,16 +122,16 @@ class PolygonStrategy(Strategy):
             problems.append(f"max_growth: must be >= 1, got {mg}")
         return problems
 
-    def reset(self, scenario, rng: np.random.Generator) -> None:
-        sw = scenario.swarm
+    def reset(self, context, rng: np.random.Generator) -> None:
+        sw = context
         self.n_ = sw.count
         self.r_s_ = float(sw.repulsion_radius)
         self.body_ = float(sw.body_radius)
         self.vmax_ = float(sw.max_speed)
-        self.dt_ = float(scenario.run.dt)
-        self.range_ = (float(scenario.sensors.range_min), float(scenario.sensors.range_max))
-        self.targets_ = np.asarray(scenario.targets, dtype=float)
-        self.arena_ = (0.0, 0.0, float(scenario.arena.width), float(scenario.arena.height))
+        self.dt_ = float(context.dt)
+        self.range_ = (float(context.range_min), float(context.range_max))
+        self.targets_ = np.asarray(context.targets, dtype=float)
+        self.arena_ = tuple(float(v) for v in context.bounds)
         self.clear_ = max(0.5 * self.r_s_, 1.5 * self.body_)
         self.memory_: list[np.ndarray] = []
         self.plan_: Plan | None = None
@@ -141,7 +142,7 @@ class PolygonStrategy(Strategy):
 
         # the guide region: Chapter 4's planner, sized for N circles of radius r_s
         self.mover_ = EllipseStrategy(packing=1.0 / self.growth, max_aspect=20.0, clearance=self.clear_)
-        self.mover_.reset(scenario, rng)
+        self.mover_.reset(context, rng)
 
     # ------------------------------------------------------------------ plan
     def _arrived(self, obs: Observation, members: np.ndarray) -> bool:
@@ -262,7 +263,7 @@ class PolygonStrategy(Strategy):
             "obstacle_points": float(len(pts)),
         }
         if len(circles) < n_m:
-            events.append({"kind": "packing_short", "circles": len(circles), "agents": n_m})
+            events.append(PackingShort(circles=len(circles), agents=n_m))
         plan = Plan([region], np.where(members, 0, -1).astype(np.int64), goals, np.array([-1]),
                     events=events, info=info)
         self.plan_ = plan

@@ -42,6 +42,7 @@ import math
 
 import numpy as np
 
+from ..events import Event, LeaderElected, Merge, Reassigned, Split
 from ..neighbors import NeighborList, decay_pair_sum
 from ..regions.ellipse import normalized_radius
 from ..regions.subregions import (
@@ -186,14 +187,14 @@ class SplitMergeStrategy(Strategy):
         return problems
 
     # ------------------------------------------------------------------- reset
-    def reset(self, scenario, rng: np.random.Generator) -> None:
-        sw = scenario.swarm
-        self.scenario_ = scenario
+    def reset(self, context, rng: np.random.Generator) -> None:
+        sw = context
+        self.context_ = context
         self.n_ = sw.count
         self.r_s_ = float(sw.repulsion_radius)
         self.body_ = float(sw.body_radius)
-        self.range_ = (float(scenario.sensors.range_min), float(scenario.sensors.range_max))
-        self.targets_ = np.asarray(scenario.targets, dtype=float)
+        self.range_ = (float(context.range_min), float(context.range_max))
+        self.targets_ = np.asarray(context.targets, dtype=float)
         self.rng_ = rng
         self.next_gid_ = 0
         self.apart_: set[frozenset] = set()
@@ -203,8 +204,10 @@ class SplitMergeStrategy(Strategy):
         self.groups_: list[_Group] = [root]
         self.group_[:] = root.gid
         self.subplans_: list[Plan] = []
+        self.plan_: Plan | None = None
+        self.local_: EllipseStrategy | None = None  # local controller for a Plan another instance made
         self.cohesion_nl_ = NeighborList(6.0 * self.r_s_)
-        self.safety_ = SafetyFilter(body_radius=self.body_, max_speed=float(sw.max_speed), dt=float(scenario.run.dt))
+        self.safety_ = SafetyFilter(body_radius=self.body_, max_speed=float(sw.max_speed), dt=float(context.dt))
 
     def _planner(self, count: int, area: float | None) -> EllipseStrategy:
         """A Chapter 4 planner for a group of ``count`` agents (of ``area``, default its own)."""
@@ -213,7 +216,7 @@ class SplitMergeStrategy(Strategy):
         if area is not None:
             params["initial_radius"] = math.sqrt(area / math.pi)
         pl = EllipseStrategy(**params)
-        pl.reset(self.scenario_, self.rng_.spawn(1)[0])
+        pl.reset(self.context_, self.rng_.spawn(1)[0])
         pl.count_ = max(1, int(count))  # Eq. 4.47 shrinks the area by the group's own losses
         return pl
 
@@ -240,7 +243,7 @@ class SplitMergeStrategy(Strategy):
     # -------------------------------------------------------------------- plan
     def plan(self, obs: Observation) -> Plan:
         alive = np.asarray(obs.alive, dtype=bool)
-        events: list[dict] = []
+        events: list[Event] = []
         # the readings every group's pooling keeps, tested against the agents once
         obs = dataclasses.replace(obs, usable=usable_readings(obs, self.range_, self.body_))
         # groups without a working member are gone
@@ -270,12 +273,13 @@ class SplitMergeStrategy(Strategy):
         self.subplans_ = [subplans[g.gid] for g in self.groups_]
         # 5. no agent left behind
         self._reassign(obs, alive, self.subplans_, events)
-        return self._combined(obs, alive, self.subplans_, events)
+        self.plan_ = self._combined(obs, alive, self.subplans_, events)
+        return self.plan_
 
     def _members(self, g: _Group, alive: np.ndarray) -> np.ndarray:
         return alive & (self.group_ == g.gid)
 
-    def _plan_groups(self, groups, obs: Observation, alive: np.ndarray, events: list[dict]) -> list[Plan]:
+    def _plan_groups(self, groups, obs: Observation, alive: np.ndarray, events: list[Event]) -> list[Plan]:
         plans = []
         for g in groups:
             members = self._members(g, alive)
@@ -292,14 +296,13 @@ class SplitMergeStrategy(Strategy):
             if d_goal < g.best - 1.0:
                 g.best, g.progress_t = d_goal, float(obs.t)
             for ev in sub.events:
-                events.append({**ev, "group": g.gid})
+                events.append(dataclasses.replace(ev, group=g.gid))
             usable = members & ~pl.failed_
             if g.leader < 0 or not usable[g.leader]:
                 old = g.leader
                 g.leader = int(promote_leaders(obs.positions, np.where(usable, 0, -1), [pl.center_])[0])
                 if g.leader >= 0:
-                    events.append({"kind": "leader_elected", "group": g.gid, "leader": g.leader,
-                                   "previous": old if old >= 0 else None})
+                    events.append(LeaderElected(group=g.gid, leader=g.leader, previous=old if old >= 0 else None))
             plans.append(sub)
         return plans
 
@@ -331,7 +334,7 @@ class SplitMergeStrategy(Strategy):
         del mem[: -self.memory]
         return np.vstack(mem) if mem else np.zeros((0, 2))
 
-    def _try_split(self, g: _Group, obs: Observation, alive: np.ndarray, events: list[dict]) -> list[_Group] | None:
+    def _try_split(self, g: _Group, obs: Observation, alive: np.ndarray, events: list[Event]) -> list[_Group] | None:
         members = self._members(g, alive) & ~g.planner.failed_
         pts = self._points(g, obs, members)
         n_m = int(members.sum())
@@ -459,18 +462,18 @@ class SplitMergeStrategy(Strategy):
             self.group_[own] = child.gid
             children.append(child)
         self.memory_.pop(g.gid, None)
-        events.append({
-            "kind": "split", "group": g.gid, "into": [ch.gid for ch in children],
-            "sizes": [int(v) for v in counts], "areas": [float(v) for v in areas],
-            "parent_size": n_m, "parent_area": parent_area,
-            "widths": [float(v) for v in widths],
-            "leaders": [ch.leader for ch in children],
-            "targets": [ch.target.tolist() for ch in children],
-        })
+        events.append(Split(
+            group=g.gid, into=[ch.gid for ch in children],
+            sizes=[int(v) for v in counts], areas=[float(v) for v in areas],
+            parent_size=n_m, parent_area=parent_area,
+            widths=[float(v) for v in widths],
+            leaders=[ch.leader for ch in children],
+            targets=[ch.target.tolist() for ch in children],
+        ))
         return children
 
     # ---------------------------------------------------------------- merge
-    def _try_merge(self, obs: Observation, alive: np.ndarray, events: list[dict]) -> None:
+    def _try_merge(self, obs: Observation, alive: np.ndarray, events: list[Event]) -> None:
         while True:
             gs = self.groups_
             if len(gs) < 2:
@@ -511,12 +514,12 @@ class SplitMergeStrategy(Strategy):
             for g in (gi, gj):
                 self.memory_.pop(g.gid, None)
             self.groups_ = [g for g in gs if g is not gi and g is not gj] + [merged]
-            events.append({
-                "kind": "merge", "groups": [gi.gid, gj.gid], "into": merged.gid, "sizes": sizes,
-                "areas": areas, "area": total, "a": a, "b": b,
-                "minors": [float(gi.planner.b_), float(gj.planner.b_)], "leader": leader,
-                "theorem": area_theorem_holds(total, self.r_s_, sizes),
-            })
+            events.append(Merge(
+                groups=[gi.gid, gj.gid], into=merged.gid, sizes=sizes,
+                areas=areas, area=total, a=a, b=b,
+                minors=[float(gi.planner.b_), float(gj.planner.b_)], leader=leader,
+                theorem=area_theorem_holds(total, self.r_s_, sizes),
+            ))
 
     def _joined(self, gi: _Group, gj: _Group) -> bool:
         """Whether free space joins the two regions' centres.
@@ -545,7 +548,7 @@ class SplitMergeStrategy(Strategy):
         return VirtualRegion(np.asarray(c, float).copy(), pl.a_, pl.b_, pl.theta_)
 
     # ------------------------------------------------------------- reassign
-    def _reassign(self, obs: Observation, alive: np.ndarray, subplans: list[Plan], events: list[dict]) -> None:
+    def _reassign(self, obs: Observation, alive: np.ndarray, subplans: list[Plan], events: list[Event]) -> None:
         if len(self.groups_) < 2:
             return
         x = obs.positions
@@ -561,13 +564,14 @@ class SplitMergeStrategy(Strategy):
         for k in np.unique(best[move]):
             ids = np.flatnonzero(move & (best == k))
             self.group_[ids] = gids[k]
-            events.append({"kind": "reassigned", "agents": ids.tolist(), "group": int(gids[k])})
+            events.append(Reassigned(agents=ids.tolist(), group=int(gids[k])))
 
     # ------------------------------------------------------------- combine
-    def _combined(self, obs: Observation, alive: np.ndarray, subplans: list[Plan], events: list[dict]) -> Plan:
+    def _combined(self, obs: Observation, alive: np.ndarray, subplans: list[Plan], events: list[Event]) -> Plan:
         n = obs.n
         regions, leaders = [], []
         group = np.full(n, -1, dtype=np.int64)
+        stuck = np.zeros(n, dtype=bool)
         goals = np.repeat(np.asarray(obs.positions.mean(axis=0))[None], n, axis=0)
         info: dict[str, float] = {"groups": float(len(self.groups_))}
         for k, (g, sp) in enumerate(zip(self.groups_, subplans, strict=True)):
@@ -576,6 +580,7 @@ class SplitMergeStrategy(Strategy):
             regions.append(r)
             leaders.append(g.leader)
             group[members] = k
+            stuck |= g.planner.stuck_ & members
             goals[self.group_ == g.gid] = r.center
             info[f"group{g.gid}_size"] = float(members.sum())
             info[f"group{g.gid}_a"] = float(r.a)
@@ -583,29 +588,36 @@ class SplitMergeStrategy(Strategy):
             info[f"group{g.gid}_area"] = float(r.area)
             if k == 0:
                 info["b_fs"] = float(sp.info.get("b_fs", float("nan")))
-        return Plan(regions, group, goals, np.asarray(leaders, dtype=np.int64), events=events, info=info)
+        return Plan(regions, group, goals, np.asarray(leaders, dtype=np.int64), events=events, info=info,
+                    stuck=stuck)
 
     # --------------------------------------------------------------------- act
     def act(self, obs: Observation, plan: Plan) -> np.ndarray:
-        """Every group's convergence controller on its members, then one safety pass over all agents."""
+        """Every group's convergence controller on its members, then one safety pass over all agents.
+
+        Group ``k`` of the Plan is ``plan.regions[k]`` with the agents of
+        ``plan.group == k``; ``plan.stuck`` marks the agents on a detour. The
+        local controllers' detour memory is the groups' own when this
+        instance made the Plan, a fresh one's otherwise (a robot's own).
+        """
         x = obs.positions
         u = np.zeros((obs.n, 2))
         alive = np.asarray(obs.alive, dtype=bool)
         detours = []
         driven = np.zeros(obs.n, dtype=bool)
         R = np.full(obs.n, np.inf)  # each agent's cohesion distance R_s (Eq. 4.45)
-        for g, sp in zip(self.groups_, self.subplans_, strict=True):
-            members = self._members(g, alive) & ~g.planner.failed_
+        stuck_all = plan.stuck if plan.stuck is not None else np.zeros(obs.n, dtype=bool)
+        for k, (reg, local) in enumerate(zip(plan.regions, self._local_controllers(plan), strict=True)):
+            members = alive & (plan.group == k)
             idx = np.flatnonzero(members)
             if len(idx) == 0:
                 continue
-            reg = sp.regions[0]
-            u[idx] = g.planner.local_velocity(x[idx], np.ones(len(idx), dtype=bool), reg, cohesion=False)
+            u[idx] = local.local_velocity(x[idx], np.ones(len(idx), dtype=bool), reg, cohesion=False)
             driven[idx] = True
-            R[idx] = g.planner.cohesion_distance(reg, len(idx))
-            stuck = g.planner.stuck_ & members
+            R[idx] = local.cohesion_distance(reg, len(idx))
+            stuck = stuck_all & members
             if np.any(stuck):
-                detours.append((g.planner, stuck, reg.center))
+                detours.append((local, stuck, reg.center))
 
         # Eq. 4.41 over all agents in one pass: members of other groups and
         # failed agents repel too; a pair uses the mean of its agents' R_s
@@ -619,8 +631,19 @@ class SplitMergeStrategy(Strategy):
                 v = pl.detour_velocities(v, x, stuck, center, obs.hit_points, obs.t)
             return v
 
-        u = self.safety_(x, u, obs.velocities, obs.hit_points, pre=detour)
+        return self.safety_(x, u, obs.velocities, obs.hit_points, pre=detour)
+
+    def _local_controllers(self, plan: Plan) -> list[EllipseStrategy]:
+        """The Chapter 4 local controller of each of the Plan's groups."""
+        if plan is self.plan_ and len(self.groups_) == len(plan.regions):
+            return [g.planner for g in self.groups_]
+        if self.local_ is None:
+            # its own generator: the groups' planners keep their spawn order
+            self.local_ = EllipseStrategy(**self._planner_params())
+            self.local_.reset(self.context_, np.random.default_rng(0))
+        return [self.local_] * len(plan.regions)
+
+    def observe_command(self, obs: Observation, command: np.ndarray) -> None:
         touching = self.groups_[0].planner.touching(obs) if self.groups_ else None
         for g in self.groups_:
-            g.planner.note_command(obs, u, touching)  # Eq. 4.46 compares with what was commanded
-        return u
+            g.planner.note_command(obs, command, touching)  # Eq. 4.46 compares with what was commanded

@@ -190,6 +190,18 @@ class World:
             self._moving_segments_cache = None
             self._components_cache = None
 
+    def move_obstacle(self, k: int, position) -> None:
+        """Place moving obstacle ``k`` (0-based among the moving ones) with its reference point at ``position``.
+
+        For a caller stepping a mission who moves an obstacle between steps;
+        its velocity or waypoints carry on from there.
+        """
+        if not 0 <= k < len(self.moving):
+            raise IndexError(f"no moving obstacle {k} (the world has {len(self.moving)})")
+        self.moving[k].ref = np.asarray(position, dtype=float).reshape(2).copy()
+        self._moving_segments_cache = None
+        self._components_cache = None
+
     def moving_segments(self) -> tuple[np.ndarray, np.ndarray]:
         """Current moving-obstacle segments ``(Sm, 2, 2)`` and their owner ids."""
         if self._moving_segments_cache is None:
