@@ -13,7 +13,8 @@ runs the same mission twice, alternating which goes first: once through
 reference (sensing, faults, replanning, acting, the resolver, collision and
 goal accounting and the recorder written out in one function). Both must
 give the same summary; the table gives the median milliseconds per step of
-each and their ratio.
+each over all rounds, their ratio, and the range of the ratio round by
+round (the machine's own noise).
 """
 
 from __future__ import annotations
@@ -141,19 +142,26 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=300)
     ap.add_argument("--rounds", type=int, default=3)
     args = ap.parse_args()
-    print(f"{'N':>6} {'inline ms/step':>15} {'Mission ms/step':>16} {'ratio':>7}")
+    print(f"{'N':>6} {'inline ms/step':>15} {'Mission ms/step':>16} {'ratio':>7} {'round ratios':>24}")
     for n in args.agents:
         sc = scenario_for(n, args.steps)
         t_inline: list[float] = []
         t_mission: list[float] = []
+        ratios = []
         for r in range(args.rounds):
-            order = [(inline_loop, t_inline), (mission_loop, t_mission)]
+            ti: list[float] = []
+            tm: list[float] = []
+            order = [(inline_loop, ti), (mission_loop, tm)]
             out = [f(sc, APFStrategy(), 0, ts) for f, ts in (order if r % 2 == 0 else order[::-1])]
             a, b = out if r % 2 == 0 else out[::-1]
             if {k: round(v, 9) for k, v in a.items()} != {k: round(v, 9) for k, v in b.items()}:
                 raise SystemExit(f"the loops disagree: {a} vs {b}")
+            ratios.append(float(np.median(tm) / np.median(ti)))
+            t_inline += ti
+            t_mission += tm
         mi, mm = 1e3 * float(np.median(t_inline)), 1e3 * float(np.median(t_mission))
-        print(f"{n:>6} {mi:>15.3f} {mm:>16.3f} {mm / mi:>7.3f}")
+        spread = f"{min(ratios):.3f}-{max(ratios):.3f}"
+        print(f"{n:>6} {mi:>15.3f} {mm:>16.3f} {mm / mi:>7.3f} {spread:>24}")
 
 
 if __name__ == "__main__":

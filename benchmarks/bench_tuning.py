@@ -39,16 +39,17 @@ def main() -> None:
         for name in args.tuners.split(","):
             st = APFStrategy(tuner=name, kernel=args.kernel)
             Simulation(sc, st, seed=0).run()
-            print(f"{n:3d} agents  {name:7s} {st.kernel_:5s} {1e3 * st.tune_time_ / st.tunings_:8.1f} ms per tuned step "
-                  f"({st.tunings_} steps, defaults)", flush=True)
+            rep = st.report()
+            print(f"{n:3d} agents  {name:7s} {st.backend:5s} {1e3 * rep['tune_time_per_step']:8.1f} ms per tuned step "
+                  f"({rep['tunings']} steps, defaults)", flush=True)
     if args.mission:
         sc = with_agent_count(load_scenario("ch3-open-40", args.set), 30)
         st = APFStrategy(tuner=args.mission, kernel=args.kernel)
         t0 = time.perf_counter()
         s = Simulation(sc, st, seed=args.seed).run().summary
-        print(f"30-agent mission with {args.mission} (seed {args.seed}, {st.kernel_}): success {s['success']} at {s['mission_time']} s, "
+        print(f"30-agent mission with {args.mission} (seed {args.seed}, {st.backend}): success {s['success']} at {s['mission_time']} s, "
               f"collisions {s['obstacle_collisions']} / {s['agent_collisions']}, "
-              f"wall {time.perf_counter() - t0:.1f} s (tuning {st.tune_time_:.1f} s)")
+              f"wall {time.perf_counter() - t0:.1f} s (tuning {s['tune_time']:.1f} s)")
 
 
 if __name__ == "__main__":

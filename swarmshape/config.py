@@ -470,6 +470,53 @@ def _parse_value(text: str) -> Any:
         return text
 
 
+def _override_parent(out: dict[str, Any], parts: list[str]) -> tuple[Any, str | None]:
+    """The container the last part of a dotted path names a field of, creating mappings on the way."""
+    node: Any = out
+    for depth, part in enumerate(parts[:-1]):
+        nxt_is_index = parts[depth + 1].isdigit()
+        if isinstance(node, list):
+            if not part.isdigit() or int(part) >= len(node):
+                return None, f"{'.'.join(parts[: depth + 1])}: no such list item"
+            node = node[int(part)]
+        elif isinstance(node, dict):
+            if node.get(part) is None:
+                node[part] = [] if nxt_is_index else {}
+            node = node[part]
+        else:
+            return None, f"{'.'.join(parts[: depth + 1])}: is not a mapping"
+    return node, None
+
+
+def _apply_override(out: dict[str, Any], item: str) -> str | None:
+    """Apply one ``KEY=VALUE`` override in place; the problem line, or None."""
+    if "=" not in item:
+        return f"--set {item}: expected KEY=VALUE"
+    key, raw = item.split("=", 1)
+    key = key.strip()
+    parts = key.split(".")
+    if not key or any(not p for p in parts):
+        return f"--set {item}: empty field name"
+    node, problem = _override_parent(out, parts)
+    if problem:
+        return problem
+    last = parts[-1]
+    value = _parse_value(raw)
+    if isinstance(node, list):
+        if not last.isdigit() or int(last) > len(node):
+            return f"{key}: no such list item"
+        idx = int(last)
+        if idx == len(node):
+            node.append(value)
+        else:
+            node[idx] = value
+    elif isinstance(node, dict):
+        node[last] = value
+    else:
+        return f"{'.'.join(parts[:-1])}: is not a mapping"
+    return None
+
+
 def apply_overrides(data: Any, overrides: list[str]) -> dict[str, Any]:
     """Apply ``dotted.key=value`` overrides to a raw scenario mapping.
 
@@ -482,50 +529,9 @@ def apply_overrides(data: Any, overrides: list[str]) -> dict[str, Any]:
     out: dict[str, Any] = copy.deepcopy(dict(data))
     problems = []
     for item in overrides:
-        if "=" not in item:
-            problems.append(f"--set {item}: expected KEY=VALUE")
-            continue
-        key, raw = item.split("=", 1)
-        key = key.strip()
-        parts = key.split(".")
-        if not key or any(not p for p in parts):
-            problems.append(f"--set {item}: empty field name")
-            continue
-        node: Any = out
-        ok = True
-        for depth, part in enumerate(parts[:-1]):
-            nxt_is_index = parts[depth + 1].isdigit()
-            if isinstance(node, list):
-                if not part.isdigit() or int(part) >= len(node):
-                    problems.append(f"{'.'.join(parts[: depth + 1])}: no such list item")
-                    ok = False
-                    break
-                node = node[int(part)]
-            elif isinstance(node, dict):
-                if node.get(part) is None:
-                    node[part] = [] if nxt_is_index else {}
-                node = node[part]
-            else:
-                problems.append(f"{'.'.join(parts[: depth + 1])}: is not a mapping")
-                ok = False
-                break
-        if not ok:
-            continue
-        last = parts[-1]
-        value = _parse_value(raw)
-        if isinstance(node, list):
-            if not last.isdigit() or int(last) > len(node):
-                problems.append(f"{key}: no such list item")
-                continue
-            idx = int(last)
-            if idx == len(node):
-                node.append(value)
-            else:
-                node[idx] = value
-        elif isinstance(node, dict):
-            node[last] = value
-        else:
-            problems.append(f"{'.'.join(parts[:-1])}: is not a mapping")
+        problem = _apply_override(out, item)
+        if problem:
+            problems.append(problem)
     if problems:
         raise ScenarioError(problems)
     return out

@@ -67,81 +67,106 @@ class SweepSpec:
         ]
 
 
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _names(data: dict, key: str, problems: list[str], required: bool = False) -> list[str | None]:
+    """A non-empty list of names (a single name allowed); ``[None]`` when absent."""
+    v = data.get(key)
+    if v is None:
+        if required:
+            problems.append(f"{key}: required field is missing")
+        return [None]
+    if isinstance(v, str):
+        v = [v]
+    if not isinstance(v, list) or not v or not all(isinstance(x, str) and x for x in v):
+        problems.append(f"{key}: must be a non-empty list of names, got {short_repr(v)}")
+        return [None]
+    return v
+
+
+def _agent_counts(data: dict, problems: list[str]) -> list[int | None]:
+    raw = data.get("agents")
+    if raw is None:
+        return [None]
+    if _is_int(raw):
+        raw = [raw]
+    if not isinstance(raw, list) or not raw or not all(_is_int(a) and 1 <= a <= MAX_AGENTS for a in raw):
+        problems.append(f"agents: must be a list of integers in 1..{MAX_AGENTS}, got {short_repr(raw)}")
+        return [None]
+    return list(raw)
+
+
+def _seed_list(data: dict, problems: list[str]) -> list[int]:
+    raw = data.get("seeds", 1)
+    if _is_int(raw):
+        if 1 <= raw <= MAX_SWEEP_CELLS:
+            return list(range(raw))
+        problems.append(f"seeds: a count must be in 1..{MAX_SWEEP_CELLS}, got {short_repr(raw)}")
+    elif isinstance(raw, list) and raw and all(_is_int(s) and 0 <= s <= MAX_INT for s in raw):
+        return list(raw)
+    else:
+        problems.append(f"seeds: must be a count or a list of integers in 0..2**63-1, got {short_repr(raw)}")
+    return [0]
+
+
+def _override_list(data: dict, problems: list[str]) -> list[str]:
+    """``set`` (a mapping or KEY=VALUE list) and ``max_time`` as ``--set`` overrides."""
+    overrides: list[str] = []
+    raw = data.get("set") or {}
+    if isinstance(raw, dict):
+        import yaml
+
+        for k, v in raw.items():
+            overrides.append(f"{k}={yaml.safe_dump(v, default_flow_style=True).strip().removesuffix('...').strip()}")
+    elif isinstance(raw, list) and all(isinstance(s, str) and "=" in s for s in raw):
+        overrides = list(raw)
+    else:
+        problems.append("set: must be a mapping of dotted keys to values or a list of KEY=VALUE")
+    if data.get("max_time") is not None:
+        overrides.append(f"run.max_time={data['max_time']}")
+    return overrides
+
+
+def _worker_count(data: dict, problems: list[str]) -> int:
+    workers = data.get("workers", min(2, os.cpu_count() or 1))
+    if not _is_int(workers) or not 1 <= workers <= MAX_WORKERS:
+        problems.append(f"workers: must be an integer in 1..{MAX_WORKERS}, got {short_repr(workers)}")
+        return 1
+    return workers
+
+
+def _table_path(data: dict, spec_path: Path, problems: list[str]) -> Path:
+    out = data.get("out")
+    if out is not None and not isinstance(out, str):
+        problems.append(f"out: must be a file path, got {short_repr(out)}")
+        out = None
+    out_path = (spec_path.parent / out) if out else spec_path.with_suffix(".parquet")
+    try:
+        check_table_path(out_path, "out")
+    except ScenarioError as err:
+        problems += err.problems
+    return out_path
+
+
 def load_sweep_spec(path: str | Path) -> SweepSpec:
     """Read and validate a sweep spec; every problem is reported as ``field: reason``."""
     from .config import read_yaml
+    from .scenarios import load_scenario
 
     p = Path(path)
     data = read_yaml(p)
     if not isinstance(data, dict):
         raise ScenarioError("(root): a sweep spec must be a mapping")
     problems = [f"{k}: unknown key (known: {', '.join(sorted(_SPEC_KEYS))})" for k in data if k not in _SPEC_KEYS]
-
-    def str_list(key, required=False):
-        v = data.get(key)
-        if v is None:
-            if required:
-                problems.append(f"{key}: required field is missing")
-            return [None]
-        if isinstance(v, str):
-            v = [v]
-        if not isinstance(v, list) or not v or not all(isinstance(x, str) and x for x in v):
-            problems.append(f"{key}: must be a non-empty list of names, got {short_repr(v)}")
-            return [None]
-        return v
-
-    scenarios = str_list("scenarios", required=True)
-    strategies = str_list("strategies")
-    agents_raw = data.get("agents")
-    agents: list[int | None] = [None]
-    if agents_raw is not None:
-        if isinstance(agents_raw, int) and not isinstance(agents_raw, bool):
-            agents_raw = [agents_raw]
-        if not isinstance(agents_raw, list) or not agents_raw or not all(
-            isinstance(a, int) and not isinstance(a, bool) and 1 <= a <= MAX_AGENTS for a in agents_raw
-        ):
-            problems.append(f"agents: must be a list of integers in 1..{MAX_AGENTS}, got {short_repr(agents_raw)}")
-        else:
-            agents = list(agents_raw)
-    seeds_raw = data.get("seeds", 1)
-    seeds: list[int] = [0]
-    if isinstance(seeds_raw, int) and not isinstance(seeds_raw, bool):
-        if not 1 <= seeds_raw <= MAX_SWEEP_CELLS:
-            problems.append(f"seeds: a count must be in 1..{MAX_SWEEP_CELLS}, got {short_repr(seeds_raw)}")
-        else:
-            seeds = list(range(seeds_raw))
-    elif isinstance(seeds_raw, list) and seeds_raw and all(
-        isinstance(s, int) and not isinstance(s, bool) and 0 <= s <= MAX_INT for s in seeds_raw
-    ):
-        seeds = list(seeds_raw)
-    else:
-        problems.append(f"seeds: must be a count or a list of integers in 0..2**63-1, got {short_repr(seeds_raw)}")
-    overrides: list[str] = []
-    raw_set = data.get("set") or {}
-    if isinstance(raw_set, dict):
-        import yaml
-
-        for k, v in raw_set.items():
-            overrides.append(f"{k}={yaml.safe_dump(v, default_flow_style=True).strip().removesuffix('...').strip()}")
-    elif isinstance(raw_set, list) and all(isinstance(s, str) and "=" in s for s in raw_set):
-        overrides = list(raw_set)
-    else:
-        problems.append("set: must be a mapping of dotted keys to values or a list of KEY=VALUE")
-    if data.get("max_time") is not None:
-        overrides.append(f"run.max_time={data['max_time']}")
-    workers = data.get("workers", min(2, os.cpu_count() or 1))
-    if not isinstance(workers, int) or isinstance(workers, bool) or not 1 <= workers <= MAX_WORKERS:
-        problems.append(f"workers: must be an integer in 1..{MAX_WORKERS}, got {short_repr(workers)}")
-        workers = 1
-    out = data.get("out")
-    if out is not None and not isinstance(out, str):
-        problems.append(f"out: must be a file path, got {short_repr(out)}")
-        out = None
-    out_path = (p.parent / out) if out else p.with_suffix(".parquet")
-    try:
-        check_table_path(out_path, "out")
-    except ScenarioError as err:
-        problems += err.problems
+    scenarios = _names(data, "scenarios", problems, required=True)
+    strategies = _names(data, "strategies", problems)
+    agents = _agent_counts(data, problems)
+    seeds = _seed_list(data, problems)
+    overrides = _override_list(data, problems)
+    workers = _worker_count(data, problems)
+    out_path = _table_path(data, p, problems)
     scale = data.get("scale_world", False)
     if not isinstance(scale, bool):
         problems.append(f"scale_world: must be true or false, got {short_repr(scale)}")
@@ -152,18 +177,14 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
     problems += _unknown_strategies(strategies)
     if problems:
         raise ScenarioError(problems)
-    spec = SweepSpec(scenarios, strategies, agents, seeds, overrides, workers, out_path, scale)
-    # validate every scenario (and overrides) up front
-    from .scenarios import load_scenario
-
-    for sc in scenarios:
+    for sc in scenarios:  # every scenario (and the overrides) validated up front
         try:
             load_scenario(sc, overrides)
         except ScenarioError as err:
             problems += [f"scenarios[{sc}]: {q}" for q in err.problems]
     if problems:
         raise ScenarioError(problems)
-    return spec
+    return SweepSpec(scenarios, strategies, agents, seeds, overrides, workers, out_path, scale)
 
 
 def _unknown_strategies(names: list[str | None]) -> list[str]:

@@ -124,6 +124,44 @@ def _adjacency_from_layout(layout: np.ndarray, name: str) -> np.ndarray:
     return adj
 
 
+def _check_positions(spec, n: int | None) -> tuple[np.ndarray | None, list[str]]:
+    """The formation's ``positions`` as an array (None when absent or bad) and their problems."""
+    if "positions" not in spec:
+        return None, []
+    try:
+        pos = np.asarray(spec["positions"], dtype=float)
+    except (TypeError, ValueError):
+        pos = None
+    if pos is None or pos.ndim != 2 or pos.shape[1] != 2 or not np.all(np.isfinite(pos)):
+        return None, [".positions: must be a list of [x, y] points"]
+    if n is not None and len(pos) != n:
+        return pos, [f".positions: has {len(pos)} points but the swarm has {n} agents"]
+    if len(np.unique(pos, axis=0)) < len(pos):
+        return pos, [".positions: two points coincide"]
+    return pos, []
+
+
+def _check_adjacency(spec, pos: np.ndarray | None, n: int | None) -> list[str]:
+    """Problems of the formation's ``adjacency`` (a symmetric 0/1 matrix matching the positions)."""
+    problems = []
+    try:
+        adj = np.asarray(spec["adjacency"], dtype=float)
+    except (TypeError, ValueError):
+        adj = None
+    if adj is None or adj.ndim != 2 or adj.shape[0] != adj.shape[1]:
+        problems.append(".adjacency: must be a square 0/1 matrix")
+    else:
+        if not np.all((adj == 0) | (adj == 1)) or not np.array_equal(adj, adj.T):
+            problems.append(".adjacency: must be a symmetric 0/1 matrix")
+        if pos is not None and len(adj) != len(pos):
+            problems.append(f".adjacency: is {len(adj)}x{len(adj)} but positions has {len(pos)} points")
+        if n is not None and len(adj) != n:
+            problems.append(f".adjacency: is {len(adj)}x{len(adj)} but the swarm has {n} agents")
+    if "positions" not in spec:
+        problems.append(".adjacency: needs positions (the desired layout)")
+    return problems
+
+
 def check_formation_spec(spec, n: int | None = None) -> list[str]:
     """Problems (``: reason`` suffixed to ``formation``) with a formation spec."""
     if isinstance(spec, str):
@@ -143,37 +181,10 @@ def check_formation_spec(spec, n: int | None = None) -> list[str]:
         s = spec["spacing"]
         if isinstance(s, bool) or not isinstance(s, int | float) or not s > 0:
             problems.append(f".spacing: must be > 0, got {s!r}")
-    pos = None
-    if "positions" in spec:
-        try:
-            pos = np.asarray(spec["positions"], dtype=float)
-        except (TypeError, ValueError):
-            pos = None
-        if pos is None or pos.ndim != 2 or pos.shape[1] != 2 or not np.all(np.isfinite(pos)):
-            problems.append(".positions: must be a list of [x, y] points")
-            pos = None
-        elif n is not None and len(pos) != n:
-            problems.append(f".positions: has {len(pos)} points but the swarm has {n} agents")
-        elif len(pos) > 1 and np.min(
-            np.linalg.norm(pos[:, None] - pos[None], axis=-1) + np.eye(len(pos)) * 1e18
-        ) <= 0:
-            problems.append(".positions: two points coincide")
+    pos, more = _check_positions(spec, n)
+    problems += more
     if "adjacency" in spec:
-        try:
-            adj = np.asarray(spec["adjacency"], dtype=float)
-        except (TypeError, ValueError):
-            adj = None
-        if adj is None or adj.ndim != 2 or adj.shape[0] != adj.shape[1]:
-            problems.append(".adjacency: must be a square 0/1 matrix")
-        else:
-            if not np.all((adj == 0) | (adj == 1)) or not np.array_equal(adj, adj.T):
-                problems.append(".adjacency: must be a symmetric 0/1 matrix")
-            if pos is not None and len(adj) != len(pos):
-                problems.append(f".adjacency: is {len(adj)}x{len(adj)} but positions has {len(pos)} points")
-            if n is not None and len(adj) != n:
-                problems.append(f".adjacency: is {len(adj)}x{len(adj)} but the swarm has {n} agents")
-        if "positions" not in spec:
-            problems.append(".adjacency: needs positions (the desired layout)")
+        problems += _check_adjacency(spec, pos, n)
     return problems
 
 

@@ -68,6 +68,26 @@ class NeighborList:
         with bit-identical differences.
     """
 
+    @property
+    def backend(self) -> str:
+        """The kernel in use: ``numpy`` or ``numba``."""
+        return self.kernel_
+
+    @property
+    def rebuilds(self) -> int:
+        """How many times the list was rebuilt (a KD-tree each)."""
+        return self.rebuilds_
+
+    def force_kernel(self, kernel: str) -> None:
+        """Use ``kernel`` (``numpy`` | ``numba``) whether or not numba is installed.
+
+        With ``numba`` and numba absent, the plain-Python loop twins run: the
+        tests compare them with the numpy paths this way.
+        """
+        if kernel not in ("numpy", "numba"):
+            raise ValueError(f"kernel must be 'numpy' or 'numba', got {kernel!r}")
+        self.kernel_ = kernel
+
     def __init__(self, cutoff: float, skin: float | None = None, kernel: str = "auto"):
         self.cutoff = float(cutoff)
         self.skin = float(0.2 * cutoff if skin is None else skin)
@@ -173,7 +193,7 @@ def decay_pair_sum(
     ``R_ij = (scale_i + scale_j) / 2`` (each agent's cohesion distance
     ``R_s``, Eq. 4.45, in m).
 
-    With ``neighbors.kernel_ == "numba"`` the cutoff filter and the sums run
+    With ``neighbors.backend == "numba"`` the cutoff filter and the sums run
     as compiled loops around numpy's ``exp``; the result is bit-identical to
     the numpy expression (:func:`filter_pairs` then :func:`pair_sum`).
     """
@@ -182,7 +202,7 @@ def decay_pair_sum(
     i, j = neighbors.candidates(x, mask)
     c2 = neighbors.cutoff * neighbors.cutoff
     scale = np.asarray(scale, dtype=float)
-    if neighbors.kernel_ == "numba":
+    if neighbors.backend == "numba":
         i, j, diff, s = _decay_compiled(x, i, j, c2, scale)
         return _sum_compiled(n, i, j, gain * np.exp(s), diff)
     i, j, diff, d2 = filter_pairs(x, i, j, c2)

@@ -72,18 +72,36 @@ class Recorder:
 
     def record(self, t, state, plan, reading, path, working, reached, obstacle_collisions, agent_collisions, world=None):
         """Store one frame and its metrics row."""
-        x = state.positions
-        xw = x[working] if np.any(working) else x[:0]
         regions = plan.regions if plan is not None else []
         reg = np.full((max(1, len(regions)), 5), np.nan, dtype=np.float32)
         for k, r in enumerate(regions):
             reg[k] = (r.center[0], r.center[1], r.a, r.b, r.theta)
+        row = self._metrics_row(t, state.positions, regions, reading, working, reached)
+        row["obstacle_collisions"] = int(obstacle_collisions)
+        row["agent_collisions"] = int(agent_collisions)
+        row["path_length_mean"] = float(path[working].mean()) if np.any(working) else float("nan")
+        row["tvi"] = M.travel_variance_index(path[working]) if np.any(working) else float("nan")
+        row["n_regions"] = len(regions)
+        area = float(sum(r.area for r in regions)) if regions else float("nan")
+        row["region_area"] = area
+        for k, name in enumerate(REGION_FIELDS):
+            row[f"region_{name}"] = float(reg[0, k])
+        n_w = int(np.count_nonzero(working)) if np.any(working) else 0
+        row["unused_area"] = M.unused_area(area, n_w, self.r_s) if regions else float("nan")
+        if plan is not None:
+            for key, value in plan.info.items():
+                row[key] = float(value)
+        self._rows.append(row)
+        self._store_frame(t, state.positions, plan, regions, reg, working, reached, world)
+
+    def _metrics_row(self, t, x, regions, reading, working, reached) -> dict[str, Any]:
+        """The frame's swarm metrics: pair metrics, cohesion, lambda_min, sensing (Chs. 3-6)."""
+        xw = x[working] if np.any(working) else x[:0]
         row: dict[str, Any] = {
             "t": float(t),
             "working": int(np.sum(working)),
             "reached_fraction": float(reached[working].mean()) if np.any(working) else 0.0,
         }
-        area = float(sum(r.area for r in regions)) if regions else float("nan")
         if regions:
             n_w = max(1, len(xw))
             R_s = math.sqrt(regions[0].a * regions[0].b / n_w)  # Eq. 4.45
@@ -104,19 +122,10 @@ class Recorder:
         row["obstacle_density"] = float(np.mean(np.isfinite(reading.ranges))) if reading is not None else 0.0
         # nearest pair of the frame, looked for within 4 r_s (NaN when none is that close)
         row["min_agent_distance"] = M.min_pair_distance(x, upper=4 * self.r_s)
-        row["obstacle_collisions"] = int(obstacle_collisions)
-        row["agent_collisions"] = int(agent_collisions)
-        row["path_length_mean"] = float(path[working].mean()) if np.any(working) else float("nan")
-        row["tvi"] = M.travel_variance_index(path[working]) if np.any(working) else float("nan")
-        row["n_regions"] = len(regions)
-        row["region_area"] = area
-        for k, name in enumerate(REGION_FIELDS):
-            row[f"region_{name}"] = float(reg[0, k])
-        row["unused_area"] = M.unused_area(area, len(xw), self.r_s) if regions else float("nan")
-        if plan is not None:
-            for key, value in plan.info.items():
-                row[key] = float(value)
-        self._rows.append(row)
+        return row
+
+    def _store_frame(self, t, x, plan, regions, reg, working, reached, world) -> None:
+        """Keep the frame's positions, masks, groups, regions, leaders, moving obstacles and outlines."""
         self._t.append(float(t))
         self._pos.append(x.astype(np.float32))
         self._alive.append(np.asarray(working, dtype=bool).copy())

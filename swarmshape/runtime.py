@@ -287,6 +287,11 @@ class PathMonitor(Monitor):
     def reset(self, context):
         self.path_ = np.zeros(context.count)
 
+    @property
+    def path(self) -> np.ndarray:
+        """``(N,)`` path length of every agent so far."""
+        return self.path_
+
     def update(self, truth, plan, reading):
         moved = truth.displacement
         self.path_ += np.sqrt(moved[:, 0] * moved[:, 0] + moved[:, 1] * moved[:, 1])  # = np.linalg.norm(axis=1)
@@ -320,6 +325,16 @@ class CollisionMonitor(Monitor):
             self.min_dist_ = min(self.min_dist_, float(close_d.min()))
             self.agent_collisions_ += int(np.count_nonzero(close_d < 2 * body_r))
 
+    @property
+    def obstacle_collisions(self) -> int:
+        """Agent-steps with a body overlapping an obstacle."""
+        return self.obstacle_collisions_
+
+    @property
+    def agent_collisions(self) -> int:
+        """Pair-steps closer than two body radii."""
+        return self.agent_collisions_
+
     def summary(self):
         return {
             "obstacle_collisions": self.obstacle_collisions_,
@@ -345,6 +360,26 @@ class GoalMonitor(Monitor):
         self.done_ = bool(np.any(self.working_)) and bool(np.all(self.reached_[self.working_]))
         if self.done_ and self.mission_time_ is None:
             self.mission_time_ = truth.t
+
+    @property
+    def reached(self) -> np.ndarray:
+        """``(N,)`` bool: agents within the tolerance of a target after the last step."""
+        return self.reached_
+
+    @property
+    def working(self) -> np.ndarray:
+        """``(N,)`` bool: agents whose actuators work."""
+        return self.working_
+
+    @property
+    def done(self) -> bool:
+        """Every working agent has arrived."""
+        return self.done_
+
+    @property
+    def mission_time(self) -> float | None:
+        """When the last working agent arrived [s], or None."""
+        return self.mission_time_
 
     @property
     def reached_fraction(self) -> float:
@@ -379,13 +414,18 @@ class RecorderMonitor(Monitor):
                                   density_kind=self.density_kind)
 
     def update(self, truth, plan, reading):
-        if truth.step % self.record_every == 0 or self.goals.done_:
+        if truth.step % self.record_every == 0 or self.goals.done:
             c = self.collisions
             state = AgentState(truth.positions, truth.velocities, truth.headings)
             self.recorder_.record(
-                truth.t, state, plan, reading, self.paths.path_, truth.working, self.goals.reached_,
-                c.obstacle_collisions_, c.agent_collisions_, truth.world,
+                truth.t, state, plan, reading, self.paths.path, truth.working, self.goals.reached,
+                c.obstacle_collisions, c.agent_collisions, truth.world,
             )
+
+    @property
+    def recorder(self) -> Recorder:
+        """The frames and metrics rows recorded so far."""
+        return self.recorder_
 
 
 # ----------------------------------------------------------------------------- mission
@@ -539,7 +579,7 @@ class Mission:
         self.obs_ = None
         for m in self.monitors:
             m.update(truth, self.plan_, self.reading_)
-        self.done_ = self.goals.done_ or self.plant.steps >= self.max_steps
+        self.done_ = self.goals.done or self.plant.steps >= self.max_steps
         return StepInfo(truth.step, truth.t, replanned, tuple(self.events_[n_events:]), self.done_,
                         self.goals.reached_fraction)
 
@@ -567,25 +607,25 @@ class Mission:
     # ------------------------------------------------------------------ result
     def result(self) -> RunResult:
         """The run so far: summary, per-frame metrics, frames and events."""
-        series = self.recorder.recorder_.timeseries()
+        series = self.recorder.recorder.timeseries()
         summary = self._summary(series)
         summary["wall_time"] = round(time.perf_counter() - self.wall0_, 4)
         world = getattr(self.plant, "world", None)
         return RunResult(
             summary=summary,
             timeseries=series,
-            frames=self.recorder.recorder_.frames(),
+            frames=self.recorder.recorder.frames(),
             events=[e.to_dict() for e in self.events_],
             scenario=self.scenario,
             world_polygons=[p.copy() for p in world.static_polygons] if world is not None else None,
             moving_shapes=([m.base.copy() for m in world.moving] or None) if world is not None else None,
-            path_lengths=self.paths.path_,
+            path_lengths=self.paths.path,
         )
 
     def _summary(self, series) -> dict:
         """``summary.json``: the run-directory contract's keys, the monitors' and the strategy's figures."""
-        working = self.goals.working_
-        path = self.paths.path_
+        working = self.goals.working
+        path = self.paths.path
         kind = self.strategy.structural_density
         name = self.scenario.name if self.scenario is not None else "mission"
         summary = {
@@ -593,9 +633,9 @@ class Mission:
             "strategy": self.strategy.name,
             "agents": self.context.count,
             "seed": self.seed_,
-            "success": self.goals.mission_time_ is not None,
+            "success": self.goals.mission_time is not None,
             "reached_fraction": self.goals.reached_fraction,
-            "mission_time": self.goals.mission_time_,
+            "mission_time": self.goals.mission_time,
             "steps": self.plant.steps,
             "sim_time": round(self.plant.t, 9),
             "wall_time": None,

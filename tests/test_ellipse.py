@@ -201,14 +201,14 @@ def test_region_waits_while_a_moving_obstacle_closes_the_gap():
     left = np.stack([np.linspace(5, 8.5, 12), np.full(12, 13.0)], axis=1)
     right = np.stack([np.linspace(11.5, 15, 12), np.full(12, 13.0)], axis=1)
     st.plan(_obs(x, np.vstack([left, right]), 0.0))
-    c1 = st.center_.copy()
+    c1 = st.center.copy()
     st.plan(_obs(x, np.vstack([left, right]), 0.25))
-    assert not st.waiting_ and st.center_[1] > c1[1]  # a static gap: the region advances
-    c2 = st.center_.copy()
+    assert not st.waiting and st.center[1] > c1[1]  # a static gap: the region advances
+    c2 = st.center.copy()
     closing = right - [1.5, 0]  # the right-hand obstacle moved into the gap
     st.plan(_obs(x, np.vstack([left, closing]), 0.5))
-    assert st.waiting_
-    np.testing.assert_allclose(st.center_, c2)  # Eq. 4.37: hold until the free space reopens
+    assert st.waiting
+    np.testing.assert_allclose(st.center, c2)  # Eq. 4.37: hold until the free space reopens
 
 
 def test_cohesion_radius_eq_4_45():
@@ -254,15 +254,15 @@ def test_gap_memory_keeps_squeezing_when_the_walls_drop_out_of_sight(memory):
     left = np.stack([np.linspace(4, 8.0, 12), np.full(12, 13.0)], axis=1)
     right = np.stack([np.linspace(12.0, 16, 12), np.full(12, 13.0)], axis=1)
     st.plan(_obs(x, np.vstack([left, right]), 0.0))
-    b1 = st.b_
+    b1 = st.axes[1]
     assert b1 < 2.0  # squeezing toward the 4 m gap
     st.plan(_obs(x, np.zeros((0, 2)), 0.25))  # nobody senses the walls this time
     if memory:
-        assert st.b_ < b1  # the remembered gap: still squeezing
+        assert st.axes[1] < b1  # the remembered gap: still squeezing
     else:
-        assert st.b_ > b1  # relaxing back toward the circle
+        assert st.axes[1] > b1  # relaxing back toward the circle
     st.plan(_obs(x, np.zeros((0, 2)), 0.25 + memory + 0.5))
-    assert st.seen_gap_ is not None and st.b_ > st.b_min_
+    assert st.remembered_gap is not None and st.axes[1] > st.min_minor_axis
 
 
 def test_gap_memory_validated():

@@ -199,3 +199,13 @@ def test_context_from_scenario():
     c = MissionContext.from_scenario(sc, "acceleration")
     assert c.count == 4 and c.bounds == (0.0, 0.0, 20.0, 20.0) and c.command_kind == "acceleration"
     assert c.targets.shape == (1, 2) and c.sensor_count == 8 and c.range_max == 4.0
+
+
+def test_the_touching_test_stays_inside_the_safety_filters_obstacle_distance():
+    """An agent's own motion never comes within OBSTACLE_BODIES of what it senses, so a reading
+    within TOUCHING_BODIES means an obstacle drove into it (Eq. 4.46's blocked-not-broken rule)."""
+    from swarmshape.control.safety import OBSTACLE_BODIES, TOUCHING_BODIES, SafetyFilter
+
+    assert TOUCHING_BODIES < OBSTACLE_BODIES
+    f = SafetyFilter(body_radius=0.2, max_speed=1.0, dt=0.05)
+    assert f.obstacle_distance == OBSTACLE_BODIES * 0.2 > TOUCHING_BODIES * 0.2

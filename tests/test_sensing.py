@@ -176,10 +176,7 @@ def test_grid_query_kernels_agree_exactly(exact):
         ref = grid.query(pts, 2.5, exact=exact)
     finally:
         grid_mod.have_numba = saved
-    o = grid.starts, grid.counts
-    got = grid_mod.grid_query_loops(pts, grid.origin[0], grid.origin[1], 1.0 / grid.cell, int(grid._max_ij[0]),
-                                    int(grid._max_ij[1]), grid.shape[1], *o, grid.flat,
-                                    *grid.grown_boxes(2.5), grid._ends, 2.5, exact)
+    got = grid_mod.grid_query_loops(*grid.loop_args(pts, 2.5, exact))
     for a, b in zip(got, ref, strict=True):
         np.testing.assert_array_equal(a, b)
     if have_numba():

@@ -192,7 +192,7 @@ def test_neighbor_list_matches_fresh_query():
         fi, fj = neighbor_pairs(x, 1.5)
         assert set(zip(i.tolist(), j.tolist(), strict=True)) == set(zip(fi.tolist(), fj.tolist(), strict=True))
         np.testing.assert_allclose(d2, np.einsum("ij,ij->i", diff, diff))
-    assert nl.rebuilds_ < 30
+    assert nl.rebuilds < 30
 
 
 def test_pair_filter_kernels_agree_exactly():
@@ -234,7 +234,7 @@ def test_separation_kernels_agree_exactly(crowd):
         for impl in impls:
             safety._sweeps_compiled = impl
             nl = NeighborList(0.6, kernel="numpy")
-            nl.kernel_ = "numba"  # route through the loop entry points
+            nl.force_kernel("numba")  # route through the loop entry points
             got = safety.separate_agents(x, u, v, 0.23, 10.0, nl)
             assert np.array_equal(got, ref)
         i, j, diff, d2 = NeighborList(0.6, kernel="numpy").pairs(x)
@@ -256,7 +256,7 @@ def test_sensing_verlet_list_matches_fresh_world():
     for _ in range(15):
         x = x + rng.normal(0, 0.05, x.shape)
         a, _ = cast_rays(w_cached, x, ang, 5.0)
-        w_fresh._verlet.clear()
+        w_fresh.clear_caches()
         b, _ = cast_rays(w_fresh, x, ang, 5.0)
         np.testing.assert_array_equal(a, b)
 
@@ -288,7 +288,7 @@ def test_decay_pair_sum_kernels_agree_exactly(mask):
         for dec, summ in impls:
             nb._decay_compiled, nb._sum_compiled = dec, summ
             nl = nb.NeighborList(3.0, kernel="numpy")
-            nl.kernel_ = "numba"  # route through the loop entry points
+            nl.force_kernel("numba")  # route through the loop entry points
             assert np.array_equal(nb.decay_pair_sum(x, nl, scale, 2.0, m), ref)
     finally:
         nb._decay_compiled, nb._sum_compiled = saved

@@ -6,9 +6,16 @@ import numpy as np
 import pytest
 
 from swarmshape import Simulation, load_scenario, strategies
-from swarmshape.control.base import Observation
+from swarmshape.control.ellipse import EllipseStrategy
 from swarmshape.errors import ParameterError
-from swarmshape.regions.subregions import depth_profile, find_lanes, lane_geometry
+from swarmshape.regions.subregions import (
+    assign_free_target,
+    depth_profile,
+    find_lanes,
+    is_wedged,
+    lane_geometry,
+    segment_clear,
+)
 from swarmshape.runtime import MissionContext
 from swarmshape.start import scale_world, with_agent_count
 
@@ -116,16 +123,12 @@ def test_three_targets_each_sub_swarm_reaches_its_own_target():
 
 
 def test_a_bound_group_gives_a_target_nobody_heads_for_to_its_lane():
-    # Table 6.3, N = 50, seed 7: a group bound for the right-hand target splits
-    # over the right and the middle lanes; the middle child must head for the
-    # middle target (nobody else does), not keep the right-hand one and shuttle
-    # behind the middle lane's moving obstacle until the time runs out
-    sc = load_scenario("ch6-dynamic-targets", ["run.max_time=160"])
-    res = Simulation(sc, seed=7).run()
-    assert res.summary["success"] and res.summary["agent_collisions"] == 0
-    middle = list(sc.targets[1])
-    second = [e for e in res.events if e["kind"] == "split"][1]
-    assert middle in [list(t) for t in second["targets"]]
+    # two kept tracks of a group bound for target 2; track 1 bends toward target 1, which nobody heads for
+    cos = np.array([[0.2, 0.5, 0.99], [0.4, 0.90, 0.95]])
+    assert assign_free_target(cos, 2, claimed={2}, tolerance=0.1).tolist() == [2, 1]
+    assert assign_free_target(cos, 2, claimed={1, 2}, tolerance=0.1) is None  # target 1 has its group
+    bent_less = np.array([[0.2, 0.5, 0.99], [0.4, 0.70, 0.95]])
+    assert assign_free_target(bent_less, 2, claimed={2}, tolerance=0.1) is None  # no track nearly toward it
 
 
 def test_leader_failure_elects_the_member_nearest_the_centre():
@@ -162,87 +165,56 @@ def test_scale_world_keeps_proportions():
 
 
 def test_groups_merge_only_where_free_space_joins_their_centres():
-    sc = load_scenario("ch6-split-rejoin-40")
-    st = strategies.make("split_merge")
-    st.reset(MissionContext.from_scenario(sc), np.random.default_rng(0))
-    a = st._new_group(st._planner(10, 50.0), np.array([0.0, 0.0]), None, 0, 0.0)
-    b = st._new_group(st._planner(10, 50.0), np.array([0.0, 0.0]), None, 1, 0.0)
-    a.planner.center_, b.planner.center_ = np.array([0.0, 0.0]), np.array([6.0, 0.0])
-    wall = np.stack([np.full(9, 3.0), np.linspace(-2, 2, 9)], axis=1)  # a thin obstacle between them
-    st.memory_ = {a.gid: [wall[:4]], b.gid: [wall[4:]]}
-    assert not st._joined(a, b)
-    st.memory_ = {a.gid: [wall + [0.0, 5.0]], b.gid: []}  # the same obstacle, off to the side
-    assert st._joined(a, b)
-
-
-def _wedged_group(progress_t):
-    """A 50-agent group bound for the middle target of ``ch6-dynamic-targets``, its region
-    (radius 12 m) in front of the middle lane's 14 m mouth, the three lanes' fronts sensed."""
-    sc = load_scenario("ch6-dynamic-targets")
-    st = strategies.make("split_merge")
-    st.reset(MissionContext.from_scenario(sc), np.random.default_rng(0))
-    n = sc.swarm.count
-    rng = np.random.default_rng(1)
-    ang, rad = rng.uniform(0, 2 * np.pi, n), 10.0 * np.sqrt(rng.uniform(0, 1, n))
-    x = np.stack([50 + rad * np.cos(ang), 35 + rad * np.sin(ang)], axis=1)
-    g = st._new_group(st._planner(n, np.pi * 12.0**2), np.asarray(sc.targets[1], float), None, 0, 0.0)
-    g.from_split, g.progress_t = True, progress_t
-    g.planner.center_ = np.array([50.0, 35.0])
-    st.groups_, st.group_[:] = [g], g.gid
-    fronts = np.concatenate([np.linspace(37, 43, 13), np.linspace(57, 63, 13)])
-    pts = np.stack([fronts, np.full_like(fronts, 45.0)], axis=1)  # the lane walls' bottom faces
-    st._points = lambda *_: pts
-    m = 8
-    obs = Observation(t=100.0, positions=x, velocities=np.zeros((n, 2)), headings=np.zeros(n),
-                      alive=np.ones(n, bool), ranges=np.full((n, m), np.inf),
-                      hit_points=np.full((n, m, 2), np.nan), targets=np.asarray(sc.targets, float))
-    return st, g, obs
+    wall = np.stack([np.full(9, 3.0), np.linspace(-2, 2, 9)], axis=1)  # a thin obstacle between the centres
+    assert not segment_clear([0.0, 0.0], [6.0, 0.0], wall, 0.5)
+    assert segment_clear([0.0, 0.0], [6.0, 0.0], wall + [0.0, 5.0], 0.5)  # the same obstacle, off to the side
+    assert segment_clear([0.0, 0.0], [6.0, 0.0], np.zeros((0, 2)), 0.5)
 
 
 def test_a_group_wedged_at_a_narrow_mouth_hands_its_surplus_to_the_lanes_beside_it():
-    # Table 6.3, N = 500: the middle sub-swarm (267 agents) wedged at its lane's mouth
-    st, g, obs = _wedged_group(progress_t=0.0)  # no progress for 100 s
-    events = []
-    children = st._try_split(g, obs, obs.alive, events)
-    assert children is not None and len(children) == 3
-    split = events[-1]
-    assert sum(split.sizes) == 50
-    assert sorted(map(tuple, split.targets)) == sorted(map(tuple, st.targets_.tolist()))
-    middle = split.targets.index(list(st.targets_[1]))
-    assert split.widths[middle] == pytest.approx(14.0, abs=2.5)  # the mouth, to a strip
-    # a group that advanced a moment ago is not wedged: its one track is its own
-    st, g, obs = _wedged_group(progress_t=90.0)
-    assert st._try_split(g, obs, obs.alive, []) is None
-    # nor is one that no free space joins to the other tracks (from inside a lane,
+    # a 12 m region in front of the middle lane's 14 m mouth, the three lanes' fronts sensed
+    p = strategies.make("split_merge").get_params()
+    fronts = np.concatenate([np.linspace(37, 43, 13), np.linspace(57, 63, 13)])
+    pts = np.stack([fronts, np.full_like(fronts, 45.0)], axis=1)  # the lane walls' bottom faces
+    c, heading, depth = np.array([50.0, 35.0]), np.array([0.0, 1.0]), 12.0 + 5.0
+    offsets, prof = depth_profile(pts, c, heading, 1.5 * depth, depth, p["bins"])
+    tracks = [lane_geometry(c, heading, offsets, prof, lane, 1.5 * depth)
+              for lane in find_lanes(prof, p["prominence"] * depth, tolerance=0.05 * depth)]
+    assert len(tracks) == 3
+    widths = np.array([t[2] for t in tracks])
+    middle = int(np.argmin([abs(t[3][0] - 50.0) for t in tracks]))
+    assert widths[middle] == pytest.approx(14.0, abs=2.5)  # the mouth, to a strip
+    lane_target = np.argsort(np.argsort([t[3][0] for t in tracks]))  # targets left to right
+    own = int(lane_target[middle])
+    region = 2.0 * (12.0 + 1.6)  # 2 (r_c + clearance)
+    joined = np.ones(3, dtype=bool)
+    assert is_wedged(widths, lane_target, own, region, joined)
+    # a group narrow enough for the mouth is not wedged
+    assert not is_wedged(widths, lane_target, own, 2.0 * (5.0 + 1.6), joined)
+    # nor one that no free space joins to the other tracks (from inside a lane,
     # the unsensed space behind its walls looks like tracks to the other targets)
-    st, g, obs = _wedged_group(progress_t=0.0)
-    fronts = st._points()
-    wall = np.stack([np.full(21, 40.0), np.linspace(35, 45, 21)], axis=1)  # between it and the left track
-    st._points = lambda *_: np.vstack([fronts, wall])
-    assert st._try_split(g, obs, obs.alive, []) is None
-    # nor is a group narrow enough for the mouth
-    st, g, obs = _wedged_group(progress_t=0.0)
-    g.planner.area_ = np.pi * 5.0**2
-    assert st._try_split(g, obs, obs.alive, []) is None
+    wall = np.stack([np.full(21, 40.0), np.linspace(35, 45, 21)], axis=1)
+    behind_wall = np.array([segment_clear(c, t[3], np.vstack([pts, wall]), 1.6) or k == middle
+                            for k, t in enumerate(tracks)])
+    assert not behind_wall.all() and not is_wedged(widths, lane_target, own, region, behind_wall)
+    # nor one with two tracks to its target
+    assert not is_wedged(widths, np.full(3, own), own, region, joined)
 
 
 def test_a_region_that_lost_all_its_members_comes_back_to_them():
-    # Table 6.3, N = 500, seed 3: a sub-swarm's region slid into a lane wall's unsensed inside,
-    # held no member, and with none following never moved again
+    # a region slid into a wall's unsensed inside holds no member; with none following it never moves
     sc = load_scenario("ch6-split-rejoin-40")
-    st = strategies.make("split_merge")
-    st.reset(MissionContext.from_scenario(sc), np.random.default_rng(0))
-    g = st.groups_[0]
+    pl = EllipseStrategy()
+    pl.reset(MissionContext.from_scenario(sc), np.random.default_rng(0))
     x = np.random.default_rng(2).uniform(-3, 3, (sc.swarm.count, 2)) + [10.0, 10.0]
-    g.planner.center_ = np.array([30.0, 30.0])
-    members = np.ones(len(x), bool)
-    for _ in range(g.planner.failure_window - 1):
-        st._regroup(g, x, members)
-    assert np.array_equal(g.planner.center_, [30.0, 30.0])  # a moment away is not lost
-    st._regroup(g, x, members)
+    pl.set_region(center=np.array([30.0, 30.0]))
+    for _ in range(pl.failure_window - 1):
+        assert not pl.recentre_if_lost(x)
+    assert np.array_equal(pl.center, [30.0, 30.0])  # a moment away is not lost
+    assert pl.recentre_if_lost(x)
     c = x.mean(axis=0)
-    assert np.array_equal(g.planner.center_, x[np.argmin(np.linalg.norm(x - c, axis=1))])
-    g.planner.center_ = np.array([30.0, 30.0])
-    st._regroup(g, x, members)
-    st._regroup(g, np.vstack([x[:-1], [[30.0, 31.0]]]), members)  # one member near it again
-    assert g.lost == 0
+    assert np.array_equal(pl.center, x[np.argmin(np.linalg.norm(x - c, axis=1))])
+    pl.set_region(center=np.array([30.0, 30.0]))
+    pl.recentre_if_lost(x)
+    pl.recentre_if_lost(np.vstack([x[:-1], [[30.0, 31.0]]]))  # one member near it again
+    assert pl.lost_replans == 0

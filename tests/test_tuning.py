@@ -62,8 +62,8 @@ def test_ask_tell_and_warm_start():
         assert X.shape == (B, 10, 2) and np.all(X >= LO) and np.all(X <= HI)
         s.tell(sphere(X, np.arange(B)))
         rounds += 1
-    assert rounds == 3 and s.evaluations_ == 30
-    assert np.allclose(s.best_f_, 0.0)  # the warm start was the optimum
+    assert rounds == 3 and s.evaluations == 30
+    assert np.allclose(s.best_f, 0.0)  # the warm start was the optimum
     with pytest.raises(RuntimeError):
         s.ask()
 
@@ -153,7 +153,7 @@ def test_theta_matches_a_loop_reference():
     gains = rng.uniform(0, 10, (12, 4))
     ref = _theta_reference(obj, terms, x, v, hits, agents, nb, gains)
     assert np.allclose(obj(gains[None], np.array([0]))[0], ref)
-    obj.kernel_ = "numpy"
+    obj.force_kernel("numpy")
     assert np.allclose(obj(gains[None], np.array([0]))[0], ref)
     # neighbours moving on at their observed velocities
     moving = GainObjective(terms, x, v, hits, agents, nb, np.array([9.0, 9.0]), horizon=0.5, max_speed=1.0,
@@ -189,7 +189,7 @@ def test_theta_loops_agree_with_the_numpy_expression(k, m, dmin):
     rows = np.array([4, 0, 2, 2, 1])  # any problems, repeated, in any order
     ref = _random_objective(np.random.default_rng(1), 6, m, k, dmin, "numpy")(X, rows)
     obj = _random_objective(np.random.default_rng(1), 6, m, k, dmin, "numpy")
-    obj.kernel_ = "numba"  # route through the loop entry point
+    obj.force_kernel("numba")  # route through the loop entry point
     import swarmshape.tuning.objective as objective
 
     compiled = objective._theta_compiled
@@ -240,6 +240,7 @@ def test_tuned_apf_runs_and_records_gains(name):
     ts = res.timeseries
     for g in ("k_a", "k_v", "k_r", "k_oa"):
         assert ts[f"{g}_mean"].notna().all() and f"{g}_5" in ts  # per agent (6 agents)
-    assert np.all(st.gains_ >= st.lo_) and np.all(st.gains_ <= st.hi_)
+    lo, hi = st.tuning_box
+    assert np.all(st.gains >= lo) and np.all(st.gains <= hi)
     again = Simulation(sc, strategies.make("apf", {"tuner": name, "tuner_params": small}), seed=0).run()
     assert np.array_equal(res.frames["positions"], again.frames["positions"])

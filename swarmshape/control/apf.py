@@ -26,6 +26,7 @@ import numpy as np
 from ..accel import backend
 from ..neighbors import NeighborList, pair_sum, scatter_add
 from .base import Observation, Plan, Strategy, integers, positive
+from .safety import min_separation
 
 __all__ = ["APFStrategy", "apf_control", "apf_terms", "combine_terms", "GAIN_NAMES"]
 
@@ -347,7 +348,7 @@ class APFStrategy(Strategy):
         self.vmax_ = float(context.max_speed)
         self.amax_ = float(context.max_accel)
         self.tol_ = float(context.goal_tolerance)
-        self.min_dist_ = 2.0 * float(context.body_radius) * 1.15
+        self.min_dist_ = min_separation(float(context.body_radius))
         self.still_ = np.zeros(n)
         self.steps_ = 0
         self.tune_time_ = 0.0
@@ -355,6 +356,21 @@ class APFStrategy(Strategy):
         self.gain_sum_ = np.zeros(4)
         self.gain_sq_ = np.zeros(4)
         self.gain_n_ = 0
+
+    @property
+    def backend(self) -> str:
+        """The kernel Θ_i runs on: ``numpy`` or ``numba``."""
+        return self.kernel_
+
+    @property
+    def gains(self) -> np.ndarray:
+        """``(N, 4)`` current gains ``k_a, k_v, k_r, k_oa`` of every agent (tuned or fixed)."""
+        return self.gains_
+
+    @property
+    def tuning_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds ``(4,)`` the tuner searches the gains in."""
+        return self.lo_, self.hi_
 
     def report(self) -> dict:
         """Table 3.4: mean and std of each tuned gain over all agents and tunings; tuning time."""

@@ -37,18 +37,46 @@ from ..events import Event, FailureDetected, FormationSwitched
 from ..neighbors import NeighborList, pair_sum
 from ..regions.ellipse import (
     average_distance,
+    back_away,
+    candidate_shapes,
     fit_to_gap,
     free_space_gap,
     initial_radius,
     normalized_radius,
     outside_region,
-    region_clear,
+    search_region_move,
 )
 from .base import Observation, Plan, Strategy, VirtualRegion, positive
 from .pooling import pooled_points
-from .safety import SafetyFilter
+from .safety import TOUCHING_BODIES, SafetyFilter
 
 __all__ = ["EllipseStrategy", "region_metric", "ellipse_local_control"]
+
+
+#: An agent beyond this normalised radius of the region that has not moved is stuck.
+STUCK_RADIUS = 1.2
+#: "Has not moved": less than this over the failure window [m].
+STUCK_TRAVEL = 0.2
+#: The region advances at full speed once ``follow`` of the members are inside
+#: it grown by this factor (members trail a moving region by about a body).
+FOLLOW_GROWTH = 1.3
+#: A region whose minor axis is at least this fraction of r_c counts as a circle (Algorithm 1 idles).
+CIRCLE_MINOR = 0.98
+#: Headings a stuck agent's detour scores (a small vector-field histogram).
+DETOUR_HEADINGS = 16
+#: How far ahead a detour heading is scored, and what half of it must run free [m].
+DETOUR_LOOK = 2.0
+#: Other agents a detour considers as blockers.
+DETOUR_NEIGHBOURS = 24
+#: Speed of a detour, as a fraction of max_speed.
+DETOUR_SPEED = 0.8
+#: Up to this many members the convergence gain is k_c; beyond, it falls as
+#: FULL_GAIN_AGENTS / N (the pull's centre pressure grows with r_c^2 ~ N).
+FULL_GAIN_AGENTS = 50.0
+#: A candidate region must stay this fraction of the clearance off every sensed point.
+REGION_MARGIN = 0.5
+#: Smallest sideways step of the candidate search, as a fraction of the minor axis.
+LATERAL_STEP = 0.25
 
 
 def _wrap(a: float) -> float:
@@ -186,6 +214,12 @@ def ellipse_local_control(
             u += pair_sum(n, i, j, (k_f * np.exp(-d / R_s))[:, None] * diff)  # Eq. 4.41
     u[~members] = 0.0
     return u
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    view = a.view()
+    view.flags.writeable = False
+    return view
 
 
 class EllipseStrategy(Strategy):
@@ -358,6 +392,7 @@ class EllipseStrategy(Strategy):
         self.prev_ad_: float | None = None
         self.waiting_ = False
         self.slide_side_ = 1.0
+        self.lost_ = 0  # replans with no member near the region (recentre_if_lost)
         self.stuck_ = np.zeros(self.n_, dtype=bool)
         self.detour_dir_ = np.full(self.n_, -1, dtype=np.int64)
         self.detour_until_ = np.full(self.n_, -np.inf)
@@ -376,6 +411,116 @@ class EllipseStrategy(Strategy):
     @property
     def r_c_(self) -> float:
         return math.sqrt(self.area_ / math.pi)
+
+    # ------------------------------------------------- the planner's public API
+    # (what split_merge and polygon use of a group's planner; read-only views
+    # and setters, so no other object touches the planner's state directly)
+    @property
+    def center(self) -> np.ndarray | None:
+        """The region's centre ``O_e`` (None before the first plan)."""
+        return self.center_
+
+    @property
+    def axes(self) -> tuple[float, float, float]:
+        """The region's semi-axes ``a``, ``b`` and orientation ``theta`` [rad]."""
+        return self.a_, self.b_, self.theta_
+
+    @property
+    def area(self) -> float:
+        """The region's area (Eq. 4.47 after failures)."""
+        return self.area_
+
+    @property
+    def circle_radius(self) -> float:
+        """Radius ``r_c`` of the circle of the region's area."""
+        return self.r_c_
+
+    @property
+    def clearance_margin(self) -> float:
+        """Margin kept between the region and the obstacles."""
+        return self.clear_
+
+    @property
+    def failed(self) -> np.ndarray:
+        """``(N,)`` bool, read-only: agents this planner declared failed (Eq. 4.46)."""
+        return _read_only(self.failed_)
+
+    @property
+    def stuck(self) -> np.ndarray:
+        """``(N,)`` bool, read-only: members the local controller walks out of a pocket."""
+        return _read_only(self.stuck_)
+
+    @property
+    def waiting(self) -> bool:
+        """Whether the region waits for a moving obstacle to reopen the gap (Eqs. 4.36-4.37)."""
+        return self.waiting_
+
+    @property
+    def remembered_gap(self) -> tuple[float, dict] | None:
+        """``(time, gap)`` of the last free-space gap sensed (kept ``gap_memory`` s), or None."""
+        return self.seen_gap_
+
+    @property
+    def min_minor_axis(self) -> float:
+        """Smallest minor semi-axis the region squeezes to (``max(r_s, 1.5 body_radius)``)."""
+        return self.b_min_
+
+    def region(self) -> VirtualRegion:
+        """The current region (a copy of its centre; the origin before the first plan)."""
+        c = self.center_ if self.center_ is not None else np.zeros(2)
+        return VirtualRegion(np.asarray(c, float).copy(), self.a_, self.b_, self.theta_)
+
+    def set_region(self, center=None, a: float | None = None, b: float | None = None,
+                   theta: float | None = None) -> None:
+        """Move or reshape the region (each value given replaces the current one)."""
+        if center is not None:
+            self.center_ = center
+        if a is not None:
+            self.a_ = a
+        if b is not None:
+            self.b_ = b
+        if theta is not None:
+            self.theta_ = theta
+
+    def set_failed(self, failed: np.ndarray) -> None:
+        """Replace the set of agents declared failed (a sub-swarm inherits its parent's)."""
+        self.failed_ = np.array(failed, dtype=bool)
+
+    def set_count(self, count: int) -> None:
+        """The number of members the area is made for (Eq. 4.47 scales by the group's own losses)."""
+        self.count_ = max(1, int(count))
+
+    def recentre_if_lost(self, members_xy: np.ndarray) -> bool:
+        """Bring back a region that has lost all its members; True when it moved.
+
+        A region slid sideways into space its members never sensed (the
+        inside of an obstacle whose face nobody saw) holds no member and,
+        with none following, never moves again. After ``failure_window``
+        calls (replans) with no member inside the region grown by
+        :data:`FOLLOW_GROWTH`, its centre jumps to the member nearest the
+        members' centroid (a point in free space).
+        """
+        xm = np.asarray(members_xy, dtype=float).reshape(-1, 2)
+        if not len(xm):
+            return False
+        near = normalized_radius(xm, self.center_, FOLLOW_GROWTH * self.a_, FOLLOW_GROWTH * self.b_,
+                                 self.theta_) <= 1.0
+        self.lost_ = 0 if np.any(near) else self.lost_ + 1
+        if self.lost_ < self.failure_window:
+            return False
+        c = xm.mean(axis=0)
+        self.center_ = xm[int(np.argmin(np.sum((xm - c) ** 2, axis=1)))].copy()
+        self.lost_ = 0
+        return True
+
+    @property
+    def lost_replans(self) -> int:
+        """Consecutive replans with no member near the region (see :meth:`recentre_if_lost`)."""
+        return self.lost_
+
+    def set_targets(self, targets: np.ndarray) -> None:
+        """``(K, 2)`` points the region heads for (the nearest is taken)."""
+        self.targets_ = np.asarray(targets, dtype=float).reshape(-1, 2)
 
     def _detect_failures(self, obs: Observation, members: np.ndarray) -> list[int]:
         """Eq. 4.46: agents whose error ``x_i - O_e`` changed only with the region.
@@ -405,149 +550,22 @@ class EllipseStrategy(Strategy):
         return new.tolist()
 
     def plan(self, obs: Observation) -> Plan:
-        members = obs.alive & ~self.failed_
+        """One replan of the Chapter 4 region: failures, stuck agents, gap, shape, speed, move."""
         x = obs.positions
-        events: list[Event] = []
         if self.center_ is None:
-            self.center_ = x[members].mean(axis=0) if np.any(members) else x.mean(axis=0)
-            to_t = self.targets_[0] - self.center_
-            self.theta_ = math.atan2(to_t[1], to_t[0])
-        failed_now = self._detect_failures(obs, members)
-        if failed_now:
-            self.failed_[failed_now] = True
-            members = obs.alive & ~self.failed_
-            n_alive = int(members.sum())
-            self.area_ = self.area0_ * n_alive / self.count_  # Eq. 4.47
-            events.append(FailureDetected(agents=failed_now, area=self.area_, working=n_alive))
+            self._start_region(x, obs.alive & ~self.failed_)
+        members, events = self._apply_failures(obs)
+        self._update_stuck(obs, members)
         oe = self.center_
-        # members left outside the region that have not moved for a while are
-        # stuck against something (a local minimum): act() walks them around it
-        self.stuck_ = np.zeros(self.n_, dtype=bool)
-        if len(self.history_) >= self.failure_window:
-            moved = np.linalg.norm(x - self.history_[0][0], axis=1)
-            q = normalized_radius(x, oe, self.a_, self.b_, self.theta_)
-            # an agent that did not move, or that an obstacle keeps running
-            # into (pushed ahead of a moving obstacle), is at a local minimum
-            pushed = self.contact_t_ >= self.history_[0][3]
-            stuck = members & (q > 1.2) & ((moved < 0.2) | pushed)
-            # a detour heading, once chosen, is followed for a few seconds
-            detouring = self.detour_until_ > obs.t
-            self.detour_dir_[~stuck & ~detouring] = -1
-            self.stuck_ = stuck | (detouring & members)
-        target = self.targets_[np.argmin(np.linalg.norm(self.targets_ - oe, axis=1))]
-        to_t = target - oe
-        dist = float(np.linalg.norm(to_t))
-        heading = to_t / dist if dist > 1e-9 else np.array([math.cos(self.theta_), math.sin(self.theta_)])
+        heading, dist = self._heading(oe)
         pts_all = pooled_points(obs, members, self.range_, self.body_)
-        outside = outside_region(pts_all, oe, self.a_, self.b_, self.theta_)
-        pts = pts_all[outside]
-        r_c = self.r_c_
-        # obstacles ahead within the look-ahead distance (Eq. 4.29 pooled)
-        gap = None
-        gap_pts = pts if self.gap_points == "outside" else pts_all
-        if len(gap_pts):
-            rel = gap_pts - oe
-            ahead = (np.linalg.norm(rel, axis=1) <= self.a_ + self.look_) & (rel @ heading > -self.b_)
-            gap = free_space_gap(gap_pts[ahead], oe, heading)
-        b_fs = float("nan")
-        steer = heading
-        theta_t = math.atan2(heading[1], heading[0])
-        a_t = b_t = r_c
-        fit_gap = gap
-        if gap is not None:
-            self.seen_gap_ = (obs.t, gap)
-        elif self.seen_gap_ is not None and obs.t - self.seen_gap_[0] <= self.gap_memory:
-            fit_gap = self.seen_gap_[1]  # walls sensed a moment ago are still there
-        if fit_gap is not None:
-            b_fs = fit_gap["b_fs"]
-            mid_ahead = float((fit_gap["mid"] - oe) @ fit_gap["axis"]) > -self.a_
-            fit = fit_to_gap(r_c, b_fs, self.clear_, self.b_min_, self.area_)
-            passable = fit[0] <= self.max_aspect * fit[1] + 1e-9
-            if b_fs < 2.0 * (r_c + self.clear_) and mid_ahead and passable:
-                a_t, b_t = fit
-                theta_t = math.atan2(fit_gap["axis"][1], fit_gap["axis"][0])
-                aim = fit_gap["mid"] + fit_gap["axis"] * a_t
-                d_aim = aim - oe
-                steer = d_aim / max(float(np.linalg.norm(d_aim)), 1e-9)
-        # Eqs. 4.36-4.37: wait while a moving obstacle closes the free space
-        self.waiting_ = False
-        if gap is not None and self.prev_gap_ is not None:
-            ad_now = average_distance(pts, self.prev_gap_["mid"])
-            if (
-                self.prev_ad_ is not None
-                and ad_now < self.prev_ad_ * (1 - self.wait_tolerance)
-                and gap["b_fs"] < self.prev_gap_["b_fs"] * (1 - self.wait_tolerance)
-            ):
-                self.waiting_ = True
-        if gap is not None:
-            self.prev_ad_ = average_distance(pts, gap["mid"])
-        self.prev_gap_ = gap
-        # axes (4.34-4.35) and orientation (4.32-4.33), relaxed at axis_rate per replan
-        b_new = self.b_ + self.axis_rate * (b_t - self.b_)
-        b_new = min(max(b_new, self.b_min_), r_c)
-        a_new = self.area_ / (math.pi * b_new)
-        th_new = self.theta_ + self.axis_rate * _wrap(theta_t - self.theta_)
-        # speed (4.32) saturated, slowed while the members lag behind
-        inside = normalized_radius(x[members], oe, 1.3 * self.a_, 1.3 * self.b_, self.theta_) <= 1.0
-        frac_in = float(inside.mean()) if len(inside) else 0.0
-        follow = min(1.0, frac_in / self.follow)
-        # the region never leads its members by more than its semi-major axis
-        # and the look-ahead:
-        # ahead of them it would move into space nobody has sensed (through an
-        # obstacle, or the arena wall, seen only once the members get there)
-        if np.any(members) and float(np.linalg.norm(oe - x[members].mean(axis=0))) > self.a_ + self.look_:
-            follow = 0.0
-        v = min(self.k_v * dist, self.region_speed * self.vmax_) * follow
-        if self.waiting_:
-            v = 0.0
-        step = v * self.period_
-        margin = self.clear_ * 0.5
-        chosen = None
-        across = np.array([-steer[1], steer[0]])
-        lateral_step = max(step, 0.25 * b_new)
-        shapes = [(a_new, b_new, th_new), (self.a_, self.b_, self.theta_)]
-        for da in (0.25, -0.25, 0.5, -0.5):
-            shapes.append((self.a_, self.b_, self.theta_ + da))
-        side = self.slide_side_
-        laterals = (0.0, 0.5 * side, -0.5 * side, 1.0 * side, -1.0 * side)
-        for scale in (1.0, 0.5, 0.0):
-            for a_c, b_c, th_c in shapes:
-                for lateral in laterals:
-                    if scale == 0.0 and lateral == 0.0:
-                        continue
-                    cand = oe + steer * step * scale + across * lateral * lateral_step
-                    if step > 0 and region_clear(pts_all, cand, a_c, b_c, th_c, margin):
-                        chosen = (cand, a_c, b_c, th_c)
-                        if scale == 0.0:
-                            # blocked ahead: keep sliding along the obstacle on the same side
-                            self.slide_side_ = 1.0 if lateral > 0 else -1.0
-                        break
-                if chosen:
-                    break
-            if chosen:
-                break
-        if chosen is None:
-            for a_c, b_c, th_c in shapes:
-                if region_clear(pts_all, oe, a_c, b_c, th_c, margin):
-                    chosen = (oe, a_c, b_c, th_c)
-                    break
-        if chosen is None:
-            # back away from the points that intrude into the region
-            loc = normalized_radius(pts_all, oe, self.a_ + margin, self.b_ + margin, self.theta_)
-            bad = pts_all[loc < 1.0]
-            push = np.sum((oe - bad) / np.maximum(np.linalg.norm(oe - bad, axis=1), 1e-9)[:, None], axis=0)
-            if np.any(members):
-                # the members are in free space: a centre that lost them (more
-                # than a away) never backs away from them, since past an
-                # obstacle's sensed face that is into the obstacle
-                home = x[members].mean(axis=0) - oe
-                if float(np.linalg.norm(home)) > self.a_ and float(push @ home) < 0.0:
-                    push = home
-            push = push / max(float(np.linalg.norm(push)), 1e-9) * max(step, 0.1 * self.b_)
-            chosen = (oe + push, a_new, b_new, th_new)
-        self.center_, self.a_, self.b_, self.theta_ = (
-            np.asarray(chosen[0], float), float(chosen[1]), float(chosen[2]), float(chosen[3])
-        )
+        pts = pts_all[outside_region(pts_all, oe, self.a_, self.b_, self.theta_)]
+        gap = self._gap_ahead(pts, pts_all, oe, heading)
+        target_shape, steer, b_fs = self._target_shape(obs.t, gap, oe, heading)
+        self._update_waiting(gap, pts)
+        a_new, b_new, th_new = self._relaxed_shape(*target_shape)
+        step = self._region_speed(x, members, oe, dist) * self.period_
+        self._move_region(pts_all, x, members, steer, step, (a_new, b_new, th_new))
         info = {"b_fs": b_fs, "obstacle_points": float(len(pts_all)), "region_waiting": float(self.waiting_)}
         if self.formation_ is not None:
             events += self._update_formation(obs.t)
@@ -570,6 +588,154 @@ class EllipseStrategy(Strategy):
             stuck=self.stuck_,
         )
 
+    def _start_region(self, x: np.ndarray, members: np.ndarray) -> None:
+        """The first region: at the members' centroid, its major axis toward the first target."""
+        self.center_ = x[members].mean(axis=0) if np.any(members) else x.mean(axis=0)
+        to_t = self.targets_[0] - self.center_
+        self.theta_ = math.atan2(to_t[1], to_t[0])
+
+    def _apply_failures(self, obs: Observation) -> tuple[np.ndarray, list[Event]]:
+        """Eqs. 4.46-4.47: newly failed agents leave the members and shrink the area."""
+        members = obs.alive & ~self.failed_
+        events: list[Event] = []
+        failed_now = self._detect_failures(obs, members)
+        if failed_now:
+            self.failed_[failed_now] = True
+            members = obs.alive & ~self.failed_
+            n_alive = int(members.sum())
+            self.area_ = self.area0_ * n_alive / self.count_  # Eq. 4.47
+            events.append(FailureDetected(agents=failed_now, area=self.area_, working=n_alive))
+        return members, events
+
+    def _update_stuck(self, obs: Observation, members: np.ndarray) -> None:
+        """Members outside the region that have not moved for a while are at a local minimum.
+
+        Outside means beyond :data:`STUCK_RADIUS` in normalised radius; not
+        moved means less than :data:`STUCK_TRAVEL` over the failure window,
+        or an obstacle kept running into it (pushed ahead of a moving
+        obstacle). ``act`` walks them around it; a detour heading, once
+        chosen, is followed for a few seconds.
+        """
+        self.stuck_ = np.zeros(self.n_, dtype=bool)
+        if len(self.history_) < self.failure_window:
+            return
+        x = obs.positions
+        moved = np.linalg.norm(x - self.history_[0][0], axis=1)
+        q = normalized_radius(x, self.center_, self.a_, self.b_, self.theta_)
+        pushed = self.contact_t_ >= self.history_[0][3]
+        stuck = members & (q > STUCK_RADIUS) & ((moved < STUCK_TRAVEL) | pushed)
+        detouring = self.detour_until_ > obs.t
+        self.detour_dir_[~stuck & ~detouring] = -1
+        self.stuck_ = stuck | (detouring & members)
+
+    def _heading(self, oe: np.ndarray) -> tuple[np.ndarray, float]:
+        """Unit vector from the centre to the nearest target and its distance (the current axis when there)."""
+        target = self.targets_[np.argmin(np.linalg.norm(self.targets_ - oe, axis=1))]
+        to_t = target - oe
+        dist = float(np.linalg.norm(to_t))
+        heading = to_t / dist if dist > 1e-9 else np.array([math.cos(self.theta_), math.sin(self.theta_)])
+        return heading, dist
+
+    def _gap_ahead(self, pts: np.ndarray, pts_all: np.ndarray, oe: np.ndarray, heading: np.ndarray):
+        """Eqs. 4.29-4.30: the free-space gap among the pooled points ahead within the look-ahead."""
+        gap_pts = pts if self.gap_points == "outside" else pts_all
+        if not len(gap_pts):
+            return None
+        rel = gap_pts - oe
+        ahead = (np.linalg.norm(rel, axis=1) <= self.a_ + self.look_) & (rel @ heading > -self.b_)
+        return free_space_gap(gap_pts[ahead], oe, heading)
+
+    def _target_shape(self, t: float, gap, oe: np.ndarray, heading: np.ndarray):
+        """Eqs. 4.31-4.35: the shape to squeeze toward and the direction to steer.
+
+        A circle of the region's area toward the target, unless a passable gap
+        narrower than the region lies ahead (this replan's, or one sensed
+        within ``gap_memory`` s): then the ellipse of the same area fitted to
+        it, steered to the point ``a`` past the gap's middle along its axis.
+        Returns ``((a, b, theta), steer, b_fs)``.
+        """
+        r_c = self.r_c_
+        shape = (r_c, r_c, math.atan2(heading[1], heading[0]))
+        steer, b_fs = heading, float("nan")
+        fit_gap = gap
+        if gap is not None:
+            self.seen_gap_ = (t, gap)
+        elif self.seen_gap_ is not None and t - self.seen_gap_[0] <= self.gap_memory:
+            fit_gap = self.seen_gap_[1]  # walls sensed a moment ago are still there
+        if fit_gap is None:
+            return shape, steer, b_fs
+        b_fs = fit_gap["b_fs"]
+        mid_ahead = float((fit_gap["mid"] - oe) @ fit_gap["axis"]) > -self.a_
+        fit = fit_to_gap(r_c, b_fs, self.clear_, self.b_min_, self.area_)
+        passable = fit[0] <= self.max_aspect * fit[1] + 1e-9
+        if b_fs < 2.0 * (r_c + self.clear_) and mid_ahead and passable:
+            shape = (fit[0], fit[1], math.atan2(fit_gap["axis"][1], fit_gap["axis"][0]))
+            d_aim = fit_gap["mid"] + fit_gap["axis"] * fit[0] - oe
+            steer = d_aim / max(float(np.linalg.norm(d_aim)), 1e-9)
+        return shape, steer, b_fs
+
+    def _update_waiting(self, gap, pts: np.ndarray) -> None:
+        """Eqs. 4.36-4.37: wait while a moving obstacle closes the free space.
+
+        The region waits when both the average distance AD of the obstacle
+        points to the last gap's middle and the gap's width dropped by more
+        than ``wait_tolerance`` since the last replan.
+        """
+        self.waiting_ = False
+        if gap is not None and self.prev_gap_ is not None:
+            ad_now = average_distance(pts, self.prev_gap_["mid"])
+            if (
+                self.prev_ad_ is not None
+                and ad_now < self.prev_ad_ * (1 - self.wait_tolerance)
+                and gap["b_fs"] < self.prev_gap_["b_fs"] * (1 - self.wait_tolerance)
+            ):
+                self.waiting_ = True
+        if gap is not None:
+            self.prev_ad_ = average_distance(pts, gap["mid"])
+        self.prev_gap_ = gap
+
+    def _relaxed_shape(self, a_t: float, b_t: float, theta_t: float) -> tuple[float, float, float]:
+        """Eqs. 4.32-4.35: ``axis_rate`` of the way to the target shape, the area kept, ``b`` clamped."""
+        b_new = self.b_ + self.axis_rate * (b_t - self.b_)
+        b_new = min(max(b_new, self.b_min_), self.r_c_)
+        a_new = self.area_ / (math.pi * b_new)
+        th_new = self.theta_ + self.axis_rate * _wrap(theta_t - self.theta_)
+        return a_new, b_new, th_new
+
+    def _region_speed(self, x: np.ndarray, members: np.ndarray, oe: np.ndarray, dist: float) -> float:
+        """Eq. 4.32's speed ``k_v |O_T - O_e|``, saturated, slowed while the members lag, 0 while waiting.
+
+        Full speed needs ``follow`` of the members inside the region grown by
+        :data:`FOLLOW_GROWTH`; the region stops when it leads their centroid
+        by more than its semi-major axis plus the look-ahead (ahead of them it
+        would move into space nobody has sensed).
+        """
+        inside = normalized_radius(x[members], oe, FOLLOW_GROWTH * self.a_, FOLLOW_GROWTH * self.b_,
+                                   self.theta_) <= 1.0
+        frac_in = float(inside.mean()) if len(inside) else 0.0
+        follow = min(1.0, frac_in / self.follow)
+        if np.any(members) and float(np.linalg.norm(oe - x[members].mean(axis=0))) > self.a_ + self.look_:
+            follow = 0.0
+        v = min(self.k_v * dist, self.region_speed * self.vmax_) * follow
+        return 0.0 if self.waiting_ else v
+
+    def _move_region(self, pts_all: np.ndarray, x: np.ndarray, members: np.ndarray, steer: np.ndarray,
+                     step: float, new_shape: tuple[float, float, float]) -> None:
+        """Move and reshape the region to the first clear candidate, or back away from the intruders."""
+        oe = self.center_
+        margin = self.clear_ * REGION_MARGIN
+        shapes = candidate_shapes(new_shape, (self.a_, self.b_, self.theta_))
+        lateral_step = max(step, LATERAL_STEP * new_shape[1])
+        chosen, self.slide_side_ = search_region_move(
+            pts_all, oe, steer, step, lateral_step, shapes, self.slide_side_, margin
+        )
+        if chosen is None:
+            centroid = x[members].mean(axis=0) if np.any(members) else None
+            chosen = (back_away(pts_all, oe, self.a_, self.b_, self.theta_, margin, centroid, step), *new_shape)
+        self.center_, self.a_, self.b_, self.theta_ = (
+            np.asarray(chosen[0], float), float(chosen[1]), float(chosen[2]), float(chosen[3])
+        )
+
     def _update_formation(self, t: float) -> list[dict]:
         """Algorithm 1: switch to the best spanning tree when the formation no longer fits."""
         from ..formation import fits_region, shape_match
@@ -577,11 +743,11 @@ class EllipseStrategy(Strategy):
         margin = 0.5 * self.r_s_
         cur, base = self.formation_, self.base_formation_
         if fits_region(cur.layout, self.a_, self.b_, margin):
-            if cur is not base and self.b_ >= 0.98 * self.r_c_ and fits_region(base.layout, self.a_, self.b_, margin):
+            if cur is not base and self.b_ >= CIRCLE_MINOR * self.r_c_ and fits_region(base.layout, self.a_, self.b_, margin):
                 self.formation_ = base
                 return [FormationSwitched(formation=base.name, reason="restored")]
             return []
-        if self.b_ >= 0.98 * self.r_c_:
+        if self.b_ >= CIRCLE_MINOR * self.r_c_:
             return []  # a circle: Algorithm 1 acts only on squeezed regions
         new, info = shape_match(base, self.a_, self.b_, self.max_trees, self.rng_, margin)
         if np.array_equal(new.adjacency, cur.adjacency):
@@ -605,11 +771,11 @@ class EllipseStrategy(Strategy):
         walks out of the pocket instead of pressing back into it.
         """
         idx = np.flatnonzero(stuck)
-        look = 2.0
-        ang = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+        look = DETOUR_LOOK
+        ang = np.linspace(0, 2 * np.pi, DETOUR_HEADINGS, endpoint=False)
         dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)  # (D, 2)
         # blockers: other agents within reach, and the agent's sensed points
-        k = min(len(x), 24)
+        k = min(len(x), DETOUR_NEIGHBOURS)
         dist, nb = cKDTree(x).query(x[idx], k=k, distance_upper_bound=look + 1.0)
         valid = np.isfinite(dist) & (nb != idx[:, None]) & (nb < len(x))
         pts = np.where(valid[..., None], x[np.minimum(nb, len(x) - 1)], np.nan)  # (S, K, 2)
@@ -630,7 +796,7 @@ class EllipseStrategy(Strategy):
         chosen = np.where(keep, self.detour_dir_[idx], best).astype(np.int64)
         self.detour_until_[idx[~keep]] = t + 2.0 * look / self.vmax_
         self.detour_dir_[idx] = chosen
-        return 0.8 * self.vmax_ * dirs[chosen]
+        return DETOUR_SPEED * self.vmax_ * dirs[chosen]
 
     def cohesion_distance(self, region: VirtualRegion, n_members: int) -> float:
         """``R_s`` of Eq. 4.45 for ``n_members`` agents in ``region``."""
@@ -652,7 +818,7 @@ class EllipseStrategy(Strategy):
         # the pull of Eq. 4.4 builds a pressure ~ k_c r_c² at the centre that
         # the short-range cohesion term must carry; r_c² grows with N, so the
         # gain is k_c for up to 50 agents and falls as 50/N beyond
-        k_c = self.k_c * min(1.0, 50.0 / n_m) if edges is None else self.k_c
+        k_c = self.k_c * min(1.0, FULL_GAIN_AGENTS / n_m) if edges is None else self.k_c
         return ellipse_local_control(
             positions, members, region.center, region.a, region.b, region.theta, r_c,
             k_c=k_c, k_f=self.k_f, k_b=self.k_b, R_s=R_s,
@@ -684,8 +850,9 @@ class EllipseStrategy(Strategy):
     def note_command(self, obs: Observation, u: np.ndarray, touching: np.ndarray | None = None) -> None:
         """Record the step's filtered commands for Eq. 4.46 and which agents touch an obstacle.
 
-        Touching is a range reading within 1.3 body radii (the safety filter
-        keeps agents 1.6 radii off what they sense, so only an obstacle that
+        Touching is a range reading within ``TOUCHING_BODIES`` (1.3) body radii
+        (the safety filter keeps agents ``OBSTACLE_BODIES`` (1.6) radii off
+        what they sense, so only an obstacle that
         drives into an agent gets that close). ``touching`` ``(N,)`` may be
         passed in when several planners share one observation.
         """
@@ -695,5 +862,5 @@ class EllipseStrategy(Strategy):
         self.contact_t_[touching] = obs.t
 
     def touching(self, obs: Observation) -> np.ndarray:
-        """``(N,)`` bool: agents with a range reading within 1.3 body radii."""
-        return readings_within(obs.ranges, 1.3 * self.body_)
+        """``(N,)`` bool: agents with a range reading within ``TOUCHING_BODIES`` body radii."""
+        return readings_within(obs.ranges, TOUCHING_BODIES * self.body_)

@@ -25,6 +25,7 @@ saturation and safety filters of :mod:`swarmshape.control.safety`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -39,6 +40,40 @@ from .pooling import pooled_points
 from .safety import SafetyFilter
 
 __all__ = ["PolygonStrategy"]
+
+
+#: No packing of discs in a polygon is denser than this (the hexagonal lattice
+#: reaches 0.907 only in the plane; boundary losses bring finite packings under it).
+MAX_PACKING_DENSITY = 0.72
+#: Packing tries trimming only once the lattice holds this fraction of N.
+TRIM_FROM = 0.75
+#: Sensed points are thinned to a grid of this many clearances before their discs merge.
+THIN_GRID = 0.25
+#: Each thinned point blocks a disc of this many clearances (covers the thinning's shift).
+OBSTACLE_BUFFER = 1.2
+
+
+@dataclasses.dataclass(frozen=True)
+class _ContourJob:
+    """What the contour attempts of one replan share."""
+
+    pts: np.ndarray  # remembered sensed points (P, 2)
+    center: np.ndarray  # the guide region's centre
+    cap: np.ndarray  # (bins,) the guide ellipse scaled to the area of N circles, per bearing
+    arena: object  # shapely polygon: the arena shrunk by the clearance
+    obstacles: object  # shapely geometry of the sensed points' discs, or None
+    need: float  # area of N circles of radius r_s
+    n_m: int
+    w_ahead: np.ndarray  # (bins,) growth weight per bearing
+
+
+def _more_circles(a, b):
+    """The attempt packing more circles (either may be None)."""
+    if a is None:
+        return b
+    if b is None:
+        return a
+    return b if len(b[1]) > len(a[1]) else a
 
 
 class PolygonStrategy(Strategy):
@@ -146,26 +181,43 @@ class PolygonStrategy(Strategy):
 
     # ------------------------------------------------------------------ plan
     def _arrived(self, obs: Observation, members: np.ndarray) -> bool:
+        """Whether ``arrive`` of the members reached their packed circles (none working: not arrived)."""
         if self.plan_ is None:
             return True
+        if not np.any(members):
+            return False
         d = np.linalg.norm(obs.positions - self.plan_.goals, axis=1)
         return float(np.mean(d[members] <= max(self.r_s_, 2 * self.body_))) >= self.arrive
 
     def plan(self, obs: Observation) -> Plan:
-        import shapely
-
+        """Sec. 5.6: move the guide region, fit the smallest EFA contour that holds N circles, pack, assign."""
         members = np.asarray(obs.alive, dtype=bool)
-        x = obs.positions
         # the region's centre and shape move as in Chapter 4 (gap detection,
         # squeezing, waiting, never overlapping a sensed point)
         guide = self.mover_.plan(obs)
-        ell = guide.regions[0]
         pts_now = pooled_points(obs, members, self.range_, self.body_)
         self.memory_.append(pts_now)
         self.memory_ = self.memory_[-self.memory :]
         if self.plan_ is not None and not self._arrived(obs, members) and obs.t - self.planned_at_ < self.timeout:
             return Plan(self.plan_.regions, self.plan_.group, self.plan_.goals, self.plan_.leaders,
                         events=list(guide.events), info=dict(self.plan_.info))
+        job = self._contour_job(obs, members, guide.regions[0])
+        best = self._smallest_holding_contour(job)
+        events = list(guide.events)
+        if best is None or len(best[1]) == 0:  # nothing packable: follow the guide region
+            plan = Plan(guide.regions, guide.group, np.repeat(job.center[None], obs.n, axis=0), guide.leaders,
+                        events=events, info={"circles": 0.0})
+        else:
+            plan = self._packed_plan(obs, members, job, best, pts_now, events)
+        self.plan_ = plan
+        self.planned_at_ = obs.t
+        return plan
+
+    def _contour_job(self, obs: Observation, members: np.ndarray, ell: VirtualRegion) -> _ContourJob:
+        """What every contour attempt of this replan shares: points, caps, arena, obstacles, weights."""
+        import shapely
+
+        x = obs.positions
         pts = np.vstack(self.memory_) if self.memory_ else np.zeros((0, 2))
         n_m = max(1, int(members.sum()))
         center = np.asarray(ell.center, dtype=float)
@@ -174,79 +226,79 @@ class PolygonStrategy(Strategy):
         # distance from the centre to the guiding ellipse along each bearing
         r_ell = ell.a * ell.b / np.sqrt((ell.b * np.cos(phi)) ** 2 + (ell.a * np.sin(phi)) ** 2)
         scale = math.sqrt(self.growth * n_m * self.r_s_**2 / max(ell.a * ell.b, 1e-9))
-        events = list(guide.events)
         arena = shapely.box(*self.arena_).buffer(-self.clear_)
-        # sensed points thinned to a grid of a quarter clearance (moving each by at most
-        # 0.18 clearance, covered by the 1.2 factor) before their discs are merged
-        thin = np.unique(np.round(pts / (0.25 * self.clear_)), axis=0) * (0.25 * self.clear_) if len(pts) else pts
+        # sensed points thinned to a grid of THIN_GRID clearances (moving each by at
+        # most 0.18 clearance, covered by the OBSTACLE_BUFFER factor) before their discs are merged
+        cell = THIN_GRID * self.clear_
+        thin = np.unique(np.round(pts / cell), axis=0) * cell if len(pts) else pts
         obstacles = (
-            shapely.MultiPoint([tuple(p) for p in thin]).buffer(1.2 * self.clear_, quad_segs=4) if len(thin) else None
+            shapely.MultiPoint([tuple(p) for p in thin]).buffer(OBSTACLE_BUFFER * self.clear_, quad_segs=4)
+            if len(thin) else None
         )
-        need = n_m * math.pi * self.r_s_**2
-
         # growth goes ahead (the way the guide region moves), not back over the
         # space the swarm has left: weight max(0, cos(bearing - heading))
         ahead = center - x[members].mean(axis=0) if members.any() else np.zeros(2)
         if float(np.linalg.norm(ahead)) < 1e-6:
             ahead = np.asarray(self.targets_[0], dtype=float) - center
         w_ahead = np.maximum(0.0, np.cos(ang - math.atan2(ahead[1], ahead[0])))
+        return _ContourJob(pts, center, r_ell * scale, arena, obstacles, n_m * math.pi * self.r_s_**2, n_m, w_ahead)
 
-        def attempt(grow: float, last: bool, uniform: bool = False):
-            """Contour with the cap grown by ``grow`` and its packing (or None)."""
-            w = 1.0 if uniform else w_ahead
-            cap = r_ell * scale * (1.0 + (grow - 1.0) * w) + self.clear_
-            prof = np.minimum(free_space_profile(pts, center, float(cap.max()), self.bins), cap)
-            ring = profile_contour(prof, center, margin=self.clear_)
-            poly = shapely.Polygon(efa_fit(ring, self.harmonics, self.points)).buffer(0).intersection(arena)
-            if obstacles is not None:
-                poly = poly.difference(obstacles)
-            if poly.geom_type != "Polygon":
-                parts = [g for g in getattr(poly, "geoms", []) if g.geom_type == "Polygon"]
-                if not parts:
-                    return None
-                poly = max(parts, key=lambda g: g.distance(shapely.Point(center)) * -1e9 + g.area)
-            if poly.area < need / 0.72 and not last:
-                return None  # no packing of unit discs is that dense: grow before packing
-            # trimming is worth its cost only near the target count (or as the last resort)
-            circles, method = pack_circles(poly, self.r_s_, n_m, trim_from=0.0 if last else 0.75)
-            return poly, circles, method, uniform
+    def _attempt(self, job: _ContourJob, grow: float, last: bool, uniform: bool = False):
+        """Eqs. 5.6-5.8: the contour with the cap grown by ``grow`` and its packing, or None."""
+        import shapely
 
-        def better(a, b):
-            if a is None:
-                return b
-            if b is None:
-                return a
-            return b if len(b[1]) > len(a[1]) else a
+        w = 1.0 if uniform else job.w_ahead
+        cap = job.cap * (1.0 + (grow - 1.0) * w) + self.clear_
+        prof = np.minimum(free_space_profile(job.pts, job.center, float(cap.max()), self.bins), cap)
+        ring = profile_contour(prof, job.center, margin=self.clear_)
+        poly = shapely.Polygon(efa_fit(ring, self.harmonics, self.points)).buffer(0).intersection(job.arena)
+        if job.obstacles is not None:
+            poly = poly.difference(job.obstacles)
+        if poly.geom_type != "Polygon":
+            parts = [g for g in getattr(poly, "geoms", []) if g.geom_type == "Polygon"]
+            if not parts:
+                return None
+            poly = max(parts, key=lambda g: g.distance(shapely.Point(job.center)) * -1e9 + g.area)
+        if poly.area < job.need / MAX_PACKING_DENSITY and not last:
+            return None  # no packing of unit discs is that dense: grow before packing
+        # trimming is worth its cost only near the target count (or as the last resort)
+        circles, method = pack_circles(poly, self.r_s_, job.n_m, trim_from=0.0 if last else TRIM_FROM)
+        return poly, circles, method, uniform
 
-        # the smallest contour that holds N circles (Sec. 5.6.1: "fitted in such a
-        # manner that the maximum N circles can be packed inside it"): the cap as
-        # planned, else the largest growth, then a bisection between the two
-        best = attempt(1.0, False)
-        if best is None or len(best[1]) < n_m:
-            hi_try = attempt(self.max_growth, False)
-            if hi_try is None or len(hi_try[1]) < n_m:  # ahead is not enough: every free direction
-                hi_try = better(hi_try, attempt(self.max_growth, True, uniform=True))
-            if hi_try is not None and len(hi_try[1]) >= n_m:
-                lo, hi, best = 1.0, self.max_growth, hi_try
-                for _ in range(self.bisections):
-                    mid = 0.5 * (lo + hi)
-                    got = attempt(mid, False, uniform=best[3])
-                    if got is not None and len(got[1]) >= n_m:
-                        hi, best = mid, got
-                    else:
-                        lo = mid
+    def _smallest_holding_contour(self, job: _ContourJob):
+        """Sec. 5.6.1: the smallest contour that holds N circles.
+
+        "Fitted in such a manner that the maximum N circles can be packed
+        inside it": the cap as planned, else the largest growth (ahead, then
+        in every free direction), then a bisection between the two.
+        """
+        n_m = job.n_m
+        best = self._attempt(job, 1.0, False)
+        if best is not None and len(best[1]) >= n_m:
+            return best
+        hi_try = self._attempt(job, self.max_growth, False)
+        if hi_try is None or len(hi_try[1]) < n_m:  # ahead is not enough: every free direction
+            hi_try = _more_circles(hi_try, self._attempt(job, self.max_growth, True, uniform=True))
+        if hi_try is None or len(hi_try[1]) < n_m:
+            return _more_circles(best, hi_try)
+        lo, hi, best = 1.0, self.max_growth, hi_try
+        for _ in range(self.bisections):
+            mid = 0.5 * (lo + hi)
+            got = self._attempt(job, mid, False, uniform=best[3])
+            if got is not None and len(got[1]) >= n_m:
+                hi, best = mid, got
             else:
-                best = better(best, hi_try)
-        if best is None or len(best[1]) == 0:  # nothing packable: follow the guide region
-            plan = Plan(guide.regions, guide.group, np.repeat(center[None], obs.n, axis=0), guide.leaders,
-                        events=events, info={"circles": 0.0})
-            self.plan_ = plan
-            self.planned_at_ = obs.t
-            return plan
+                lo = mid
+        return best
+
+    def _packed_plan(self, obs: Observation, members: np.ndarray, job: _ContourJob, best, pts_now: np.ndarray,
+                     events: list) -> Plan:
+        """Eq. 5.10: each member's packed circle as its goal; the contour as the region."""
         poly, circles, method, _ = best
+        center, n_m = job.center, job.n_m
         goals = np.repeat(center[None], obs.n, axis=0)
         idx = np.flatnonzero(members)
-        a = assign_circles(x[idx], circles)
+        a = assign_circles(obs.positions[idx], circles)
         ok = a >= 0
         goals[idx[ok]] = circles[a[ok]]
         area = float(poly.area)
@@ -260,15 +312,12 @@ class PolygonStrategy(Strategy):
             "b_fs": gap["b_fs"] if gap else float("nan"),
             "circles": float(len(circles)),
             "packing_trimming": float(method == "trimming"),
-            "obstacle_points": float(len(pts)),
+            "obstacle_points": float(len(job.pts)),
         }
         if len(circles) < n_m:
             events.append(PackingShort(circles=len(circles), agents=n_m))
-        plan = Plan([region], np.where(members, 0, -1).astype(np.int64), goals, np.array([-1]),
+        return Plan([region], np.where(members, 0, -1).astype(np.int64), goals, np.array([-1]),
                     events=events, info=info)
-        self.plan_ = plan
-        self.planned_at_ = obs.t
-        return plan
 
     # ------------------------------------------------------------------- act
     def act(self, obs: Observation, plan: Plan) -> np.ndarray:

@@ -64,7 +64,7 @@ def separate_agents(
     i, j, diff, d2 = neighbors.pairs(positions) if pairs is None else pairs
     if len(i) == 0:
         return u
-    if neighbors.kernel_ == "numba":
+    if neighbors.backend == "numba":
         u, converged = _sweeps_compiled(u, i, j, diff, d2, np.ascontiguousarray(velocities, dtype=float),
                                         float(min_distance), float(gamma), int(sweeps))
         if converged:
@@ -255,14 +255,34 @@ def obstacle_limits_loops(positions, u, hits, min_distance, gamma):
 _obstacle_compiled = njit(obstacle_limits_loops)
 
 
+#: Agents are kept two body radii apart plus this slack (15 %: one step of
+#: closing speed at the barrier rate stays clear of contact).
+SEPARATION_SLACK = 1.15
+#: Agents are kept this many body radii off every sensed obstacle point.
+OBSTACLE_BODIES = 1.6
+#: A reading within this many body radii means an obstacle drove into the
+#: agent: the filter keeps an agent's own motion OBSTACLE_BODIES off what it
+#: senses, so only a moving obstacle gets closer. Must stay below OBSTACLE_BODIES.
+TOUCHING_BODIES = 1.3
+#: Barrier rate of the filters, per step: half of a violation is removed each step.
+BARRIER_RATE = 0.5
+#: The neighbour list reaches this many steps of travel at full speed beyond the separation.
+NEIGHBOR_STEPS = 8
+
+
+def min_separation(body_radius: float) -> float:
+    """The centre-to-centre distance agents are kept apart: ``2 body_radius SEPARATION_SLACK``."""
+    return 2.0 * body_radius * SEPARATION_SLACK
+
+
 class SafetyFilter:
     """The filter chain the region strategies apply to their velocity commands.
 
-    Saturate at ``max_speed``; keep ``2.3`` body radii from every agent
-    (:func:`separate_agents`); keep ``1.6`` body radii from every sensed point
-    (:func:`keep_off_obstacles`); separate once more, since the obstacle rule
-    may push an agent toward a neighbour; saturate again. The barrier rate is
-    ``0.5 / dt``.
+    Saturate at ``max_speed``; keep :func:`min_separation` (2.3 body radii)
+    from every agent (:func:`separate_agents`); keep :data:`OBSTACLE_BODIES`
+    body radii from every sensed point (:func:`keep_off_obstacles`); separate
+    once more, since the obstacle rule may push an agent toward a neighbour;
+    saturate again. The barrier rate is ``BARRIER_RATE / dt``.
 
     Parameters
     ----------
@@ -275,10 +295,10 @@ class SafetyFilter:
 
         self._clip = clip_norm
         self.max_speed = max_speed
-        self.min_separation = 2.0 * body_radius * 1.15
-        self.obstacle_distance = 1.6 * body_radius
-        self.gamma = 0.5 / dt
-        reach = self.min_separation + 8 * max_speed * dt
+        self.min_separation = min_separation(body_radius)
+        self.obstacle_distance = OBSTACLE_BODIES * body_radius
+        self.gamma = BARRIER_RATE / dt
+        reach = self.min_separation + NEIGHBOR_STEPS * max_speed * dt
         # a wide skin: the list is short, and rebuilding it is the dearer part
         self.neighbors = NeighborList(reach, skin=0.5 * reach)
 

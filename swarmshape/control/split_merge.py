@@ -48,22 +48,31 @@ from ..regions.ellipse import normalized_radius
 from ..regions.subregions import (
     allocate_counts,
     area_theorem_holds,
+    assign_free_target,
     assign_groups,
     depth_profile,
     find_lanes,
+    is_wedged,
     lane_geometry,
     merge_axes,
     promote_leaders,
     regions_intersect,
+    segment_clear,
     subregion_areas,
 )
-from ..world.geometry import point_segment_distance
 from .base import Observation, Plan, Strategy, VirtualRegion, integers, positive
 from .ellipse import EllipseStrategy
 from .pooling import pooled_points, usable_readings
 from .safety import SafetyFilter
 
 __all__ = ["SplitMergeStrategy"]
+
+#: The depth profile spans this many look-ahead depths to each side of the heading.
+PROFILE_HALF_WIDTH = 1.5
+#: Depths within this fraction of the look-ahead depth count as one level when finding tracks.
+LANE_TOLERANCE = 0.05
+#: A track nearly as much toward a free target as toward its own (cosines within this) takes it.
+RETARGET_COSINE = 0.1
 
 #: EllipseStrategy parameters a split_merge strategy passes to its groups' planners
 PLANNER_PARAMS = ("k_c", "k_f", "k_b", "region_speed", "packing", "clearance", "max_aspect")
@@ -82,7 +91,6 @@ class _Group:
     from_split: bool = False  # made by a split (splits again only with ``resplit``)
     best: float = math.inf  # the region centre's smallest distance to its goal so far
     progress_t: float = 0.0  # when that distance last shrank by a metre
-    lost: int = 0  # consecutive replans with no member near the region
 
 
 class SplitMergeStrategy(Strategy):
@@ -217,7 +225,7 @@ class SplitMergeStrategy(Strategy):
             params["initial_radius"] = math.sqrt(area / math.pi)
         pl = EllipseStrategy(**params)
         pl.reset(self.context_, self.rng_.spawn(1)[0])
-        pl.count_ = max(1, int(count))  # Eq. 4.47 shrinks the area by the group's own losses
+        pl.set_count(count)  # Eq. 4.47 shrinks the area by the group's own losses
         return pl
 
     def _new_group(self, planner, target, waypoint, leader, t) -> _Group:
@@ -229,11 +237,11 @@ class SplitMergeStrategy(Strategy):
     def _aim(self, g: _Group) -> None:
         """Point the group's planner at its waypoint, else its target (else every target)."""
         if g.waypoint is not None:
-            g.planner.targets_ = np.asarray(g.waypoint, dtype=float)[None]
+            g.planner.set_targets(np.asarray(g.waypoint, dtype=float)[None])
         elif g.target is not None:
-            g.planner.targets_ = np.asarray(g.target, dtype=float)[None]
+            g.planner.set_targets(np.asarray(g.target, dtype=float)[None])
         else:
-            g.planner.targets_ = self.targets_
+            g.planner.set_targets(self.targets_)
 
     def _goal(self, g: _Group, center: np.ndarray) -> np.ndarray:
         if g.target is not None:
@@ -249,7 +257,7 @@ class SplitMergeStrategy(Strategy):
         # groups without a working member are gone
         keep = []
         for g in self.groups_:
-            m = alive & (self.group_ == g.gid) & ~g.planner.failed_
+            m = alive & (self.group_ == g.gid) & ~g.planner.failed
             if m.any():
                 keep.append(g)
         if not keep:  # every agent failed: keep one group so the plan stays well formed
@@ -284,47 +292,32 @@ class SplitMergeStrategy(Strategy):
         for g in groups:
             members = self._members(g, alive)
             pl = g.planner
-            if g.waypoint is not None and pl.center_ is not None:
+            if g.waypoint is not None and pl.center is not None:
                 # the waypoint is reached when the region's centre is within its half-width of it
-                near = float(np.linalg.norm(pl.center_ - g.waypoint)) <= max(pl.b_, 2 * self.r_s_)
+                near = float(np.linalg.norm(pl.center - g.waypoint)) <= max(pl.axes[1], 2 * self.r_s_)
                 if near or obs.t - g.born > self.waypoint_timeout:
                     g.waypoint = None
                     self._aim(g)
             sub = pl.plan(dataclasses.replace(obs, alive=members))
-            self._regroup(g, obs.positions, members & ~pl.failed_)
-            d_goal = float(np.linalg.norm(pl.center_ - self._goal(g, pl.center_)))
+            self._regroup(g, obs.positions, members & ~pl.failed)
+            d_goal = float(np.linalg.norm(pl.center - self._goal(g, pl.center)))
             if d_goal < g.best - 1.0:
                 g.best, g.progress_t = d_goal, float(obs.t)
             for ev in sub.events:
                 events.append(dataclasses.replace(ev, group=g.gid))
-            usable = members & ~pl.failed_
+            usable = members & ~pl.failed
             if g.leader < 0 or not usable[g.leader]:
                 old = g.leader
-                g.leader = int(promote_leaders(obs.positions, np.where(usable, 0, -1), [pl.center_])[0])
+                g.leader = int(promote_leaders(obs.positions, np.where(usable, 0, -1), [pl.center])[0])
                 if g.leader >= 0:
                     events.append(LeaderElected(group=g.gid, leader=g.leader, previous=old if old >= 0 else None))
             plans.append(sub)
         return plans
 
     def _regroup(self, g: _Group, x: np.ndarray, members: np.ndarray) -> None:
-        """Bring back a region that has lost all its members.
-
-        A region slid sideways into space its members never sensed (the
-        inside of an obstacle whose face nobody saw) holds no member and,
-        with none following, never moves again. After ``failure_window``
-        replans with no member inside the region grown by 30 %, its centre
-        jumps to the member nearest the members' centroid (a free point).
-        """
-        pl = g.planner
-        if not np.any(members):
-            return
-        xm = x[members]
-        near = normalized_radius(xm, pl.center_, 1.3 * pl.a_, 1.3 * pl.b_, pl.theta_) <= 1.0
-        g.lost = 0 if np.any(near) else g.lost + 1
-        if g.lost >= pl.failure_window:
-            c = xm.mean(axis=0)
-            pl.center_ = xm[int(np.argmin(np.sum((xm - c) ** 2, axis=1)))].copy()
-            g.lost = 0
+        """Bring back a region that has lost all its members (:meth:`EllipseStrategy.recentre_if_lost`)."""
+        if np.any(members):
+            g.planner.recentre_if_lost(x[members])
 
     # ---------------------------------------------------------------- split
     def _points(self, g: _Group, obs: Observation, members: np.ndarray) -> np.ndarray:
@@ -335,27 +328,52 @@ class SplitMergeStrategy(Strategy):
         return np.vstack(mem) if mem else np.zeros((0, 2))
 
     def _try_split(self, g: _Group, obs: Observation, alive: np.ndarray, events: list[Event]) -> list[_Group] | None:
-        members = self._members(g, alive) & ~g.planner.failed_
+        """Split ``g`` at a fork ahead (Sec. 6.2): tracks, their targets, counts, children; None if it does not."""
+        members = self._members(g, alive) & ~g.planner.failed
         pts = self._points(g, obs, members)
         n_m = int(members.sum())
         if n_m < 2 * self.min_group or g.waypoint is not None or (g.from_split and not self.resplit) or len(pts) == 0:
             return None
+        fork = self._fork_ahead(g, pts)
+        if fork is None:
+            return None
+        c, goal, heading, depth, offsets, prof, geo = fork
+        routed = self._route_tracks(g, obs.t, c, geo, pts)
+        if routed is None:
+            return None
+        several, geo, lane_target = routed
+        if not several and self._way_ahead_open(offsets, prof, depth, geo):
+            return None
+        allocated = self._allocate_tracks(geo, lane_target, n_m)
+        if allocated is None:
+            return None
+        geo, widths, counts, lane_target = allocated
+        return self._spawn_children(g, obs, members, geo, widths, counts, lane_target, goal, heading, events)
+
+    def _fork_ahead(self, g: _Group, pts: np.ndarray):
+        """Fig. 6.4, Eqs. 6.6-6.7: the passable tracks ahead in the depth profile, when at a fork.
+
+        Returns ``(centre, goal, heading, depth, offsets, profile, tracks)``
+        or None: at the target, fewer than two tracks, or not yet at the fork
+        (the obstacle between two tracks must be within the region's reach,
+        its semi-major axis plus 2 r_s, and seen across at least 2 strips).
+        """
         pl = g.planner
-        c = np.asarray(pl.center_, dtype=float)
+        c = np.asarray(pl.center, dtype=float)
         goal = self._goal(g, c)
         heading = goal - c
         dist = float(np.linalg.norm(heading))
         if dist < 1e-9:
             return None
         heading = heading / dist
-        depth = pl.a_ + self.range_[1]
-        if dist < pl.a_:
+        a = pl.axes[0]
+        depth = a + self.range_[1]
+        if dist < a:
             return None  # at the target
-        half = 1.5 * depth
+        half = PROFILE_HALF_WIDTH * depth
         offsets, prof = depth_profile(pts, c, heading, half, depth, self.bins)
-        lanes = find_lanes(prof, self.prominence * depth, tolerance=0.05 * depth)
-        b_min = max(self.r_s_, 1.5 * self.body_)
-        need = 2.0 * (b_min + pl.clear_)
+        lanes = find_lanes(prof, self.prominence * depth, tolerance=LANE_TOLERANCE * depth)
+        need = 2.0 * (max(self.r_s_, 1.5 * self.body_) + pl.clearance_margin)
         geo = []
         for lane in lanes:
             l1, l2, width, mid, far = lane_geometry(c, heading, offsets, prof, lane, half)
@@ -363,72 +381,80 @@ class SplitMergeStrategy(Strategy):
                 geo.append((lane, l1, l2, width, mid, far))
         if len(geo) < 2:
             return None
-        # split at the fork, not before: the obstacles between the tracks are
-        # within the region's reach (its semi-major axis plus 2 r_s)
-        # and the obstacle between two tracks is seen across at least 3 strips
-        # (one sensed point is not yet a fork)
         for (la, *_), (lb, *_) in zip(geo[:-1], geo[1:], strict=True):
             sep = [prof[k] for k in (la[2], lb[0]) if 0 <= k < len(prof)]
-            if sep and min(sep) > pl.a_ + 2.0 * self.r_s_:
+            if sep and min(sep) > a + 2.0 * self.r_s_:
                 return None
             if int(np.sum(prof[la[1] : lb[1] + 1] < self.deep * depth)) < 2:
                 return None
+        return c, goal, heading, depth, offsets, prof, geo
+
+    def _route_tracks(self, g: _Group, t: float, c: np.ndarray, geo: list, pts: np.ndarray):
+        """Which target each track leads to, and which tracks a bound group may split over.
+
+        Returns ``(several, tracks, lane_target)`` or None: ``several`` when
+        the tracks lead to different targets the group may serve (it splits
+        without the way ahead being blocked); ``lane_target`` the target
+        index per kept track (None: the group's own goal for every child).
+        """
         several = g.target is None and len(self.targets_) > 1
-        retarget = None  # per kept track: the target a bound group's child heads for
-        if len(self.targets_) > 1:
-            # each track leads to the target nearest its direction
-            dirs = np.array([(far - c) / max(float(np.linalg.norm(far - c)), 1e-9) for *_, far in geo])
-            to_t = self.targets_ - c
-            to_t = to_t / np.maximum(np.linalg.norm(to_t, axis=1), 1e-9)[:, None]
-            cos = dirs @ to_t.T  # (tracks, targets)
-            lane_target = np.argmax(cos, axis=1)
-            own = None if g.target is None else int(np.argmin(np.linalg.norm(self.targets_ - g.target, axis=1)))
-            wedged = False
-            if own is not None and obs.t - g.progress_t >= self.stall:
-                # a bound group that has not advanced for `stall` seconds with
-                # one track to its target, narrower than its region, is
-                # wedged at that lane's mouth: it hands the surplus to the
-                # tracks beside it, each sub-swarm heading for its track's target
-                mine = np.flatnonzero(lane_target == own)
-                # free space must join the region's centre to the other
-                # tracks' entrances: from inside a lane, the unsensed space
-                # behind its walls looks like tracks to the other targets
-                wedged = (
-                    len(mine) == 1 and len(geo) > 1
-                    and geo[int(mine[0])][3] < 2.0 * (pl.r_c_ + pl.clear_)
-                    and all(self._free_between(c, tr[4], pts) for k, tr in enumerate(geo) if k != mine[0])
-                )
-            if wedged:
-                several = True
-            elif own is not None:
-                # a sub-swarm bound for one target splits only over the tracks
-                # that lead to it, never into a neighbouring target's lane
-                cos = cos[lane_target == own]
-                geo = [x for x, k in zip(geo, lane_target, strict=True) if k == own]
-                if len(geo) < 2:
-                    return None
-                # a target no group is bound for goes to the kept track most
-                # nearly toward it: the tracks' directions over their first
-                # metres cannot tell a lane bending to that target from one
-                # leading to the group's own (traced in Table 6.3, N = 50, seed 7)
-                claimed = {int(np.argmin(np.linalg.norm(self.targets_ - o.target, axis=1)))
-                           for o in self.groups_ if o.target is not None}
-                free = [t for t in range(len(self.targets_)) if t not in claimed and t != own]
-                if free:
-                    t_free = max(free, key=lambda t: float(cos[:, t].max()))
-                    k_free = int(np.argmax(cos[:, t_free]))
-                    if cos[k_free, t_free] > cos[k_free, own] - 0.1:  # nearly as much toward it
-                        retarget = np.full(len(geo), own)
-                        retarget[k_free] = t_free
-            elif len(set(lane_target.tolist())) < 2:
-                several = False
-        if not several:
-            # split only where the way straight ahead is blocked
-            k0 = int(np.argmin(np.abs(offsets)))
-            in_lane = any(lane[0] < k0 < lane[2] for lane, *_ in geo)
-            if prof[k0] >= self.blocked * depth or in_lane:
-                return None
-            lane_target = retarget
+        if len(self.targets_) <= 1:
+            return several, geo, None
+        # each track leads to the target nearest its direction
+        dirs = np.array([(far - c) / max(float(np.linalg.norm(far - c)), 1e-9) for *_, far in geo])
+        to_t = self.targets_ - c
+        to_t = to_t / np.maximum(np.linalg.norm(to_t, axis=1), 1e-9)[:, None]
+        cos = dirs @ to_t.T  # (tracks, targets)
+        lane_target = np.argmax(cos, axis=1)
+        own = None if g.target is None else int(np.argmin(np.linalg.norm(self.targets_ - g.target, axis=1)))
+        if own is not None and t - g.progress_t >= self.stall and self._wedged(g, c, geo, lane_target, own, pts):
+            return True, geo, lane_target
+        if own is None:  # a free group: it serves every target its tracks lead to, if more than one
+            several = len(set(lane_target.tolist())) >= 2
+            return several, geo, lane_target if several else None
+        # a sub-swarm bound for one target splits only over the tracks that
+        # lead to it, never into a neighbouring target's lane
+        cos = cos[lane_target == own]
+        geo = [x for x, k in zip(geo, lane_target, strict=True) if k == own]
+        if len(geo) < 2:
+            return None
+        return False, geo, self._retarget(cos, own)
+
+    def _wedged(self, g: _Group, c: np.ndarray, geo: list, lane_target: np.ndarray, own: int,
+                pts: np.ndarray) -> bool:
+        """A bound group stalled before its one track, narrower than its region, hands its surplus on.
+
+        See :func:`~swarmshape.regions.subregions.is_wedged`: from inside a
+        lane the unsensed space behind its walls looks like tracks to the
+        other targets, so free space must join the region's centre to every
+        other track's entrance. Its children then head for their own tracks' targets.
+        """
+        pl = g.planner
+        mine = np.flatnonzero(lane_target == own)
+        if len(mine) != 1 or len(geo) < 2:
+            return False
+        widths = np.array([tr[3] for tr in geo])
+        if not widths[int(mine[0])] < 2.0 * (pl.circle_radius + pl.clearance_margin):
+            return False
+        joined = np.array([k == mine[0] or self._free_between(c, tr[4], pts) for k, tr in enumerate(geo)])
+        return is_wedged(widths, lane_target, own, 2.0 * (pl.circle_radius + pl.clearance_margin), joined)
+
+    def _retarget(self, cos: np.ndarray, own: int) -> np.ndarray | None:
+        """A target no group is bound for goes to the kept track most nearly toward it
+        (:func:`~swarmshape.regions.subregions.assign_free_target`, within :data:`RETARGET_COSINE`)."""
+        claimed = {int(np.argmin(np.linalg.norm(self.targets_ - o.target, axis=1)))
+                   for o in self.groups_ if o.target is not None}
+        return assign_free_target(cos, own, claimed, RETARGET_COSINE)
+
+    def _way_ahead_open(self, offsets: np.ndarray, prof: np.ndarray, depth: float, geo: list) -> bool:
+        """The strip straight ahead is free for ``blocked`` of the depth, or lies inside a track."""
+        k0 = int(np.argmin(np.abs(offsets)))
+        in_lane = any(lane[0] < k0 < lane[2] for lane, *_ in geo)
+        return prof[k0] >= self.blocked * depth or in_lane
+
+    def _allocate_tracks(self, geo: list, lane_target, n_m: int):
+        """Eqs. 6.11-6.12: members per track by largest remainder; the narrowest tracks dropped until
+        every child has ``min_group``. Returns ``(tracks, widths, counts, lane_target)`` or None."""
         widths = np.array([w for _, _, _, w, _, _ in geo])
         counts = allocate_counts(widths, n_m)
         while counts.min() < self.min_group and len(geo) > 2:  # drop the narrowest track
@@ -440,7 +466,13 @@ class SplitMergeStrategy(Strategy):
             counts = allocate_counts(widths, n_m)
         if counts.min() < self.min_group:
             return None
-        parent_area = float(pl.area_)
+        return geo, widths, counts, lane_target
+
+    def _spawn_children(self, g: _Group, obs: Observation, members: np.ndarray, geo: list, widths, counts,
+                        lane_target, goal: np.ndarray, heading: np.ndarray, events: list[Event]) -> list[_Group]:
+        """Eqs. 6.8, 6.10, 6.13, 6.14: the children's areas, members, leaders, waypoints and targets."""
+        pl = g.planner
+        parent_area = float(pl.area)
         areas = subregion_areas(widths, parent_area)  # Eq. 6.8
         centres = np.array([mid for *_, mid, _ in geo])  # Eq. 6.10
         idx = np.flatnonzero(members)
@@ -449,10 +481,9 @@ class SplitMergeStrategy(Strategy):
         for k, (*_, mid, far) in enumerate(geo):
             own = idx[sub == k]
             child_pl = self._planner(len(own), float(areas[k]))
-            child_pl.failed_ = pl.failed_.copy()
+            child_pl.set_failed(pl.failed)
             start = obs.positions[own].mean(axis=0)
-            child_pl.center_ = start
-            child_pl.theta_ = math.atan2(*(far - start)[::-1])
+            child_pl.set_region(center=start, theta=math.atan2(*(far - start)[::-1]))
             leader = int(own[np.argmin(np.linalg.norm(obs.positions[own] - mid, axis=1))])  # Eq. 6.14
             target = self.targets_[lane_target[k]] if lane_target is not None else goal
             # the waypoint: into the track, one sub-region radius past its entrance (Eq. 6.10's centre)
@@ -465,7 +496,7 @@ class SplitMergeStrategy(Strategy):
         events.append(Split(
             group=g.gid, into=[ch.gid for ch in children],
             sizes=[int(v) for v in counts], areas=[float(v) for v in areas],
-            parent_size=n_m, parent_area=parent_area,
+            parent_size=int(members.sum()), parent_area=parent_area,
             widths=[float(v) for v in widths],
             leaders=[ch.leader for ch in children],
             targets=[ch.target.tolist() for ch in children],
@@ -496,18 +527,18 @@ class SplitMergeStrategy(Strategy):
             if pair is None:
                 return
             gi, gj = gs[pair[0]], gs[pair[1]]
-            sizes = [int((self._members(g, alive) & ~g.planner.failed_).sum()) for g in (gi, gj)]
-            areas = [float(g.planner.area_) for g in (gi, gj)]
-            a, b = merge_axes(areas, [gi.planner.b_, gj.planner.b_])  # Eqs. 6.15-6.18
+            sizes = [int((self._members(g, alive) & ~g.planner.failed).sum()) for g in (gi, gj)]
+            areas = [float(g.planner.area) for g in (gi, gj)]
+            a, b = merge_axes(areas, [gi.planner.axes[1], gj.planner.axes[1]])  # Eqs. 6.15-6.18
             total = float(sum(areas))
             w = np.array(areas) / total
-            center = w[0] * gi.planner.center_ + w[1] * gj.planner.center_
+            center = w[0] * gi.planner.center + w[1] * gj.planner.center
             big = gi if areas[0] >= areas[1] else gj
             pl = self._planner(sum(sizes), total)
-            pl.failed_ = gi.planner.failed_ | gj.planner.failed_
-            pl.center_, pl.a_, pl.b_, pl.theta_ = center, a, b, big.planner.theta_
+            pl.set_failed(gi.planner.failed | gj.planner.failed)
+            pl.set_region(center, a, b, big.planner.axes[2])
             members = self._members(gi, alive) | self._members(gj, alive)
-            usable = members & ~pl.failed_
+            usable = members & ~pl.failed
             leader = int(promote_leaders(obs.positions, np.where(usable, 0, -1), [center])[0])
             merged = self._new_group(pl, gi.target, None, leader, obs.t)
             self.group_[(self.group_ == gi.gid) | (self.group_ == gj.gid)] = merged.gid
@@ -517,7 +548,7 @@ class SplitMergeStrategy(Strategy):
             events.append(Merge(
                 groups=[gi.gid, gj.gid], into=merged.gid, sizes=sizes,
                 areas=areas, area=total, a=a, b=b,
-                minors=[float(gi.planner.b_), float(gj.planner.b_)], leader=leader,
+                minors=[float(gi.planner.axes[1]), float(gj.planner.axes[1])], leader=leader,
                 theorem=area_theorem_holds(total, self.r_s_, sizes),
             ))
 
@@ -531,21 +562,15 @@ class SplitMergeStrategy(Strategy):
         """
         pts = [np.vstack(self.memory_[g.gid]) for g in (gi, gj) if self.memory_.get(g.gid)]
         pts = np.vstack(pts) if pts else np.zeros((0, 2))
-        return self._free_between(gi.planner.center_, gj.planner.center_, pts)
+        return self._free_between(gi.planner.center, gj.planner.center, pts)
 
     def _free_between(self, a, b, pts: np.ndarray) -> bool:
         """Whether the segment ``a``–``b`` keeps ``b_min`` clear of every point of ``pts``."""
-        if len(pts) == 0:
-            return True
-        a = np.asarray(a, float)
-        b = np.asarray(b, float)
-        d = point_segment_distance(pts, a[None], b[None])
-        return bool(np.all(d > max(self.r_s_, 1.5 * self.body_)))
+        return segment_clear(a, b, pts, max(self.r_s_, 1.5 * self.body_))
 
     def _region(self, g: _Group) -> VirtualRegion:
         pl = g.planner
-        c = pl.center_ if pl.center_ is not None else np.zeros(2)
-        return VirtualRegion(np.asarray(c, float).copy(), pl.a_, pl.b_, pl.theta_)
+        return pl.region()
 
     # ------------------------------------------------------------- reassign
     def _reassign(self, obs: Observation, alive: np.ndarray, subplans: list[Plan], events: list[Event]) -> None:
@@ -576,11 +601,11 @@ class SplitMergeStrategy(Strategy):
         info: dict[str, float] = {"groups": float(len(self.groups_))}
         for k, (g, sp) in enumerate(zip(self.groups_, subplans, strict=True)):
             r = sp.regions[0]
-            members = self._members(g, alive) & ~g.planner.failed_
+            members = self._members(g, alive) & ~g.planner.failed
             regions.append(r)
             leaders.append(g.leader)
             group[members] = k
-            stuck |= g.planner.stuck_ & members
+            stuck |= g.planner.stuck & members
             goals[self.group_ == g.gid] = r.center
             info[f"group{g.gid}_size"] = float(members.sum())
             info[f"group{g.gid}_a"] = float(r.a)

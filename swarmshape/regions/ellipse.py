@@ -22,7 +22,20 @@ __all__ = [
     "region_clear",
     "initial_radius",
     "average_distance",
+    "candidate_shapes",
+    "search_region_move",
+    "back_away",
+    "ROTATION_TRIALS",
+    "LATERAL_TRIALS",
+    "STEP_SCALES",
 ]
+
+#: Rotations [rad] of the current shape tried when the target shape does not fit.
+ROTATION_TRIALS = (0.25, -0.25, 0.5, -0.5)
+#: Sideways offsets tried, in lateral steps, on the side the region last slid to first.
+LATERAL_TRIALS = (0.0, 0.5, -0.5, 1.0, -1.0)
+#: Fractions of the full step tried, the full step first; 0 is a purely sideways move.
+STEP_SCALES = (1.0, 0.5, 0.0)
 
 
 def to_local(points: np.ndarray, center, theta: float) -> np.ndarray:
@@ -209,3 +222,70 @@ def average_distance(points: np.ndarray, mid: np.ndarray) -> float:
     if len(p) == 0:
         return float("inf")
     return float(np.mean(np.linalg.norm(p - np.asarray(mid), axis=1)))
+
+
+def candidate_shapes(target: tuple[float, float, float], current: tuple[float, float, float]) -> list[tuple]:
+    """Shapes ``(a, b, theta)`` the region may take, in order of preference (Eqs. 4.32-4.35).
+
+    The target shape, the current one, then the current one rotated by each
+    of :data:`ROTATION_TRIALS`.
+    """
+    a, b, th = current
+    return [target, current] + [(a, b, th + da) for da in ROTATION_TRIALS]
+
+
+def search_region_move(points: np.ndarray, center: np.ndarray, steer: np.ndarray, step: float,
+                       lateral_step: float, shapes: list[tuple], side: float, margin: float):
+    """The first candidate region clear of ``points`` (Eq. 4.32's motion, searched).
+
+    Candidates move ``step * scale`` along ``steer`` (each of
+    :data:`STEP_SCALES`) and ``lateral * lateral_step`` across it (each of
+    :data:`LATERAL_TRIALS`, mirrored to the ``side`` the region last slid
+    to), in each of ``shapes``. With no step to take nothing moves. If no
+    moving candidate is clear, the region stays where it is in the first
+    shape that fits there.
+
+    Returns
+    -------
+    chosen
+        ``(center, a, b, theta)`` or None when nothing fits.
+    side
+        The side to slide to next time (changed by a purely sideways move).
+    """
+    across = np.array([-steer[1], steer[0]])
+    laterals = tuple(v * side if v else v for v in LATERAL_TRIALS)
+    for scale in STEP_SCALES:
+        for a_c, b_c, th_c in shapes:
+            for lateral in laterals:
+                if scale == 0.0 and lateral == 0.0:
+                    continue
+                cand = center + steer * step * scale + across * lateral * lateral_step
+                if step > 0 and region_clear(points, cand, a_c, b_c, th_c, margin):
+                    if scale == 0.0:
+                        # blocked ahead: keep sliding along the obstacle on the same side
+                        side = 1.0 if lateral > 0 else -1.0
+                    return (cand, a_c, b_c, th_c), side
+    for a_c, b_c, th_c in shapes:
+        if region_clear(points, center, a_c, b_c, th_c, margin):
+            return (center, a_c, b_c, th_c), side
+    return None, side
+
+
+def back_away(points: np.ndarray, center: np.ndarray, a: float, b: float, theta: float, margin: float,
+              members_centroid: np.ndarray | None, step: float) -> np.ndarray:
+    """Where a region that fits nowhere moves: away from the points intruding into it.
+
+    The push is the sum of unit vectors from the intruding points to the
+    centre. When the members are more than ``a`` away and the push points
+    away from them, the region heads back to them instead: the members are
+    in free space, and past an obstacle's sensed face the push would be into
+    the obstacle. The move is ``max(step, b / 10)`` long.
+    """
+    loc = normalized_radius(points, center, a + margin, b + margin, theta)
+    bad = points[loc < 1.0]
+    push = np.sum((center - bad) / np.maximum(np.linalg.norm(center - bad, axis=1), 1e-9)[:, None], axis=0)
+    if members_centroid is not None:
+        home = members_centroid - center
+        if float(np.linalg.norm(home)) > a and float(push @ home) < 0.0:
+            push = home
+    return center + push / max(float(np.linalg.norm(push)), 1e-9) * max(step, 0.1 * b)

@@ -26,6 +26,9 @@ __all__ = [
     "merge_axes",
     "area_theorem_holds",
     "regions_intersect",
+    "segment_clear",
+    "is_wedged",
+    "assign_free_target",
 ]
 
 
@@ -248,3 +251,53 @@ def regions_intersect(regions) -> np.ndarray:
         for j in range(i + 1, k):
             out[i, j] = out[j, i] = geoms[i].intersects(geoms[j])
     return out
+
+
+def segment_clear(a, b, points: np.ndarray, clearance: float) -> bool:
+    """Whether the segment ``a``-``b`` keeps more than ``clearance`` from every point ``(P, 2)``."""
+    from ..world.geometry import point_segment_distance
+
+    if len(points) == 0:
+        return True
+    a = np.asarray(a, float)
+    b = np.asarray(b, float)
+    d = point_segment_distance(points, a[None], b[None])
+    return bool(np.all(d > clearance))
+
+
+def is_wedged(widths: np.ndarray, lane_target: np.ndarray, own: int, region_width: float,
+              joined: np.ndarray) -> bool:
+    """Whether a group bound for target ``own`` is wedged before its one track (Chapter 6 reading).
+
+    Wedged: exactly one track leads to ``own``, that track is narrower than
+    ``region_width`` (the region's ``2 (r_c + clearance)``), and free space
+    joins the region to every other track (``joined`` ``(tracks,)`` bool;
+    the own track's entry is ignored). The caller checks the stall itself.
+    """
+    mine = np.flatnonzero(np.asarray(lane_target) == own)
+    if len(mine) != 1 or len(widths) < 2:
+        return False
+    k = int(mine[0])
+    others = [j for j in range(len(widths)) if j != k]
+    return bool(widths[k] < region_width and all(joined[j] for j in others))
+
+
+def assign_free_target(cos: np.ndarray, own: int, claimed: set[int], tolerance: float) -> np.ndarray | None:
+    """Targets per track when a bound group splits: a free target goes to the track most nearly toward it.
+
+    ``cos`` ``(tracks, targets)`` holds the cosines between each kept
+    track's direction and each target's. The unclaimed target (not ``own``,
+    nobody bound for it) most nearly ahead of some track goes to that track,
+    if the track points at it within ``tolerance`` in cosine of ``own``.
+    Returns per-track target indices, or None (every child keeps ``own``).
+    """
+    free = [t for t in range(cos.shape[1]) if t not in claimed and t != own]
+    if not free:
+        return None
+    t_free = max(free, key=lambda t: float(cos[:, t].max()))
+    k_free = int(np.argmax(cos[:, t_free]))
+    if cos[k_free, t_free] <= cos[k_free, own] - tolerance:
+        return None
+    retarget = np.full(len(cos), own)
+    retarget[k_free] = t_free
+    return retarget

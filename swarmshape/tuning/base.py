@@ -48,9 +48,9 @@ class Best:
 class Search:
     """One running search over a batch: ``ask()`` a population, ``tell()`` its costs.
 
-    Attributes ``best_x_`` ``(B, D)`` and ``best_f_`` ``(B,)`` hold the best
+    Properties ``best_x`` ``(B, D)`` and ``best_f`` ``(B,)`` hold the best
     point (in the problem's units) and cost of each problem so far;
-    ``evaluations_`` counts candidate evaluations per problem.
+    ``evaluations`` counts candidate evaluations per problem.
     """
 
     def __init__(self, gen: Generator, best: Best, lo: np.ndarray, hi: np.ndarray):
@@ -59,7 +59,7 @@ class Search:
         self._lo, self._hi = lo, hi
         self._scale: tuple | None = None  # lo and hi - lo over a population's (P, D): no broadcast on D
         self._pending: np.ndarray | None = next(gen)
-        self.evaluations_ = 0
+        self._evaluations = 0
 
     @property
     def done(self) -> bool:
@@ -83,18 +83,23 @@ class Search:
         if not np.isfinite(F).all():
             F = np.where(np.isfinite(F), F, np.inf)
         self._best.update(self._pending, F)
-        self.evaluations_ += F.shape[1]
+        self._evaluations += F.shape[1]
         try:
             self._pending = self._gen.send(F)
         except StopIteration:
             self._pending = None
 
     @property
-    def best_x_(self) -> np.ndarray:
+    def evaluations(self) -> int:
+        """Candidate evaluations per problem so far."""
+        return self._evaluations
+
+    @property
+    def best_x(self) -> np.ndarray:
         return self._lo + self._best.x * (self._hi - self._lo)
 
     @property
-    def best_f_(self) -> np.ndarray:
+    def best_f(self) -> np.ndarray:
         return self._best.f.copy()
 
 
@@ -134,7 +139,7 @@ class Tuner(Parameters):
         s = self.start(n_problems, lo, hi, rng, x0)
         while not s.done:
             s.tell(objective(s.ask(), rows))
-        return s.best_x_, s.best_f_
+        return s.best_x, s.best_f
 
 
 def initial_population(rng: np.random.Generator, n: int, p: int, dim: int, x0: np.ndarray | None) -> np.ndarray:

@@ -73,6 +73,12 @@ class GainObjective:
         two agree to rounding (tests/test_tuning.py).
     """
 
+    def force_kernel(self, kernel: str) -> None:
+        """Use ``kernel`` (``numpy`` | ``numba``) whether or not numba is installed (numba absent: the loop twin)."""
+        if kernel not in ("numpy", "numba"):
+            raise ValueError(f"kernel must be 'numpy' or 'numba', got {kernel!r}")
+        self.kernel_ = kernel
+
     def __init__(self, terms, positions, velocities, hit_points, agents, neighbours, target, *, horizon: float,
                  max_speed: float, max_accel: float, r_s: float, n_alive: int, weights,
                  min_distance: float = 0.0, kernel: str = "auto", neighbour_motion: str = "static"):

@@ -48,6 +48,44 @@ def _stations(n_frames: int, k: int) -> np.ndarray:
     return np.unique(np.linspace(0, n_frames - 1, min(k, n_frames)).round().astype(int))
 
 
+def _draw_station(ax, result, f: int, k: int, colour) -> None:
+    """Frame ``f`` as station ``k + 1``: agents (by group), failed ones, regions, leaders, moving obstacles."""
+    from matplotlib.patches import Ellipse
+    from matplotlib.patches import Polygon as MplPolygon
+
+    fr = result.frames
+    alive = fr["alive"][f]
+    p = fr["positions"][f]
+    groups = fr.get("group")
+    if groups is not None and np.max(groups[f], initial=0) > 0:
+        ax.scatter(p[alive, 0], p[alive, 1], c=groups[f][alive], cmap="tab10", marker="*", s=40, zorder=3)
+    else:
+        ax.plot(p[alive, 0], p[alive, 1], "*", color=colour, ms=6, zorder=3)
+    if np.any(~alive):
+        ax.plot(p[~alive, 0], p[~alive, 1], "s", color="red", ms=4, zorder=3)
+    c = p[alive].mean(axis=0) if np.any(alive) else p.mean(axis=0)
+    ax.annotate(str(k + 1), c, xytext=(6, 6), textcoords="offset points", fontsize=11, weight="bold")
+    outlines = fr.get("region_outlines")
+    for r_i, reg in enumerate(fr["regions"][f]):
+        if not np.all(np.isfinite(reg)):
+            continue
+        if outlines is not None and np.all(np.isfinite(outlines[f, r_i])):
+            ax.add_patch(MplPolygon(outlines[f, r_i], closed=True, fill=False, edgecolor="red", lw=1.2))
+            continue
+        cx, cy, a, b, th = (float(v) for v in reg)
+        ax.add_patch(Ellipse((cx, cy), 2 * a, 2 * b, angle=np.degrees(th), fill=False, edgecolor="red", lw=1.2))
+    leaders = fr.get("leaders")
+    if leaders is not None:
+        ld = leaders[f][leaders[f] >= 0]
+        if len(ld):
+            ax.plot(p[ld, 0], p[ld, 1], "o", mfc="none", mec="magenta", ms=9, mew=1.5)
+    moving = fr.get("moving_refs")
+    if moving is not None and result.moving_shapes:
+        for shape, ref in zip(result.moving_shapes, moving[f], strict=False):
+            ax.add_patch(MplPolygon(shape + ref, closed=True, facecolor="none", edgecolor="red", lw=1.0))
+            ax.annotate(str(k + 1), ref, color="red", fontsize=8, ha="center", va="center")
+
+
 def trajectory_figure(result, stations: int = 5, trails: bool = True, ax=None):
     """Trajectory figure: start crosses, agents at numbered stations, regions, target.
 
@@ -61,9 +99,6 @@ def trajectory_figure(result, stations: int = 5, trails: bool = True, ax=None):
         Draw each agent's path as a thin line.
     """
     plt = _plt()
-    from matplotlib.patches import Ellipse
-    from matplotlib.patches import Polygon as MplPolygon
-
     fr = result.frames
     pos = fr["positions"]
     if ax is None:
@@ -78,42 +113,8 @@ def trajectory_figure(result, stations: int = 5, trails: bool = True, ax=None):
     ax.plot(pos[0, :, 0], pos[0, :, 1], "x", color="blue", ms=5, label="start")
     idx = _stations(len(pos), stations)
     cmap = plt.get_cmap("viridis")
-    moving = fr.get("moving_refs")
-    groups = fr.get("group")
     for k, f in enumerate(idx):
-        colour = cmap(k / max(1, len(idx) - 1))
-        alive = fr["alive"][f]
-        p = pos[f]
-        if groups is not None and np.max(groups[f], initial=0) > 0:
-            ax.scatter(p[alive, 0], p[alive, 1], c=groups[f][alive], cmap="tab10", marker="*", s=40, zorder=3)
-        else:
-            ax.plot(p[alive, 0], p[alive, 1], "*", color=colour, ms=6, zorder=3)
-        if np.any(~alive):
-            ax.plot(p[~alive, 0], p[~alive, 1], "s", color="red", ms=4, zorder=3)
-        c = p[alive].mean(axis=0) if np.any(alive) else p.mean(axis=0)
-        ax.annotate(str(k + 1), c, xytext=(6, 6), textcoords="offset points", fontsize=11, weight="bold")
-        outlines = fr.get("region_outlines")
-        for r_i, reg in enumerate(fr["regions"][f]):
-            if not np.all(np.isfinite(reg)):
-                continue
-            if outlines is not None and np.all(np.isfinite(outlines[f, r_i])):
-                ax.add_patch(MplPolygon(outlines[f, r_i], closed=True, fill=False, edgecolor="red", lw=1.2))
-                continue
-            cx, cy, a, b, th = (float(v) for v in reg)
-            ax.add_patch(
-                Ellipse((cx, cy), 2 * a, 2 * b, angle=np.degrees(th), fill=False, edgecolor="red", lw=1.2)
-            )
-        leaders = fr.get("leaders")
-        if leaders is not None:
-            ld = leaders[f][leaders[f] >= 0]
-            if len(ld):
-                ax.plot(p[ld, 0], p[ld, 1], "o", mfc="none", mec="magenta", ms=9, mew=1.5)
-        if moving is not None and result.moving_shapes:
-            for shape, ref in zip(result.moving_shapes, moving[f], strict=False):
-                ax.add_patch(
-                    MplPolygon(shape + ref, closed=True, facecolor="none", edgecolor="red", lw=1.0)
-                )
-                ax.annotate(str(k + 1), ref, color="red", fontsize=8, ha="center", va="center")
+        _draw_station(ax, result, f, k, cmap(k / max(1, len(idx) - 1)))
     s = result.summary
     ax.set_title(
         f"{s.get('scenario')} · {s.get('strategy')} · N={s.get('agents')} · seed {s.get('seed')}"

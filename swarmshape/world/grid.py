@@ -105,6 +105,15 @@ class SegmentGrid:
         rows, pos = expand_csr(self.starts[cells], self.counts[cells])
         return rows, self.flat[pos]
 
+    def loop_args(self, points: np.ndarray, radius: float, exact: bool) -> tuple:
+        """The arguments of :func:`grid_query_loops` (and its compiled twin) for this query."""
+        lo = self.grown_boxes(radius)
+        return (
+            np.ascontiguousarray(points), float(self.origin[0]), float(self.origin[1]), 1.0 / self.cell,
+            int(self._max_ij[0]), int(self._max_ij[1]), int(self.shape[1]), self.starts, self.counts,
+            self.flat, lo[0], lo[1], lo[2], lo[3], self._ends, float(radius), bool(exact),
+        )
+
     def query(self, points: np.ndarray, radius: float, exact: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """Pairs ``(point_index, segment_index)`` with distance ``<= radius``.
 
@@ -124,12 +133,7 @@ class SegmentGrid:
             segs = np.tile(np.arange(len(self.segments)), len(points))
         elif have_numba():
             # the same pairs in the same order, in one compiled pass
-            lo = self.grown_boxes(radius)
-            return _query_compiled(
-                np.ascontiguousarray(points), float(self.origin[0]), float(self.origin[1]), 1.0 / self.cell,
-                int(self._max_ij[0]), int(self._max_ij[1]), int(self.shape[1]), self.starts, self.counts,
-                self.flat, lo[0], lo[1], lo[2], lo[3], self._ends, float(radius), bool(exact),
-            )
+            return _query_compiled(*self.loop_args(points, radius, exact))
         else:
             rows, segs = self.candidates(points)
         px = points[rows, 0]

@@ -190,6 +190,12 @@ class World:
             self._moving_segments_cache = None
             self._components_cache = None
 
+    def clear_caches(self) -> None:
+        """Forget the cached Verlet lists and moving-obstacle geometry (the next query rebuilds them)."""
+        self._verlet.clear()
+        self._moving_segments_cache = None
+        self._components_cache = None
+
     def move_obstacle(self, k: int, position) -> None:
         """Place moving obstacle ``k`` (0-based among the moving ones) with its reference point at ``position``.
 
