@@ -216,11 +216,13 @@ def test_neighbour_motion_validated():
 
 
 def test_kernel_parameter_validated():
-    from swarmshape.accel import have_numba
+    import importlib.util
 
     with pytest.raises(ParameterError, match="controller.params.kernel: must be one of auto, numpy, numba"):
         strategies.make("apf", {"kernel": "gpu"}, "controller.params")
-    if not have_numba():
+    # an explicit kernel: numba is refused only where numba is not installed
+    # (SWARMSHAPE_NO_NUMBA turns off the automatic choice, not an explicit one)
+    if importlib.util.find_spec("numba") is None:
         with pytest.raises(ParameterError, match="pip install 'swarmshape\\[fast\\]'"):
             strategies.make("apf", {"kernel": "numba"}, "controller.params")
 
