@@ -11,7 +11,6 @@ write is ever deleted.
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from . import metrics as M
+from .regions.ellipse import cohesion_distance
 from .rundir import RunDirWriter
 
 __all__ = ["Recorder", "RunResult", "write_run", "load_run", "RUN_FILES"]
@@ -102,11 +102,7 @@ class Recorder:
             "working": int(np.sum(working)),
             "reached_fraction": float(reached[working].mean()) if np.any(working) else 0.0,
         }
-        if regions:
-            n_w = max(1, len(xw))
-            R_s = math.sqrt(regions[0].a * regions[0].b / n_w)  # Eq. 4.45
-        else:
-            R_s = self.r_s
+        R_s = cohesion_distance(regions[0].a, regions[0].b, len(xw)) if regions else self.r_s
         row.update(M.pair_metrics(xw, self.r_s, R_s))
         row["cohesion_index"] = M.cohesion_index(xw, self.r_s)
         row["lambda_min"] = (

@@ -109,9 +109,10 @@ def test_sigterm_during_a_run_leaves_no_staging_and_no_run(tmp_path, scenario_fi
          "--quiet", "--no-plot", "--max-time", "40000"],
         stderr=subprocess.PIPE, text=True, cwd=tmp_path,
     )
-    deadline = time.time() + 60
+    deadline = time.time() + 300  # a loaded machine may take long to import numpy and numba
     while time.time() < deadline and not any(p.name.startswith(".r.tmp-") for p in tmp_path.iterdir()):
         time.sleep(0.05)
+    assert any(p.name.startswith(".r.tmp-") for p in tmp_path.iterdir()), "the run never started"
     time.sleep(0.5)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
@@ -131,12 +132,16 @@ def test_permissions_follow_the_umask(tmp_path, scenario_file):
     assert (r / "summary.json").stat().st_mode & 0o777 == 0o640
 
 
-def test_bad_out_is_refused_before_the_run(tmp_path, scenario_file, capsys):
+def test_bad_out_is_refused_before_the_run(tmp_path, scenario_file, capsys, monkeypatch):
+    import swarmshape.sim
+
+    def never(self):
+        raise AssertionError("the simulation ran before --out was checked")
+
+    monkeypatch.setattr(swarmshape.sim.Simulation, "run", never)
     (tmp_path / "afile").write_text("x")
-    t0 = time.perf_counter()
-    assert main(["run", str(scenario_file), "--out", "/proc/swarmshape-x/y", "--quiet", "--max-time", "40000"]) == 2
-    assert main(["run", str(scenario_file), "--out", str(tmp_path / "afile"), "--quiet", "--max-time", "40000"]) == 2
-    assert time.perf_counter() - t0 < 30  # a 40,000 s mission would take far longer
+    assert main(["run", str(scenario_file), "--out", "/proc/swarmshape-x/y", "--quiet"]) == 2
+    assert main(["run", str(scenario_file), "--out", str(tmp_path / "afile"), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all(e.startswith("--out: ") for e in err)
     assert (tmp_path / "afile").read_text() == "x"

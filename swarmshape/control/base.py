@@ -129,6 +129,20 @@ class Strategy(Parameters):
     def reset(self, context, rng: np.random.Generator) -> None:
         """Prepare for a mission: ``context`` is a :class:`~swarmshape.runtime.MissionContext`."""
 
+    def keep_swarm_constants(self, context) -> None:
+        """Derive the constants the region strategies share from a ``MissionContext``.
+
+        ``n_`` agents, ``r_s_``, ``body_``, ``vmax_`` [m/s], ``dt_`` [s],
+        ``range_`` (min, max) [m] and ``targets_`` ``(K, 2)``.
+        """
+        self.n_ = context.count
+        self.r_s_ = float(context.repulsion_radius)
+        self.body_ = float(context.body_radius)
+        self.vmax_ = float(context.max_speed)
+        self.dt_ = float(context.dt)
+        self.range_ = (float(context.range_min), float(context.range_max))
+        self.targets_ = np.asarray(context.targets, dtype=float)
+
     def report(self) -> dict[str, Any]:
         """Strategy-specific figures of the finished run, merged into ``summary.json``."""
         return {}

@@ -39,6 +39,7 @@ from ..regions.ellipse import (
     average_distance,
     back_away,
     candidate_shapes,
+    cohesion_distance,
     fit_to_gap,
     free_space_gap,
     initial_radius,
@@ -364,15 +365,8 @@ class EllipseStrategy(Strategy):
 
     # ------------------------------------------------------------------- reset
     def reset(self, context, rng: np.random.Generator) -> None:
-        sw = context
-        self.n_ = sw.count
-        self.r_s_ = float(sw.repulsion_radius)
-        self.body_ = float(sw.body_radius)
-        self.vmax_ = float(sw.max_speed)
-        self.dt_ = float(context.dt)
+        self.keep_swarm_constants(context)
         self.period_ = float(context.replan_period)
-        self.range_ = (float(context.range_min), float(context.range_max))
-        self.targets_ = np.asarray(context.targets, dtype=float)
         r_c = self.initial_radius or initial_radius(self.n_, self.r_s_, self.packing)
         self.area0_ = math.pi * r_c * r_c
         self.area_ = self.area0_
@@ -800,7 +794,7 @@ class EllipseStrategy(Strategy):
 
     def cohesion_distance(self, region: VirtualRegion, n_members: int) -> float:
         """``R_s`` of Eq. 4.45 for ``n_members`` agents in ``region``."""
-        return math.sqrt(region.a * region.b / max(1, n_members))
+        return cohesion_distance(region.a, region.b, n_members)
 
     def local_velocity(self, positions: np.ndarray, members: np.ndarray, region: VirtualRegion,
                        cohesion: bool = True, formation=None) -> np.ndarray:

@@ -158,14 +158,7 @@ class PolygonStrategy(Strategy):
         return problems
 
     def reset(self, context, rng: np.random.Generator) -> None:
-        sw = context
-        self.n_ = sw.count
-        self.r_s_ = float(sw.repulsion_radius)
-        self.body_ = float(sw.body_radius)
-        self.vmax_ = float(sw.max_speed)
-        self.dt_ = float(context.dt)
-        self.range_ = (float(context.range_min), float(context.range_max))
-        self.targets_ = np.asarray(context.targets, dtype=float)
+        self.keep_swarm_constants(context)
         self.arena_ = tuple(float(v) for v in context.bounds)
         self.clear_ = max(0.5 * self.r_s_, 1.5 * self.body_)
         self.memory_: list[np.ndarray] = []

@@ -196,13 +196,8 @@ class SplitMergeStrategy(Strategy):
 
     # ------------------------------------------------------------------- reset
     def reset(self, context, rng: np.random.Generator) -> None:
-        sw = context
         self.context_ = context
-        self.n_ = sw.count
-        self.r_s_ = float(sw.repulsion_radius)
-        self.body_ = float(sw.body_radius)
-        self.range_ = (float(context.range_min), float(context.range_max))
-        self.targets_ = np.asarray(context.targets, dtype=float)
+        self.keep_swarm_constants(context)
         self.rng_ = rng
         self.next_gid_ = 0
         self.apart_: set[frozenset] = set()
@@ -215,7 +210,7 @@ class SplitMergeStrategy(Strategy):
         self.plan_: Plan | None = None
         self.local_: EllipseStrategy | None = None  # local controller for a Plan another instance made
         self.cohesion_nl_ = NeighborList(6.0 * self.r_s_)
-        self.safety_ = SafetyFilter(body_radius=self.body_, max_speed=float(sw.max_speed), dt=float(context.dt))
+        self.safety_ = SafetyFilter(body_radius=self.body_, max_speed=self.vmax_, dt=self.dt_)
 
     def _planner(self, count: int, area: float | None) -> EllipseStrategy:
         """A Chapter 4 planner for a group of ``count`` agents (of ``area``, default its own)."""

@@ -6,6 +6,8 @@ major axis at angle ``theta``. A circle is ``a == b``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -22,6 +24,7 @@ __all__ = [
     "region_clear",
     "initial_radius",
     "average_distance",
+    "cohesion_distance",
     "candidate_shapes",
     "search_region_move",
     "back_away",
@@ -222,6 +225,11 @@ def average_distance(points: np.ndarray, mid: np.ndarray) -> float:
     if len(p) == 0:
         return float("inf")
     return float(np.mean(np.linalg.norm(p - np.asarray(mid), axis=1)))
+
+
+def cohesion_distance(a: float, b: float, n: int) -> float:
+    """Eq. 4.45: the cohesion distance ``R_s = sqrt(a b / N)`` of a region holding ``n`` members (at least 1)."""
+    return math.sqrt(a * b / max(1, n))
 
 
 def candidate_shapes(target: tuple[float, float, float], current: tuple[float, float, float]) -> list[tuple]:
