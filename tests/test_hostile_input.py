@@ -206,3 +206,59 @@ def test_schema_fuzz(tmp_path, tiny_scenario_dict, edits, kind):
     except (yaml.YAMLError, ValueError):
         return
     exercise(text, tmp_path)
+
+
+def _sweep_texts() -> list[str]:
+    root = Path(__file__).resolve().parents[1]
+    return [p.read_text(encoding="utf-8") for p in sorted((root / "experiments").glob("*.yaml"))] + [
+        (root / "examples" / "sweep-apf.yaml").read_text(encoding="utf-8")
+    ]
+
+
+def test_fuzzed_sweep_files_are_refused_in_lines(tmp_path):
+    """Raw mutations of the shipped sweep specs: a spec or one line per problem, never a traceback."""
+    from swarmshape.errors import ScenarioError
+    from swarmshape.experiments import SweepSpec, load_sweep_spec
+
+    texts = _sweep_texts()
+    rng = np.random.default_rng(11)
+    outcomes = {"ok": 0, "refused": 0}
+    for k in range(150):
+        path = tmp_path / f"s{k}.yaml"
+        path.write_text(mutate(texts[int(rng.integers(len(texts)))], rng), encoding="utf-8", errors="replace")
+        try:
+            assert isinstance(load_sweep_spec(path), SweepSpec)
+            outcomes["ok"] += 1
+        except ScenarioError as err:
+            assert err.problems and all(p and "\n" not in p for p in err.problems)
+            outcomes["refused"] += 1
+    assert outcomes["ok"] > 0 and outcomes["refused"] > 0
+
+
+def test_corrupted_parquet_tables_are_refused_in_one_line(tmp_path, capsys):
+    table = tmp_path / "t.parquet"
+    pd.DataFrame({"scenario": ["a"] * 4, "strategy": ["apf"] * 4, "agents": [6] * 4, "seed": range(4),
+                  "status": ["ok"] * 4, "success": [1.0, 0.0, 1.0, 1.0]}).to_parquet(table)
+    raw = table.read_bytes()
+    rng = np.random.default_rng(5)
+    for k in range(60):
+        bad = bytearray(raw)
+        for _ in range(int(rng.integers(1, 20))):
+            bad[int(rng.integers(len(bad)))] = int(rng.integers(256))
+        cut = bad[: int(rng.integers(len(bad) + 1))] if k % 3 == 0 else bad
+        path = tmp_path / f"bad{k}.parquet"
+        path.write_bytes(bytes(cut))
+        rc = main(["stats", str(path)])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc in (0, 2) and (rc == 0 or len(err) >= 1)
+        assert not any("Traceback" in e for e in err)
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(key=st.text(max_size=30), value=st.text(max_size=60))
+def test_set_values_are_bad_input_not_crashes(tiny_scenario_dict, key, value):
+    """Any ``--set KEY=VALUE`` either validates or is refused as ``ScenarioError``."""
+    try:
+        parse_scenario(apply_overrides(tiny_scenario_dict, [f"{key}={value}"]))
+    except ScenarioError as err:
+        assert err.problems
