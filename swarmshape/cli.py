@@ -302,8 +302,8 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _on_sigterm(signum, frame):
-    """Remove staged output and exit at once.
+def _on_stop_signal(signum, frame):
+    """Ctrl-C or SIGTERM: remove staged output, say so in one line, exit at once.
 
     An exception raised from a handler can be swallowed (a signal that lands
     inside a ctypes callback, as numba's compiler uses, is only printed), so
@@ -312,13 +312,15 @@ def _on_sigterm(signum, frame):
     from .rundir import abort_open_writers
 
     abort_open_writers()
-    sys.stderr.write("terminated; no partial output left\n")
+    interrupted = signum == signal.SIGINT
+    sys.stderr.write(("interrupted" if interrupted else "terminated") + "; no partial output left\n")
     sys.stderr.flush()
-    os._exit(_EXIT_SIGTERM)
+    os._exit(_EXIT_SIGINT if interrupted else _EXIT_SIGTERM)
 
 
-#: exit status of a run stopped by Ctrl-C or SIGTERM (128 + signal number, as shells report)
-_EXIT_SIGINT = 128 + signal.SIGINT
+#: exit status of a command stopped by Ctrl-C: like any other refusal (one line, nothing half-written)
+_EXIT_SIGINT = 2
+#: exit status of a command stopped by SIGTERM: 128 + the signal, as job schedulers expect
 _EXIT_SIGTERM = 128 + signal.SIGTERM
 
 
@@ -336,7 +338,7 @@ def main(argv: list[str] | None = None) -> int:
 
     0 success; 2 bad input (one ``field.path: reason`` line per problem) or a
     closed output pipe; 1 a run that failed at run time or ran out of memory;
-    130 / 143 when stopped by Ctrl-C / SIGTERM (staged output removed).
+    2 / 143 when stopped by Ctrl-C / SIGTERM (staged output removed).
     A sweep's table is only ever replaced whole, so a stopped sweep keeps
     every finished cell.
     """
@@ -345,9 +347,9 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as stop:  # usage errors (one line, 2) and --help (0)
         return int(stop.code or 0)
-    previous = None
-    if threading_is_main():
-        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    previous = {}
+    if argv is None and threading_is_main():  # the command line; callers in-process keep their handlers
+        previous = {s: signal.signal(s, _on_stop_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         status = int(args.func(args) or 0)
         sys.stdout.flush()
@@ -370,8 +372,8 @@ def main(argv: list[str] | None = None) -> int:
         print("interrupted; no partial output left", file=sys.stderr)
         return _EXIT_SIGINT
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 def threading_is_main() -> bool:

@@ -102,7 +102,11 @@ def test_stale_staging_of_a_killed_run_is_cleaned(tmp_path):
     assert not stale.exists() and live.exists() and users.exists()
 
 
-def test_sigterm_during_a_run_leaves_no_staging_and_no_run(tmp_path, scenario_file):
+@pytest.mark.parametrize("sig, status, line", [
+    (signal.SIGTERM, 143, "terminated; no partial output left"),
+    (signal.SIGINT, 2, "interrupted; no partial output left"),
+], ids=["SIGTERM", "Ctrl-C"])
+def test_a_stopped_run_leaves_no_staging_and_no_run(tmp_path, scenario_file, sig, status, line):
     out = tmp_path / "r"
     proc = subprocess.Popen(
         [sys.executable, "-m", "swarmshape.cli", "run", str(scenario_file), "--out", str(out),
@@ -114,10 +118,10 @@ def test_sigterm_during_a_run_leaves_no_staging_and_no_run(tmp_path, scenario_fi
         time.sleep(0.05)
     assert any(p.name.startswith(".r.tmp-") for p in tmp_path.iterdir()), "the run never started"
     time.sleep(0.5)
-    proc.send_signal(signal.SIGTERM)
+    proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 143, err
-    assert err.strip().splitlines() == ["terminated; no partial output left"]
+    assert proc.returncode == status, err
+    assert err.strip().splitlines() == [line]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml"]
 
 
