@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 import time
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -437,14 +437,12 @@ class _Clock:
 
     period: float
     next: float = 0.0
-    replans: int = field(default=0)
 
     def due(self, t: float, first: bool) -> bool:
         return first or t >= self.next - CLOCK_EPS
 
     def advance(self) -> None:
         self.next += self.period
-        self.replans += 1
 
 
 class Mission:
@@ -469,6 +467,8 @@ class Mission:
         goals, recorder); their ``summary()`` figures join ``summary.json``.
     scenario
         The scenario the run directory records, when there is one.
+    n_obstacles
+        Obstacle count for the obstacle-sensing index (Eq. 4.49).
     """
 
     def __init__(self, strategy: Strategy, plant: Plant, context: MissionContext, *, max_time: float,
