@@ -192,7 +192,7 @@ def _rule_command_shape(strategy: Strategy, name: str | None) -> str | None:
 
 
 def _variant(strategy: Strategy, count: int, edit: Callable[[Observation], Observation]) -> str | None:
-    m, obs = _observations(strategy, count)
+    _, obs = _observations(strategy, count)
     return _plan_and_act(strategy, edit(obs[-1]))
 
 
@@ -236,7 +236,7 @@ def _rule_act_from_plan(strategy: Strategy, name: str | None) -> str | None:
 
 
 def _rule_events(strategy: Strategy, name: str | None) -> str | None:
-    m, obs = _observations(strategy)
+    _, obs = _observations(strategy)
     for o in obs[-3:]:
         for ev in strategy.plan(o).events:
             if not isinstance(ev, Event):

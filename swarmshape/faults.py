@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .events import FaultInjected
+
 __all__ = ["FaultInjector"]
 
 
@@ -53,8 +55,8 @@ class FaultInjector:
             return np.zeros(0, dtype=np.int64)
         return np.sort(self.rng.choice(pool, size=k, replace=False))
 
-    def apply(self, t: float, leaders: np.ndarray | None = None) -> list[dict]:
-        """Apply every fault due by time ``t``; returns ``fault_injected`` events."""
+    def apply(self, t: float, leaders: np.ndarray | None = None) -> list[FaultInjected]:
+        """Apply every fault due by time ``t``; returns its :class:`~swarmshape.events.FaultInjected` events."""
         events = []
         while self._pending and self._pending[0].at <= t + 1e-9:
             f = self._pending.pop(0)
@@ -69,7 +71,5 @@ class FaultInjector:
             else:
                 ids = self._choose(f, np.flatnonzero(self.sensor_ok))
                 self.sensor_ok[ids] = False
-            events.append(
-                {"t": round(float(t), 9), "kind": "fault_injected", "fault": f.kind, "agents": ids.tolist()}
-            )
+            events.append(FaultInjected(fault=f.kind, agents=ids.tolist(), t=round(float(t), 9)))
         return events

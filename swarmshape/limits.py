@@ -188,7 +188,7 @@ def read_yaml_file(path: str | Path) -> Any:
 
 
 def is_finite_number(v: Any) -> bool:
-    """True for an int or float (not bool) that is finite and within ``MAX_COORDINATE`` scale."""
+    """True for an int (not bool) within ``MAX_INT`` in magnitude, or a finite float."""
     if isinstance(v, bool) or not isinstance(v, int | float):
         return False
     if isinstance(v, int):

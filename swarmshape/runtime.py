@@ -223,7 +223,7 @@ class SimulatedPlant(Plant):
         self.displacement_ = np.zeros((n, 2))
 
     def sense(self, leaders, with_ids):
-        events = [_fault_event(e) for e in self.faults_.apply(self.t, leaders)]
+        events = self.faults_.apply(self.t, leaders)
         reading = self.sensors.sense(
             self.world, self.state_.positions, self.state_.headings, self.rng_sense_, self.faults_.sensor_ok,
             with_ids=with_ids,
@@ -256,12 +256,6 @@ class SimulatedPlant(Plant):
         s = self.state_
         return Truth(self.step_ - 1, self.t, s.positions, s.velocities, s.headings, self.displacement_,
                      self.faults_.actuator_ok, self.world)
-
-
-def _fault_event(d: dict) -> Event:
-    from .events import FaultInjected
-
-    return FaultInjected(fault=d["fault"], agents=d["agents"], t=d["t"])
 
 
 # ----------------------------------------------------------------------------- monitors

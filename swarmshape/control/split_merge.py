@@ -425,14 +425,13 @@ class SplitMergeStrategy(Strategy):
         other track's entrance. Its children then head for their own tracks' targets.
         """
         pl = g.planner
-        mine = np.flatnonzero(lane_target == own)
-        if len(mine) != 1 or len(geo) < 2:
-            return False
         widths = np.array([tr[3] for tr in geo])
-        if not widths[int(mine[0])] < 2.0 * (pl.circle_radius + pl.clearance_margin):
-            return False
-        joined = np.array([k == mine[0] or self._free_between(c, tr[4], pts) for k, tr in enumerate(geo)])
-        return is_wedged(widths, lane_target, own, 2.0 * (pl.circle_radius + pl.clearance_margin), joined)
+        region_width = 2.0 * (pl.circle_radius + pl.clearance_margin)
+        if not is_wedged(widths, lane_target, own, region_width, np.ones(len(geo), dtype=bool)):
+            return False  # the free-space test (the dear part) only where the rest holds
+        mine = int(np.flatnonzero(lane_target == own)[0])
+        joined = np.array([k == mine or self._free_between(c, tr[4], pts) for k, tr in enumerate(geo)])
+        return is_wedged(widths, lane_target, own, region_width, joined)
 
     def _retarget(self, cos: np.ndarray, own: int) -> np.ndarray | None:
         """A target no group is bound for goes to the kept track most nearly toward it
