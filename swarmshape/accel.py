@@ -56,6 +56,17 @@ def backend(kernel: str) -> str:
     return kernel
 
 
+def forced_kernel(kernel: str) -> str:
+    """``kernel`` (``numpy`` | ``numba``) checked for a ``force_kernel`` test seam.
+
+    With ``numba`` and numba absent the plain-Python loop twins run, which is
+    how the tests compare them with the numpy paths.
+    """
+    if kernel not in ("numpy", "numba"):
+        raise ValueError(f"kernel must be 'numpy' or 'numba', got {kernel!r}")
+    return kernel
+
+
 def njit(fn):
     """``numba.njit(fn)`` compiled lazily on the first call (no fast-math: IEEE arithmetic).
 

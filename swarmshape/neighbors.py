@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .accel import backend, njit
+from .accel import backend, forced_kernel, njit
 from .arrays import rowdot, rows, where_rows
 
 __all__ = ["NeighborList", "decay_pair_sum", "neighbor_pairs", "pair_sum", "scatter_add"]
@@ -79,14 +79,8 @@ class NeighborList:
         return self.rebuilds_
 
     def force_kernel(self, kernel: str) -> None:
-        """Use ``kernel`` (``numpy`` | ``numba``) whether or not numba is installed.
-
-        With ``numba`` and numba absent, the plain-Python loop twins run: the
-        tests compare them with the numpy paths this way.
-        """
-        if kernel not in ("numpy", "numba"):
-            raise ValueError(f"kernel must be 'numpy' or 'numba', got {kernel!r}")
-        self.kernel_ = kernel
+        """Use ``kernel`` whether or not numba is installed (:func:`~swarmshape.accel.forced_kernel`)."""
+        self.kernel_ = forced_kernel(kernel)
 
     def __init__(self, cutoff: float, skin: float | None = None, kernel: str = "auto"):
         self.cutoff = float(cutoff)

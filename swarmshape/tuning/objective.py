@@ -32,7 +32,7 @@ import math
 
 import numpy as np
 
-from ..accel import backend, njit
+from ..accel import backend, forced_kernel, njit
 
 __all__ = ["GainObjective", "theta_loops"]
 
@@ -74,10 +74,8 @@ class GainObjective:
     """
 
     def force_kernel(self, kernel: str) -> None:
-        """Use ``kernel`` (``numpy`` | ``numba``) whether or not numba is installed (numba absent: the loop twin)."""
-        if kernel not in ("numpy", "numba"):
-            raise ValueError(f"kernel must be 'numpy' or 'numba', got {kernel!r}")
-        self.kernel_ = kernel
+        """Use ``kernel`` whether or not numba is installed (:func:`~swarmshape.accel.forced_kernel`)."""
+        self.kernel_ = forced_kernel(kernel)
 
     def __init__(self, terms, positions, velocities, hit_points, agents, neighbours, target, *, horizon: float,
                  max_speed: float, max_accel: float, r_s: float, n_alive: int, weights,
