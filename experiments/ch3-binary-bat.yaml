@@ -6,4 +6,5 @@ strategies: [binary_bat]
 seeds: 5
 workers: 1
 set:
+  controller.params.safety: false  # the thesis's pure model of Eqs. 3.2-3.5
   controller.params.kernel: numpy

@@ -7,6 +7,7 @@ agents: [6, 12, 30]
 seeds: 5
 workers: 2
 set:
+  controller.params.safety: false  # the thesis's pure model of Eqs. 3.2-3.5
   goal_tolerance: 7.0
   controller.params.tuner: bat
   controller.params.kernel: numpy

@@ -3,5 +3,6 @@ scenarios: [ch3-open-40]
 strategies: [apf]
 seeds: 100
 workers: 2
-set: {}
+set:
+  controller.params.safety: false  # the thesis's pure model of Eqs. 3.2-3.5
 

@@ -4,4 +4,5 @@ strategies: [apf]
 seeds: 100
 workers: 2
 set:
+  controller.params.safety: false  # the thesis's pure model of Eqs. 3.2-3.5
   controller.params.tuner: pso

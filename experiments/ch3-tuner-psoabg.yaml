@@ -4,6 +4,7 @@ strategies: [apf]
 seeds: 100
 workers: 2
 set:
+  controller.params.safety: false  # the thesis's pure model of Eqs. 3.2-3.5
   controller.params.tuner: psoabg
   controller.params.tuner_params: {bacteria: 20}
   controller.params.tune_every: 5

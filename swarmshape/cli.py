@@ -21,7 +21,7 @@ DEMO_SCENARIO = "ch3-open-40"
 DEMO_STRATEGY = "apf"
 
 SUMMARY_KEYS = [
-    "scenario", "strategy", "agents", "seed", "success", "reached_fraction", "mission_time",
+    "scenario", "strategy", "agents", "seed", "success", "reached_fraction", "targets_reached", "mission_time",
     "steps", "wall_time", "obstacle_collisions", "agent_collisions", "min_agent_distance",
     "structural_density_mean", "structural_density_kind", "cohesion_index_mean", "tvi",
     "path_length_mean", "failed_agents", "splits", "merges",
@@ -79,14 +79,14 @@ def print_summary(summary: dict, out: Path | None) -> None:
 
 def _build_scenario(args):
     from .scenarios import load_scenario
-    from .start import with_agent_count
+    from .start import sets_goal_tolerance, with_agent_count
 
     overrides = list(args.set or [])
     if getattr(args, "max_time", None) is not None:
         overrides.append(f"run.max_time={args.max_time}")
     scenario = load_scenario(args.scenario, overrides)
     if getattr(args, "agents", None) is not None:
-        scenario = with_agent_count(scenario, args.agents)
+        scenario = with_agent_count(scenario, args.agents, scale_goal=not sets_goal_tolerance(overrides))
     return scenario
 
 
@@ -198,6 +198,66 @@ def cmd_strategies(args) -> int:
     return _print_registry(strategies)
 
 
+def _family_params(items: list[str]) -> dict:
+    """``--set param=value`` items of ``generate`` as a mapping (values parsed as YAML)."""
+    from .config import _parse_value
+
+    params, problems = {}, []
+    for item in items:
+        key, sep, raw = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            problems.append(f"--set {item}: expected PARAM=VALUE")
+            continue
+        params[key] = _parse_value(raw)
+    if problems:
+        raise ScenarioError(problems)
+    return params
+
+
+def write_text_atomically(path: Path, text: str, where: str, force: bool = False) -> None:
+    """Write ``text`` to ``path`` through a temporary file; an existing file is kept unless ``force``."""
+    if path.is_dir():
+        raise ScenarioError(f"{where}: {path} is a directory")
+    if path.exists() and not force:
+        raise ScenarioError(f"{where}: {path} exists; pass --force to replace it")
+    if not path.parent.is_dir():
+        raise ScenarioError(f"{where}: no such directory {path.parent}")
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        tmp.write_text(text)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def cmd_generate(args) -> int:
+    from .maps import generate
+
+    _check_ranges(args)
+    g = generate(args.family, args.seed, _family_params(args.set or []), agents=args.agents,
+                 strategy=args.strategy or "ellipse")
+    text = g.to_yaml()
+    if args.out is None:
+        sys.stdout.write(text)
+        return 0
+    write_text_atomically(Path(args.out), text, "--out", force=args.force)
+    sc = g.scenario
+    print(f"{args.out}: {args.family} seed {args.seed} (draw {g.attempt}), {sc.swarm.count} agents, "
+          f"{sc.arena.width:.4g} x {sc.arena.height:.4g} m, {len(sc.obstacles)} obstacles, "
+          f"route {g.check.route_length:.1f} m at {g.check.clearance:.3g} m clearance, max_time {sc.run.max_time:g} s")
+    return 0
+
+
+def cmd_families(args) -> int:
+    from .maps import families
+
+    for name in families.names():
+        print(f"{name:<10} {families.doc(name)}")
+    return 0
+
+
 def cmd_sweep(args) -> int:
     from .experiments import load_sweep_spec, run_sweep
 
@@ -284,6 +344,18 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("scenarios", help="list the built-in scenarios").set_defaults(func=cmd_scenarios)
     sub.add_parser("strategies", help="list the registered strategies").set_defaults(func=cmd_strategies)
     sub.add_parser("tuners", help="list the registered gain tuners (apf's tuner param)").set_defaults(func=cmd_tuners)
+
+    g = sub.add_parser("generate", help="write a generated map of a registered family as a scenario file")
+    g.add_argument("family", help="map family (swarmshape families lists them)")
+    g.add_argument("--seed", type=int, default=0, help="map seed (same seed, same map)")
+    g.add_argument("--agents", type=int, default=20, help="swarm size the map is built and checked for")
+    g.add_argument("--strategy", help="the scenario's controller.kind (default ellipse)")
+    g.add_argument("--set", action="append", metavar="PARAM=VALUE",
+                   help="a family parameter: a number or a [lo, hi] range")
+    g.add_argument("--out", help="scenario file to write (default: print the YAML)")
+    g.add_argument("--force", action="store_true", help="replace an existing --out file")
+    g.set_defaults(func=cmd_generate)
+    sub.add_parser("families", help="list the registered map families").set_defaults(func=cmd_families)
 
     s = sub.add_parser("sweep", help="run scenario x strategy x N x seed cells into a Parquet table")
     s.add_argument("spec")

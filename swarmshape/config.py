@@ -281,6 +281,19 @@ class Run(_Model):
         return self
 
 
+class Mission(_Model):
+    """What counts as arrival (docs/scenarios.md, "Mission").
+
+    ``targets: any``: every working agent within ``goal_tolerance`` of some
+    target. ``all``: that, and every target reached by a sub-swarm at some
+    time of the run. Default: ``any`` for one target, ``all`` for two or
+    more (Chapter 6: the swarm splits to explore every path to every
+    target).
+    """
+
+    targets: Literal["any", "all"] | None = None
+
+
 #: Default lengths (and speeds) of the schema, in metres; scaled for ``units: cm``.
 _LENGTH_DEFAULTS: dict[tuple[str, ...], float] = {
     ("goal_tolerance",): 3.0,
@@ -305,6 +318,7 @@ class Scenario(_Model):
     obstacles: Annotated[list[ObstacleItem], Field(max_length=MAX_OBSTACLES)] = Field(default_factory=list)
     targets: Annotated[list[Point], Field(min_length=1, max_length=MAX_LIST_ITEMS)]
     goal_tolerance: Positive = 3.0
+    mission: Mission = Field(default_factory=Mission)
     swarm: Swarm
     sensors: Sensors = Field(default_factory=Sensors)
     controller: Controller = Field(default_factory=Controller)
@@ -329,6 +343,13 @@ class Scenario(_Model):
             else:
                 node.setdefault(path[-1], value * 100.0)
         return data
+
+    @property
+    def targets_rule(self) -> str:
+        """``any`` or ``all``: ``mission.targets``, or its default for the number of targets."""
+        if self.mission.targets is not None:
+            return self.mission.targets
+        return "all" if len(self.targets) >= 2 else "any"
 
     @model_validator(mode="after")
     def _check(self) -> Scenario:

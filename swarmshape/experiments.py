@@ -10,6 +10,14 @@ A sweep spec is YAML::
     workers: 2                    # optional process-pool size
     out: results.parquet          # optional: default <spec>.parquet beside the spec
     scale_world: true             # optional: scale the world by sqrt(N / count) per cell
+    maps:                         # optional: generated maps (swarmshape.maps), one per seed
+      funnel: {}                  #   label: {family: NAME (default the label), params: {...}}
+      fork-one: {family: fork, params: {targets: one}}
+
+With ``maps`` (instead of or besides ``scenarios``) every seed of a cell is
+both the map's seed and the run's, the map is built for the cell's agent
+count (default 20) and ``set`` applies to the generated scenario; the row's
+``scenario`` is the label, ``map`` the family and parameters as JSON.
 
 Each cell is one run; the table has one row per cell. The table is rewritten
 atomically after every finished cell, so an interrupted sweep resumes where it
@@ -41,7 +49,8 @@ __all__ = [
 ]
 
 KEY_COLUMNS = ["scenario", "strategy", "agents", "seed"]
-_SPEC_KEYS = {"scenarios", "strategies", "agents", "seeds", "set", "workers", "out", "max_time", "scale_world"}
+_SPEC_KEYS = {"scenarios", "strategies", "agents", "seeds", "set", "workers", "out", "max_time", "scale_world",
+              "maps"}
 
 
 @dataclass(frozen=True)
@@ -56,15 +65,24 @@ class SweepSpec:
     workers: int
     out: Path
     scale_world: bool = False
+    maps: dict[str, str] | None = None  # label -> {"family", "params"} as JSON
 
     def cells(self) -> list[dict[str, Any]]:
-        return [
+        named = [
             {"scenario": sc, "strategy": st, "agents": n, "seed": s}
             for sc in self.scenarios
             for st in self.strategies
             for n in self.agents
             for s in self.seeds
         ]
+        generated = [
+            {"scenario": label, "strategy": st, "agents": n, "seed": s, "map": spec}
+            for label, spec in (self.maps or {}).items()
+            for st in self.strategies
+            for n in self.agents
+            for s in self.seeds
+        ]
+        return named + generated
 
 
 def _is_int(v) -> bool:
@@ -160,7 +178,10 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
     if not isinstance(data, dict):
         raise ScenarioError("(root): a sweep spec must be a mapping")
     problems = [f"{k}: unknown key (known: {', '.join(sorted(_SPEC_KEYS))})" for k in data if k not in _SPEC_KEYS]
-    scenarios = _names(data, "scenarios", problems, required=True)
+    maps = _map_specs(data, problems)
+    scenarios = _names(data, "scenarios", problems, required=not maps)
+    if maps and data.get("scenarios") is None:
+        scenarios = []
     strategies = _names(data, "strategies", problems)
     agents = _agent_counts(data, problems)
     seeds = _seed_list(data, problems)
@@ -171,7 +192,7 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
     if not isinstance(scale, bool):
         problems.append(f"scale_world: must be true or false, got {short_repr(scale)}")
         scale = False
-    n_cells = len(scenarios) * len(strategies) * len(agents) * len(seeds)
+    n_cells = (len(scenarios) + len(maps)) * len(strategies) * len(agents) * len(seeds)
     if n_cells > MAX_SWEEP_CELLS:
         problems.append(f"(root): {n_cells:,} cells (scenarios x strategies x agents x seeds) exceed {MAX_SWEEP_CELLS:,}")
     problems += _unknown_strategies(strategies)
@@ -184,7 +205,76 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
             problems += [f"scenarios[{sc}]: {q}" for q in err.problems]
     if problems:
         raise ScenarioError(problems)
-    return SweepSpec(scenarios, strategies, agents, seeds, overrides, workers, out_path, scale)
+    return SweepSpec(scenarios, strategies, agents, seeds, overrides, workers, out_path, scale, maps or None)
+
+
+#: a generated map's strategy and swarm size when the sweep names none
+MAP_STRATEGY = "ellipse"
+MAP_AGENTS = 20
+
+
+def _map_specs(data: dict, problems: list[str]) -> dict[str, str]:
+    """``maps``: label -> JSON of ``{"family", "params"}``, each family and its parameters checked."""
+    import json
+
+    from .errors import ParameterError
+    from .maps import families
+
+    raw = data.get("maps")
+    if raw is None:
+        return {}
+    if isinstance(raw, list) and all(isinstance(x, str) for x in raw):
+        raw = {x: {} for x in raw}
+    if not isinstance(raw, dict) or not raw:
+        problems.append(f"maps: must be a mapping of labels to {{family, params}}, got {short_repr(raw)}")
+        return {}
+    out = {}
+    for label, item in raw.items():
+        item = item or {}
+        if not isinstance(item, dict) or set(item) - {"family", "params"}:
+            problems.append(f"maps.{label}: must be a mapping with family and params only, got {short_repr(item)}")
+            continue
+        family, params = item.get("family", label), item.get("params") or {}
+        if not isinstance(params, dict):
+            problems.append(f"maps.{label}.params: must be a mapping, got {short_repr(params)}")
+            continue
+        try:
+            families.make(family, params, where=f"maps.{label}.params")
+        except ParameterError as err:
+            problems += list(err.problems)
+            continue
+        if str(label) in (data.get("scenarios") or []):
+            problems.append(f"maps.{label}: the label is also a scenario name; rows would mix")
+            continue
+        out[str(label)] = json.dumps({"family": family, "params": params}, sort_keys=True)
+    return out
+
+
+def cell_scenario(cell: dict[str, Any], overrides: list[str], scale_world: bool = False):
+    """The scenario a sweep cell runs: a named one rescaled to the cell's agents, or a generated map.
+
+    Returns the scenario and the extra row fields (a map's draw and route length).
+    """
+    from .scenarios import load_scenario
+    from .start import sets_goal_tolerance, with_agent_count
+
+    if cell.get("map"):
+        import json
+
+        from .config import apply_overrides, parse_scenario
+        from .maps import generate
+
+        spec = json.loads(cell["map"])
+        g = generate(spec["family"], int(cell["seed"]), spec["params"], agents=int(cell["agents"] or MAP_AGENTS))
+        scenario = g.scenario
+        if overrides:
+            scenario = parse_scenario(apply_overrides(scenario.model_dump(mode="json", exclude_none=True), overrides))
+        return scenario, {"map_attempt": g.attempt, "route_length": g.check.route_length}
+    scenario = load_scenario(cell["scenario"], overrides)
+    if cell["agents"] is not None and cell["agents"] != scenario.swarm.count:
+        scenario = with_agent_count(scenario, int(cell["agents"]), scale=scale_world,
+                                    scale_goal=not sets_goal_tolerance(overrides))
+    return scenario, {}
 
 
 def _unknown_strategies(names: list[str | None]) -> list[str]:
@@ -244,15 +334,12 @@ def run_cell(cell: dict[str, Any], overrides: list[str], scale_world: bool = Fal
     With ``scale_world`` the world is scaled by ``sqrt(N / count)`` for a cell
     of ``N`` agents (:func:`swarmshape.start.scale_world`).
     """
-    from .scenarios import load_scenario
     from .sim import Simulation
-    from .start import with_agent_count
 
     row: dict[str, Any] = dict(cell)
     try:
-        scenario = load_scenario(cell["scenario"], overrides)
-        if cell["agents"] is not None and cell["agents"] != scenario.swarm.count:
-            scenario = with_agent_count(scenario, int(cell["agents"]), scale=scale_world)
+        scenario, extra = cell_scenario(cell, overrides, scale_world)
+        row.update(extra)
         result = Simulation(scenario, cell["strategy"], seed=cell["seed"]).run()
         row.update(result.summary)
         row["scenario"] = cell["scenario"]
@@ -335,11 +422,14 @@ def run_sweep(
         s = load_scenario(sc, spec.overrides)
         defaults[sc] = (s.controller.kind, s.swarm.count)
     for cell in spec.cells():
-        kind, count = defaults[cell["scenario"]]
+        kind, count = defaults[cell["scenario"]] if not cell.get("map") else (MAP_STRATEGY, MAP_AGENTS)
         cell = dict(cell, strategy=cell["strategy"] or kind, agents=cell["agents"] or count)
         todo.append(cell)
     done = {_cell_key(r) for r in rows}
     todo = [c for c in todo if _cell_key(c) not in done]
+    # seeds outermost: a sweep stopped early has every other column at the same depth
+    order = {s: k for k, s in enumerate(spec.seeds)}
+    todo.sort(key=lambda c: order.get(c["seed"], 0))
     total = len(todo)
     if total == 0:
         return pd.DataFrame(rows)

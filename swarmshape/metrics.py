@@ -347,6 +347,18 @@ def at_a_target(positions: np.ndarray, targets: np.ndarray, tolerance: float) ->
     return d.min(axis=1, initial=np.inf) <= tolerance
 
 
+def agents_at_targets(positions: np.ndarray, targets: np.ndarray, tolerance: float) -> np.ndarray:
+    """``(K,)`` int: how many of ``positions`` lie within ``tolerance`` (m) of each target ``(K, 2)``.
+
+    An agent within the tolerance of two targets counts for both (a goal disc
+    is a place, not a share of the swarm). One vectorised pass per target.
+    """
+    p = np.asarray(positions, dtype=float).reshape(-1, 2)
+    t = np.asarray(targets, dtype=float).reshape(-1, 2)
+    tol2 = float(tolerance) ** 2
+    return np.array([int(np.count_nonzero(((p - q) ** 2).sum(axis=1) <= tol2)) for q in t], dtype=np.int64)
+
+
 def at_a_target_loops(p, t, tolerance):
     """:func:`at_a_target` as one pass over agents and targets."""
     out = np.zeros(p.shape[0], dtype=np.bool_)

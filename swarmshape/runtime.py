@@ -88,6 +88,7 @@ class MissionContext:
     range_min: float
     range_max: float
     command_kind: str = "velocity"
+    targets_rule: str = "any"  # mission.targets: any | all
 
     @classmethod
     def from_scenario(cls, scenario, command_kind: str = "velocity") -> MissionContext:
@@ -110,6 +111,7 @@ class MissionContext:
             range_min=float(se.range_min),
             range_max=float(se.range_max),
             command_kind=command_kind,
+            targets_rule=scenario.targets_rule,
         )
 
 
@@ -337,23 +339,51 @@ class CollisionMonitor(Monitor):
         }
 
 
+#: A target counts as reached by a sub-swarm when at least this share of an
+#: equal split of the working agents (``n_working / K``) is within the goal
+#: tolerance of it at once, and at least one agent: one straggler is not a
+#: sub-swarm, a smaller-than-equal group (Chapter 6 splits by path width) is.
+SUB_SWARM_SHARE = 0.25
+
+
 class GoalMonitor(Monitor):
-    """Which agents are within ``goal_tolerance`` of a target; done when every working agent is."""
+    """Arrival (docs/interpretation.md, "Arrival").
+
+    Every working agent within ``goal_tolerance`` of some target ends the
+    mission; under ``targets_rule == "all"`` every target must also have been
+    reached by a sub-swarm (:data:`SUB_SWARM_SHARE`) at some step of the run.
+    """
 
     def reset(self, context):
         self.targets_ = context.targets
         self.tol_ = context.goal_tolerance
+        self.rule_ = context.targets_rule
         self.reached_ = np.zeros(context.count, dtype=bool)
         self.working_ = np.ones(context.count, dtype=bool)
+        self.targets_reached_ = np.zeros(len(context.targets), dtype=bool)
         self.done_ = False
         self.mission_time_: float | None = None
 
     def update(self, truth, plan, reading):
         self.reached_ = M.at_a_target(truth.positions, self.targets_, self.tol_)
         self.working_ = truth.working
-        self.done_ = bool(np.any(self.working_)) and bool(np.all(self.reached_[self.working_]))
+        n_working = int(np.count_nonzero(self.working_))
+        group = max(1, math.ceil(SUB_SWARM_SHARE * n_working / len(self.targets_)))
+        counts = M.agents_at_targets(truth.positions[self.working_], self.targets_, self.tol_)
+        self.targets_reached_ |= counts >= group
+        arrived = n_working > 0 and bool(np.all(self.reached_[self.working_]))
+        self.done_ = arrived and (self.rule_ == "any" or bool(np.all(self.targets_reached_)))
         if self.done_ and self.mission_time_ is None:
             self.mission_time_ = truth.t
+
+    @property
+    def targets_reached(self) -> int:
+        """How many targets a sub-swarm has reached so far."""
+        return int(np.count_nonzero(self.targets_reached_))
+
+    def summary(self):
+        return {"targets_reached": self.targets_reached, "targets_total": len(self.targets_),
+                "mission_targets": self.rule_}
 
     @property
     def reached(self) -> np.ndarray:
@@ -630,6 +660,7 @@ class Mission:
             "success": self.goals.mission_time is not None,
             "reached_fraction": self.goals.reached_fraction,
             "mission_time": self.goals.mission_time,
+            **self.goals.summary(),
             "steps": self.plant.steps,
             "sim_time": round(self.plant.t, 9),
             "wall_time": None,

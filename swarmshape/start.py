@@ -14,7 +14,7 @@ import numpy as np
 from .config import Scenario
 from .errors import ScenarioError
 
-__all__ = ["start_spacing", "start_positions", "scale_world", "with_agent_count"]
+__all__ = ["start_spacing", "start_positions", "scale_world", "with_agent_count", "sets_goal_tolerance"]
 
 
 def start_spacing(scenario: Scenario) -> float:
@@ -142,43 +142,36 @@ def scale_world(scenario: Scenario, k: float) -> Scenario:
     return parse_scenario(_drop_none(data))
 
 
-def with_agent_count(scenario: Scenario, n: int, scale: bool = False) -> Scenario:
-    """The scenario with ``swarm.count = n`` and its start region rescaled.
+def with_agent_count(scenario: Scenario, n: int, scale: bool = False, scale_goal: bool = True) -> Scenario:
+    """The scenario with ``swarm.count = n``, its start region and goal tolerance rescaled.
 
-    The region grows (never shrinks below the original) so ``n`` agents fit on
-    the start lattice with room to spare: area ``>= 1.6 n`` lattice cells.
-    Explicit ``positions`` become a disc around their centroid. With
-    ``scale``, the whole world is first scaled by ``sqrt(n / count)``
-    (:func:`scale_world`).
+    Without ``scale`` the start region grows by ``k = sqrt(n / count)`` (never
+    shrinking below the original) and at least so that ``n`` agents fit on
+    the start lattice with room to spare (area ``>= 1.6 n`` lattice cells);
+    explicit ``positions`` become a disc around their centroid. With
+    ``scale`` the whole world, start region and goal tolerance included, is
+    scaled by ``k`` once (:func:`scale_world`); the start region then only
+    grows where the lattice needs more room.
+
+    With ``scale_goal`` (and without ``scale``) the goal tolerance grows by
+    ``max(1, k)`` as well: ``n`` agents kept apart at their spacing occupy an
+    area that grows with ``n``, so a goal disc sized for ``count`` agents
+    cannot hold them all (docs/interpretation.md, "Arrival").
     """
     if n < 1:
         raise ScenarioError(f"--agents: must be >= 1, got {n}")
-    if scale:
-        scenario = scale_world(scenario, math.sqrt(n / scenario.swarm.count))
-    data = scenario.model_dump(mode="python")
     n0 = scenario.swarm.count
+    k = math.sqrt(n / n0)
+    if scale:
+        scenario = scale_world(scenario, k)
+    data = scenario.model_dump(mode="python")
     s = start_spacing(scenario)
-    cell = s * s * math.sqrt(3) / 2
-    need_area = 1.6 * n * cell
-    st = data["swarm"]["start"]
-    if st.get("positions") is not None:
-        pos = np.asarray(st["positions"], dtype=float)
-        centre = pos.mean(axis=0)
-        rad0 = float(np.max(np.linalg.norm(pos - centre, axis=1))) + s
-        st = {"disc": {"center": tuple(centre.tolist()), "radius": rad0}, "rectangle": None, "positions": None}
-    if st.get("disc") is not None:
-        rad0 = st["disc"]["radius"]
-        rad = max(rad0 * math.sqrt(n / n0), math.sqrt(need_area / math.pi) + s, rad0 if n >= n0 else 0)
-        st["disc"]["radius"] = rad
-    else:
-        (x0, y0), (x1, y1) = st["rectangle"]["min"], st["rectangle"]["max"]
-        w, h = x1 - x0, y1 - y0
-        k = max(math.sqrt(n / n0), math.sqrt(need_area / (w * h)))
-        cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
-        st["rectangle"]["min"] = (cx - k * w / 2, cy - k * h / 2)
-        st["rectangle"]["max"] = (cx + k * w / 2, cy + k * h / 2)
-    data["swarm"]["start"] = st
+    need_area = 1.6 * n * s * s * math.sqrt(3) / 2
+    grow = 1.0 if scale else k
+    data["swarm"]["start"] = _rescaled_start(data["swarm"]["start"], grow, need_area, s, keep=scale or n >= n0)
     data["swarm"]["count"] = n
+    if scale_goal and not scale:
+        data["goal_tolerance"] *= max(1.0, k)
     data["faults"] = [
         f for f in data["faults"] if not (f.get("agents") and max(f["agents"]) >= n)
     ]
@@ -188,6 +181,37 @@ def with_agent_count(scenario: Scenario, n: int, scale: bool = False) -> Scenari
     from .config import parse_scenario
 
     return parse_scenario(_drop_none(data))
+
+
+def sets_goal_tolerance(overrides: list[str] | None) -> bool:
+    """Whether ``KEY=VALUE`` overrides set ``goal_tolerance`` (kept as given when the count is rescaled)."""
+    return any(item.split("=", 1)[0].strip() == "goal_tolerance" for item in overrides or [])
+
+
+def _rescaled_start(st: dict, grow: float, need_area: float, s: float, keep: bool) -> dict:
+    """The start region (a dumped ``swarm.start``) grown by ``grow`` and to at least ``need_area``.
+
+    ``keep``: never smaller than the region given. Explicit positions become
+    a disc around their centroid, ``s`` (the lattice spacing) beyond the
+    farthest one.
+    """
+    st = dict(st)
+    if st.get("positions") is not None:
+        pos = np.asarray(st["positions"], dtype=float)
+        centre = pos.mean(axis=0)
+        rad0 = float(np.max(np.linalg.norm(pos - centre, axis=1))) + s
+        st = {"disc": {"center": tuple(centre.tolist()), "radius": rad0}, "rectangle": None, "positions": None}
+    if st.get("disc") is not None:
+        rad0 = st["disc"]["radius"]
+        rad = max(rad0 * grow, math.sqrt(need_area / math.pi) + s, rad0 if keep else 0.0)
+        st["disc"] = {**st["disc"], "radius": rad}
+        return st
+    (x0, y0), (x1, y1) = st["rectangle"]["min"], st["rectangle"]["max"]
+    w, h = x1 - x0, y1 - y0
+    f = max(grow, math.sqrt(need_area / (w * h)), 1.0 if keep else 0.0)
+    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+    st["rectangle"] = {"min": (cx - f * w / 2, cy - f * h / 2), "max": (cx + f * w / 2, cy + f * h / 2)}
+    return st
 
 
 def _drop_none(d):

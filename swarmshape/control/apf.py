@@ -26,7 +26,7 @@ import numpy as np
 from ..accel import backend
 from ..neighbors import NeighborList, pair_sum, scatter_add
 from .base import Observation, Plan, Strategy, integers, positive
-from .safety import min_separation
+from .safety import SafetyFilter, min_separation
 
 __all__ = ["APFStrategy", "apf_control", "apf_terms", "combine_terms", "GAIN_NAMES"]
 
@@ -212,6 +212,16 @@ class APFStrategy(Strategy):
         they are, or moved on at their observed velocities (see
         docs/interpretation.md, "Chapter 3": 30 agents press together far
         less with ``constant_velocity``).
+    safety
+        Pass the command through the shared safety filter
+        (:class:`~swarmshape.control.safety.SafetyFilter`, as the region
+        strategies do): the velocity the command would reach in one step is
+        filtered so no two agents close in below 2.3 body radii and none
+        drives into a sensed obstacle, and the command becomes the
+        acceleration to that velocity. ``false`` runs the thesis's pure model
+        of Eqs. 3.2-3.5 (large swarms started in formation then collapse onto
+        their centroid: the attraction grows with the swarm, the repulsion does
+        not).
     kernel
         ``auto | numpy | numba``: how Θ_i is evaluated (numba: the ``fast``
         extra; ``auto`` uses it when installed). Both give the same costs to
@@ -245,6 +255,7 @@ class APFStrategy(Strategy):
         neighbours_k: int = 6,
         kernel: str = "auto",
         neighbour_motion: str = "static",
+        safety: bool = True,
     ):
         self.k_a = k_a
         self.k_v = k_v
@@ -264,6 +275,7 @@ class APFStrategy(Strategy):
         self.neighbours_k = neighbours_k
         self.kernel = kernel
         self.neighbour_motion = neighbour_motion
+        self.safety = safety
 
     def validate(self) -> list[str]:
         p = self.get_params()
@@ -272,6 +284,8 @@ class APFStrategy(Strategy):
         for name in ("goal_slow_radius", "neighbor_radius"):
             if p[name] is not None:
                 problems += positive(p, (name,))
+        if not isinstance(p["safety"], bool):
+            problems.append(f"safety: must be true or false, got {p['safety']!r}")
         if not problems and self.goal_speed > 1:
             problems.append(f"goal_speed: must be <= 1 (a fraction of max_speed), got {self.goal_speed}")
         problems += self._tuning_problems()
@@ -349,6 +363,9 @@ class APFStrategy(Strategy):
         self.amax_ = float(context.max_accel)
         self.tol_ = float(context.goal_tolerance)
         self.min_dist_ = min_separation(float(context.body_radius))
+        self.safety_ = (SafetyFilter(body_radius=float(context.body_radius), max_speed=self.vmax_, dt=self.dt_,
+                                     max_accel=self.amax_)
+                        if self.safety else None)
         self.still_ = np.zeros(n)
         self.steps_ = 0
         self.tune_time_ = 0.0
@@ -464,4 +481,25 @@ class APFStrategy(Strategy):
             if self.steps_ % self.tune_every == 0:
                 self._tune(obs, terms)
         self.steps_ += 1
-        return combine_terms(terms, self.gains_, obs.alive)
+        u = combine_terms(terms, self.gains_, obs.alive)
+        if self.safety_ is not None:
+            u = self._filtered(obs, u)
+        return u
+
+    def _filtered(self, obs: Observation, u: np.ndarray) -> np.ndarray:
+        """The acceleration to the safety-filtered velocity one step ahead (the ``safety`` parameter).
+
+        The velocity the command reaches after one step, ``v + clip(u, a_max) dt``
+        (Eq. 3.1), is filtered (:class:`~swarmshape.control.safety.SafetyFilter`)
+        and the command becomes ``(v_safe - v) / dt``. The filter's barrier
+        removes half of a violation a step; an agent whose braking needs more
+        than ``a_max`` is caught by the next steps of the same barrier.
+        """
+        from ..world.dynamics import clip_norm
+
+        v = obs.velocities
+        wanted = v + clip_norm(u, self.amax_) * self.dt_
+        safe = self.safety_(obs.positions, wanted, v, obs.hit_points)
+        out = (safe - v) / self.dt_
+        out[~obs.alive] = 0.0
+        return out

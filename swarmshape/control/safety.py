@@ -288,9 +288,17 @@ class SafetyFilter:
     ----------
     body_radius, max_speed, dt
         From the scenario's ``swarm`` and ``run`` blocks.
+    max_accel
+        For agents that change velocity at most ``max_accel`` [m/s²] (the
+        double integrator of Eq. 3.1): the barrier rate becomes at most
+        ``max_accel / max_speed``, so the braking the barrier asks for,
+        ``gamma · closing speed``, never exceeds what the agent can do, and the
+        neighbour list reaches the distance at which a full-speed approach
+        must start braking. ``None``: the agents reach any commanded
+        velocity within a step.
     """
 
-    def __init__(self, *, body_radius: float, max_speed: float, dt: float):
+    def __init__(self, *, body_radius: float, max_speed: float, dt: float, max_accel: float | None = None):
         from ..world.dynamics import clip_norm
 
         self._clip = clip_norm
@@ -299,6 +307,10 @@ class SafetyFilter:
         self.obstacle_distance = OBSTACLE_BODIES * body_radius
         self.gamma = BARRIER_RATE / dt
         reach = self.min_separation + NEIGHBOR_STEPS * max_speed * dt
+        if max_accel is not None:
+            self.gamma = min(self.gamma, max_accel / max_speed)
+            # two agents approaching each other at full speed
+            reach = max(reach, self.min_separation + 2.0 * max_speed / self.gamma)
         # a wide skin: the list is short, and rebuilding it is the dearer part
         self.neighbors = NeighborList(reach, skin=0.5 * reach)
 

@@ -1,0 +1,150 @@
+"""Generated maps: the family contract, the passability check on hand-made maps, the CLI and sweeps."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from swarmshape.cli import main
+from swarmshape.config import parse_scenario
+from swarmshape.errors import ParameterError, ScenarioError
+from swarmshape.experiments import load_sweep_spec, run_sweep
+from swarmshape.maps import (
+    GenerationError,
+    check_family,
+    check_passable,
+    families,
+    generate,
+    swarm_clearance,
+)
+
+
+def _walled(gap: float | None, thickness: float = 1.0) -> dict:
+    """A 20 x 20 arena, start below and target above a wall across it with one opening of ``gap`` metres."""
+    y0, y1 = 10 - thickness / 2, 10 + thickness / 2
+    if gap is None:
+        wall = [{"rectangle": {"min": [0, y0], "max": [20, y1]}}]
+    else:
+        wall = [{"rectangle": {"min": [0, y0], "max": [12 - gap / 2, y1]}},
+                {"rectangle": {"min": [12 + gap / 2, y0], "max": [20, y1]}}]
+    return {"name": "wall", "arena": {"width": 20, "height": 20}, "obstacles": wall, "targets": [[10, 17]],
+            "swarm": {"count": 6, "start": {"disc": {"center": [10, 3], "radius": 2}}, "body_radius": 0.2}}
+
+
+@pytest.mark.parametrize("name", families.names())
+def test_every_family_meets_the_generator_contract(name):
+    assert check_family(name, seeds=range(3), agents=(6, 50)) == []
+
+
+def test_the_family_registry_has_the_families_asked_for():
+    assert set(families.names()) >= {"funnel", "bend", "field", "rooms", "fork", "crossing", "clutter"}
+
+
+def test_a_wall_without_an_opening_is_not_passable():
+    check = check_passable(parse_scenario(_walled(None)))
+    assert not check.passable and "target 0" in check.reason
+
+
+@pytest.mark.parametrize("gap, passable", [(2.0, True), (1.5, True), (1.0, False), (0.4, False)])
+def test_an_opening_passes_when_it_is_wider_than_twice_the_clearance(gap, passable):
+    # body radius 0.2: clearance (2 + 1) * 0.2 = 0.6 m, so an opening needs > 1.2 m plus a cell
+    assert swarm_clearance(0.2) == pytest.approx(0.6)
+    check = check_passable(parse_scenario(_walled(gap)))
+    assert check.passable is passable
+    if passable:  # the route goes through the opening at x = 12: longer than the straight 14 m
+        assert 14.0 < check.route_length < 14.0 + 2 * 2.5
+
+
+def test_walls_count_as_obstacles_but_an_open_arena_does_not_end():
+    data = _walled(None)
+    data["obstacles"] = []
+    assert check_passable(parse_scenario(data)).route_length == pytest.approx(14.0, abs=0.5)
+    data["targets"] = [[19.9, 17]]  # within the clearance of the right wall
+    assert not check_passable(parse_scenario(data)).passable
+
+
+def test_funnel_parameters_shape_the_map():
+    g = generate("funnel", 4, {"width": 4.0, "offset": 5.0, "wall_thickness": 2.0}, agents=20)
+    left, right = (ob.rectangle for ob in g.scenario.obstacles)
+    assert right.min[0] - left.max[0] == pytest.approx(4.0)  # the opening
+    assert right.max[1] - right.min[1] == pytest.approx(2.0)  # the wall's thickness
+    centre = (left.max[0] + right.min[0]) / 2
+    assert abs(centre - g.scenario.targets[0][0]) == pytest.approx(5.0)  # off the line to the target
+
+
+def test_a_fork_with_a_target_per_lane_needs_every_target():
+    g = generate("fork", 0, {"lanes": 3, "targets": "each"}, agents=20)
+    assert len(g.scenario.targets) == 3 and g.scenario.targets_rule == "all"
+    one = generate("fork", 0, {"lanes": 3, "targets": "one"}, agents=20)
+    assert len(one.scenario.targets) == 1 and one.scenario.targets_rule == "any"
+
+
+def test_bigger_swarms_get_bigger_start_and_goal_discs_not_wider_openings():
+    small, big = generate("funnel", 2, {"width": 4.0}, agents=6), generate("funnel", 2, {"width": 4.0}, agents=200)
+    assert big.scenario.swarm.start.disc.radius > small.scenario.swarm.start.disc.radius
+    assert big.scenario.goal_tolerance > small.scenario.goal_tolerance
+    gap = [ob.rectangle for ob in big.scenario.obstacles]
+    assert gap[1].min[0] - gap[0].max[0] == pytest.approx(4.0)
+
+
+def test_bad_family_parameters_are_named():
+    with pytest.raises(ParameterError, match="funnel.widht: unknown parameter"):
+        generate("funnel", 0, {"widht": 3})
+    with pytest.raises(ParameterError, match=r"funnel.width: range \[lo, hi\] needs lo <= hi"):
+        generate("funnel", 0, {"width": [5, 3]})
+    with pytest.raises(ParameterError, match="bend.shape: must be L, U or any"):
+        generate("bend", 0, {"shape": "Z"})
+    with pytest.raises(ParameterError, match="unknown map family 'maze9'"):
+        generate("maze9", 0)
+
+
+def test_a_family_that_cannot_make_a_passable_map_says_so():
+    with pytest.raises(GenerationError, match="no passable map in 3 draws"):
+        generate("funnel", 0, {"width": 0.6}, max_attempts=3)
+
+
+def test_generate_cli_writes_a_scenario_that_runs(tmp_path, capsys):
+    out = tmp_path / "f.yaml"
+    assert main(["generate", "funnel", "--seed", "3", "--agents", "6", "--set", "width=[3, 4]", "--out", str(out)]) == 0
+    text = out.read_text()
+    assert main(["generate", "funnel", "--seed", "3", "--agents", "6", "--set", "width=[3, 4]"]) == 0
+    assert capsys.readouterr().out.endswith(text)  # the same seed prints the same map
+    assert main(["run", str(out), "--max-time", "1", "--quiet", "--no-plot", "--out", str(tmp_path / "run")]) == 0
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["agents"] == 6
+
+
+def test_generate_cli_refuses_bad_input_in_one_line(tmp_path, capsys):
+    out = tmp_path / "f.yaml"
+    out.write_text("mine\n")
+    assert main(["generate", "funnel", "--out", str(out)]) == 2
+    assert out.read_text() == "mine\n"  # nobody's file overwritten
+    assert main(["generate", "funnel", "--set", "width=-1"]) == 2
+    assert main(["generate", "funnel", "--set", "width"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"--out: {out} exists; pass --force to replace it", "funnel.width: must be in [0.5, 100], got -1",
+                   "--set width: expected PARAM=VALUE"]
+
+
+def test_a_sweep_over_generated_maps(tmp_path):
+    spec = tmp_path / "maps.yaml"
+    spec.write_text("strategies: [ellipse]\nagents: [6]\nseeds: 2\nworkers: 1\nset: {run.max_time: 2}\n"
+                    "maps:\n  funnel: {}\n  lanes: {family: fork, params: {lanes: 3}}\n")
+    df = run_sweep(load_sweep_spec(spec))
+    assert len(df) == 4 and set(df["scenario"]) == {"funnel", "lanes"} and (df["status"] == "ok").all()
+    assert set(df.loc[df["scenario"] == "lanes", "targets_total"]) == {3}
+    assert json.loads(df["map"].iloc[0])["family"] in ("funnel", "fork")
+    again = pd.read_parquet(tmp_path / "maps.parquet")
+    assert np.allclose(again["route_length"], df["route_length"])
+
+
+def test_a_sweep_names_bad_map_entries(tmp_path):
+    spec = tmp_path / "bad.yaml"
+    spec.write_text("maps:\n  funnel: {params: {width: 0}}\n  x: {family: nope}\n  y: 3\n")
+    with pytest.raises(ScenarioError) as exc:
+        load_sweep_spec(spec)
+    text = "\n".join(exc.value.problems)
+    assert "maps.funnel.params.width: must be in [0.5, 100], got 0" in text
+    assert "unknown map family 'nope'" in text and "maps.y: must be a mapping" in text
