@@ -6,6 +6,9 @@ strategies: [ellipse, polygon, split_merge, apf]
 agents: [6, 20, 50, 200]
 seeds: 10
 workers: 2
+# the outcome (success, contacts, mission time) is judged every step; the per-frame
+# metrics (lambda_min, densities) are recorded every 10th step (0.5 s)
+set: {run.record_every: 10}
 maps:
   funnel: {}
   bend: {}

@@ -58,3 +58,20 @@ def reference_min_distance(world, point):
         cx, cy = ax + t * ex, ay + t * ey
         best = min(best, math.hypot(point[0] - cx, point[1] - cy))
     return best
+
+
+#: Seeds the mission tests run: outcomes are judged as rates over them, never
+#: on one seed's trajectory (floating-point sums differ between CPUs and
+#: builds, and a long multi-agent trajectory amplifies the difference).
+MISSION_SEEDS = (0, 1, 2)
+
+
+def mission_runs(scenario, strategy=None, seeds=MISSION_SEEDS):
+    """The results of one mission per seed."""
+    from swarmshape import Simulation
+
+    return [Simulation(scenario, strategy, seed=s).run() for s in seeds]
+
+
+def count_true(flags) -> int:
+    return sum(bool(f) for f in flags)

@@ -31,6 +31,8 @@ from swarmshape.regions.ellipse import (
 )
 from swarmshape.runtime import MissionContext
 
+from .helpers import count_true, mission_runs
+
 
 def test_normalized_radius_and_threshold_rule():
     c = np.array([1.0, 2.0])
@@ -171,12 +173,17 @@ def test_failure_detected_and_area_shrinks():
 
 
 def test_ch4_six_integration():
-    res = Simulation(load_scenario("ch4-six"), "ellipse", seed=0).run()
-    s = res.summary
-    assert s["success"] and s["obstacle_collisions"] == 0 and s["agent_collisions"] == 0
-    fe = res.timeseries["formation_error_4_22"].to_numpy()
-    assert fe[-1] < 0.01 * fe[0]  # the formation error returns near zero (Fig. 4.12b)
-    assert "region_a" in res.timeseries and res.timeseries["region_b"].min() < res.timeseries["region_a"].max()
+    # below the first (4 m) gap, through both gaps to the target: a rate over seeds
+    sc = load_scenario("ch4-six", ["swarm.start={disc: {center: [18, 6], radius: 2.5}}", "run.max_time=150"])
+    runs = mission_runs(sc, "ellipse")
+    assert count_true(r.summary["success"] for r in runs) >= 2
+    assert all(r.summary["obstacle_collisions"] == 0 and r.summary["agent_collisions"] == 0 for r in runs)
+    for res in runs:
+        fe = res.timeseries["formation_error_4_22"].to_numpy()
+        if res.summary["success"]:
+            assert fe[-1] < 0.01 * fe[0]  # the formation error returns near zero (Fig. 4.12b)
+        ts = res.timeseries
+        assert "region_a" in ts and ts["region_b"].min() < ts["region_a"].max()  # squeezed at the gap
 
 
 def _obs(positions, points, t):

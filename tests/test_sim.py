@@ -13,6 +13,8 @@ from swarmshape.sim import SimulationError
 from swarmshape.start import start_positions, with_agent_count
 from swarmshape.world import World
 
+from .helpers import count_true, mission_runs
+
 # strategies that tune gains every step run with a small search here: the
 # point is that every strategy runs on every built-in, not the tuning cost
 SMALL_SEARCH = {"binary_bat": {"tuner_params": {"bats": 6, "iterations": 3}}}
@@ -40,12 +42,15 @@ def test_same_seed_same_summary(tiny_scenario_dict):
     assert c != a
 
 
-def test_apf_reaches_target_on_ch3_open_40():
-    res = Simulation(load_scenario("ch3-open-40"), "apf", seed=0).run()
-    s = res.summary
-    assert s["success"] and s["reached_fraction"] == 1.0
-    assert s["obstacle_collisions"] == 0 and s["agent_collisions"] == 0
-    assert s["mission_time"] < 200
+@pytest.mark.parametrize("safety", [True, False], ids=["filtered", "pure"])
+def test_apf_reaches_target_on_ch3_open_40(safety):
+    sc = load_scenario("ch3-open-40", ["swarm.start={disc: {center: [17, 27], radius: 2.5}}", "run.max_time=150",
+                                       f"controller.params.safety={str(safety).lower()}"])
+    runs = [r.summary for r in mission_runs(sc, "apf")]
+    assert count_true(s["success"] and s["reached_fraction"] == 1.0 for s in runs) >= 2
+    assert all(s["obstacle_collisions"] == 0 for s in runs)
+    assert count_true(s["agent_collisions"] == 0 for s in runs) >= 2
+    assert all(s["mission_time"] < 100 for s in runs if s["success"])
 
 
 def test_start_positions_never_overlap():

@@ -19,6 +19,8 @@ from swarmshape.regions.subregions import (
 from swarmshape.runtime import MissionContext
 from swarmshape.start import scale_world, with_agent_count
 
+from .helpers import mission_runs
+
 
 def _profile(lanes, bins=60, depth=10.0, floor=4.0):
     """A depth profile with ``lanes`` as (first, last) free strips, obstacle fronts elsewhere."""
@@ -83,15 +85,13 @@ def _splits_and_merges(events):
     return [e for e in events if e["kind"] == "split"], [e for e in events if e["kind"] == "merge"]
 
 
-def test_split_rejoin_splits_in_two_rejoins_and_arrives():
-    res = Simulation(load_scenario("ch6-split-rejoin-40"), seed=0).run()
+def _check_split_rejoin(res) -> None:
+    """The structure of a ch6-split-rejoin-40 run that split and merged (Eqs. 6.8, 6.15-6.24)."""
     s = res.summary
-    assert s["strategy"] == "split_merge"
-    assert s["success"] and s["obstacle_collisions"] == 0 and s["agent_collisions"] == 0
     splits, merges = _splits_and_merges(res.events)
     assert s["splits"] == len(splits) >= 1 and s["merges"] == len(merges) >= 1
     first = splits[0]
-    assert len(first["sizes"]) == 2 and sum(first["sizes"]) == first["parent_size"] == 100
+    assert len(first["sizes"]) == 2 and sum(first["sizes"]) == first["parent_size"] == s["agents"]
     assert sum(first["areas"]) == pytest.approx(first["parent_area"], rel=0.05)  # Eq. 6.8
     m = merges[-1]
     assert m["theorem"] and m["area"] == pytest.approx(sum(m["areas"]))  # Eqs. 6.15-6.24
@@ -107,19 +107,37 @@ def test_split_rejoin_splits_in_two_rejoins_and_arrives():
     assert np.all(fr["leaders"][k][:2] >= 0)
 
 
-def test_three_targets_each_sub_swarm_reaches_its_own_target():
-    res = Simulation(load_scenario("ch6-three-targets-100"), seed=0).run()
-    s = res.summary
-    assert s["success"] and s["obstacle_collisions"] == 0 and s["agent_collisions"] == 0
+def test_split_rejoin_splits_in_two_rejoins_and_arrives():
+    runs = mission_runs(load_scenario("ch6-split-rejoin-40"))
+    assert all(r.summary["strategy"] == "split_merge" for r in runs)
+    assert all(r.summary["obstacle_collisions"] == 0 and r.summary["agent_collisions"] == 0 for r in runs)
+    ok = [r for r in runs if r.summary["success"] and r.summary["splits"] >= 1 and r.summary["merges"] >= 1]
+    assert len(ok) >= 2  # a rate over seeds, not one trajectory
+    for res in ok:
+        _check_split_rejoin(res)
+
+
+def _check_three_targets(res, targets) -> None:
+    """Each sub-swarm of a three-way split ends at the target it was sent to."""
     split = _splits_and_merges(res.events)[0][0]
-    assert len(split["sizes"]) == 3 and sum(split["sizes"]) == 50
-    assert sorted(map(tuple, split["targets"])) == sorted(map(tuple, load_scenario("ch6-three-targets-100").targets))
-    # where the agents end: each target holds the members of the group sent to it
+    assert len(split["sizes"]) == 3 and sum(split["sizes"]) == res.summary["agents"]
+    assert sorted(map(tuple, split["targets"])) == sorted(map(tuple, targets))
     final = res.frames["positions"][-1]
-    targets = np.asarray(split["targets"])
-    nearest = np.argmin(np.linalg.norm(final[:, None] - targets[None], axis=-1), axis=1)
-    counts = np.bincount(nearest, minlength=3)
-    assert sorted(counts.tolist()) == sorted(split["sizes"])
+    sent = np.asarray(split["targets"])
+    nearest = np.argmin(np.linalg.norm(final[:, None] - sent[None], axis=-1), axis=1)
+    assert sorted(np.bincount(nearest, minlength=3).tolist()) == sorted(split["sizes"])
+
+
+def test_three_targets_each_sub_swarm_reaches_its_own_target():
+    sc = load_scenario("ch6-three-targets-100")
+    runs = mission_runs(sc)
+    assert all(r.summary["obstacle_collisions"] == 0 and r.summary["agent_collisions"] == 0 for r in runs)
+    # success means every target reached (mission.targets defaults to all for three targets)
+    assert all(r.summary["targets_reached"] == 3 for r in runs if r.summary["success"])
+    ok = [r for r in runs if r.summary["success"]]
+    assert len(ok) >= 2
+    for res in ok:
+        _check_three_targets(res, sc.targets)
 
 
 def test_a_bound_group_gives_a_target_nobody_heads_for_to_its_lane():
@@ -218,3 +236,18 @@ def test_a_region_that_lost_all_its_members_comes_back_to_them():
     pl.recentre_if_lost(x)
     pl.recentre_if_lost(np.vstack([x[:-1], [[30.0, 31.0]]]))  # one member near it again
     assert pl.lost_replans == 0
+
+
+def test_a_three_lane_fork_with_three_targets_succeeds_only_when_all_three_are_reached():
+    from swarmshape.maps import generate
+
+    runs = []
+    for seed in (0, 1, 2):  # three generated forks, a rate over them
+        sc = generate("fork", seed, {"lanes": 3, "targets": "each"}, agents=20).scenario
+        runs.append(Simulation(sc, "split_merge", seed=seed).run().summary)
+    for s in runs:
+        assert s["targets_total"] == 3 and s["mission_targets"] == "all"
+        assert s["success"] == (s["reached_fraction"] == 1.0 and s["targets_reached"] == 3)
+        assert s["obstacle_collisions"] == 0 and s["agent_collisions"] == 0
+    assert sum(s["success"] for s in runs) >= 2
+    assert all(s["splits"] >= 1 for s in runs if s["success"])

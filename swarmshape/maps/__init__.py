@@ -36,8 +36,9 @@ for _name, _cls in (("funnel", "Funnel"), ("bend", "Bend"), ("field", "Field"), 
 MAX_ATTEMPTS = 20
 #: A generated map's time limit: this many times the time the shortest
 #: passable route takes at full speed, and at least MIN_MAX_TIME seconds
-#: (a cohesive swarm cruises at about half speed and detours).
-TIME_PER_ROUTE = 4.0
+#: (the strategies cruise at about 0.7 of full speed: a stuck swarm is given up on
+#: after about twice the time a moving one needs).
+TIME_PER_ROUTE = 3.0
 MIN_MAX_TIME = 60.0
 
 

@@ -1,0 +1,131 @@
+"""Tables of docs/results/robustness.md from a robustness sweep table.
+
+    swarmshape sweep experiments/robustness-quick.yaml
+    python experiments/report_robustness.py experiments/robustness-quick.parquet
+
+Prints Markdown: success per strategy and family, per strategy and swarm
+size, contacts and mission times, and every failed run put in a named class.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+import pandas as pd
+
+#: outcome classes of a run, in the order the report lists them
+CLASSES = (
+    "success",
+    "error: no passable map or the run failed",
+    "none arrived (stopped before an obstacle)",
+    "some arrived, the rest did not",
+    "all arrived but not at every target",
+)
+
+
+def outcome(row) -> str:
+    """The named class of one run."""
+    if row.get("status") != "ok":
+        return CLASSES[1]
+    if bool(row["success"]):
+        return CLASSES[0]
+    rf = float(row["reached_fraction"] or 0.0)
+    if rf <= 0.0:
+        return CLASSES[2]
+    if rf < 1.0:
+        return CLASSES[3]
+    return CLASSES[4]
+
+
+def _rate(s: pd.Series) -> str:
+    return f"{int(s.sum())}/{len(s)}"
+
+
+def success_table(df: pd.DataFrame, by: str) -> str:
+    """Success k/n per strategy (rows) and ``by`` (columns), with the total."""
+    piv = df.pivot_table(index="strategy", columns=by, values="ok_success", aggfunc=_rate)
+    piv["all"] = df.groupby("strategy")["ok_success"].agg(_rate)
+    lines = ["| strategy | " + " | ".join(str(c) for c in piv.columns) + " |",
+             "|---|" + "---:|" * len(piv.columns)]
+    for strat, row in piv.iterrows():
+        lines.append(f"| `{strat}` | " + " | ".join(str(v) if isinstance(v, str) else "–" for v in row) + " |")
+    return "\n".join(lines)
+
+
+def detail_table(df: pd.DataFrame) -> str:
+    """Per strategy and family: success, reached fraction, contacts, mission time."""
+    lines = ["| strategy | family | runs | success | reached (mean) | obstacle contacts | agent contacts "
+             "| mission time mean (s) |", "|---|---|---:|---:|---:|---:|---:|---:|"]
+    ok = df[df["status"] == "ok"]
+    for (strat, fam), g in df.groupby(["strategy", "scenario"]):
+        o = ok[(ok["strategy"] == strat) & (ok["scenario"] == fam)]
+        mt = o.loc[o["success"].astype(bool), "mission_time"]
+        lines.append(
+            f"| `{strat}` | {fam} | {len(g)} | {int(g['ok_success'].sum())} | "
+            f"{o['reached_fraction'].mean():.2f} | {int(o['obstacle_collisions'].sum())} | "
+            f"{int(o['agent_collisions'].sum())} | {mt.mean():.1f} |" if len(o) else
+            f"| `{strat}` | {fam} | {len(g)} | 0 | – | – | – | – |")
+    return "\n".join(lines)
+
+
+def class_table(df: pd.DataFrame) -> str:
+    """Every failed run in a named class, per strategy and family."""
+    failed = df[df["outcome"] != CLASSES[0]]
+    if failed.empty:
+        return "No failed runs."
+    counts = failed.groupby(["strategy", "scenario", "outcome"]).size()
+    lines = ["| strategy | family | class | runs | swarm sizes |", "|---|---|---|---:|---|"]
+    for (strat, fam, cls), n in counts.items():
+        sizes = sorted(failed[(failed["strategy"] == strat) & (failed["scenario"] == fam)
+                              & (failed["outcome"] == cls)]["agents"].unique().tolist())
+        lines.append(f"| `{strat}` | {fam} | {cls} | {n} | {', '.join(map(str, sizes))} |")
+    return "\n".join(lines)
+
+
+def contact_runs(df: pd.DataFrame) -> str:
+    ok = df[df["status"] == "ok"]
+    bad = ok[(ok["obstacle_collisions"] > 0) | (ok["agent_collisions"] > 0)]
+    if bad.empty:
+        return "No run had an obstacle or an agent contact."
+    lines = ["| strategy | family | agents | seed | obstacle contacts | agent contacts | min agent distance (m) |",
+             "|---|---|---:|---:|---:|---:|---:|"]
+    for _, r in bad.sort_values(["strategy", "scenario", "agents", "seed"]).iterrows():
+        lines.append(f"| `{r['strategy']}` | {r['scenario']} | {r['agents']} | {r['seed']} | "
+                     f"{int(r['obstacle_collisions'])} | {int(r['agent_collisions'])} | "
+                     f"{r['min_agent_distance']:.3f} |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("table", help="the sweep's Parquet table")
+    args = ap.parse_args(argv)
+    df = pd.read_parquet(args.table)
+    df["ok_success"] = (df["status"] == "ok") & df["success"].fillna(False).astype(bool)
+    df["outcome"] = [outcome(r) for r in df.to_dict("records")]
+    seeds = df.groupby(["scenario", "strategy", "agents"])["seed"].nunique()
+    print(f"{len(df)} runs; maps per family, strategy and size: {int(seeds.min())}–{int(seeds.max())} "
+          f"(seeds {int(df['seed'].min())}–{int(df['seed'].max())})\n")
+    print("### Success by family\n")
+    print(success_table(df, "scenario"), "\n")
+    print("### Success by swarm size\n")
+    print(success_table(df, "agents"), "\n")
+    print("### Per strategy and family\n")
+    print(detail_table(df), "\n")
+    print("### Failure classes\n")
+    print(class_table(df), "\n")
+    print("### Runs with contacts\n")
+    print(contact_runs(df))
+    errors = df[df["status"] != "ok"]
+    if len(errors):
+        print("\n### Errors\n")
+        for _, r in errors.iterrows():
+            print(f"- {r['scenario']} `{r['strategy']}` N={r['agents']} seed {r['seed']}: {r['error']}")
+    return 0
+
+
+if __name__ == "__main__":
+    np.seterr(all="ignore")
+    sys.exit(main())
