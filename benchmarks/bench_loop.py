@@ -152,7 +152,7 @@ def main() -> None:
             ti: list[float] = []
             tm: list[float] = []
             order = [(inline_loop, ti), (mission_loop, tm)]
-            out = [f(sc, APFStrategy(), 0, ts) for f, ts in (order if r % 2 == 0 else order[::-1])]
+            out = [f(sc, APFStrategy(safety=False), 0, ts) for f, ts in (order if r % 2 == 0 else order[::-1])]
             a, b = out if r % 2 == 0 else out[::-1]
             if {k: round(v, 9) for k, v in a.items()} != {k: round(v, 9) for k, v in b.items()}:
                 raise SystemExit(f"the loops disagree: {a} vs {b}")

@@ -37,7 +37,7 @@ def main() -> None:
     data["run"] = {"dt": 0.05, "replan_period": 0.25, "max_time": args.steps * 0.05}
     # a slow drift without centroid attraction keeps the density of the
     # benchmark world (Eq. 3.3's pull toward the mean would pile 10,000 agents up)
-    data["controller"] = {"kind": "apf", "params": {"k_a": 0.0, "goal_speed": 0.1}}
+    data["controller"] = {"kind": "apf", "params": {"k_a": 0.0, "goal_speed": 0.1, "safety": False}}
     scenario = parse_scenario(data)
     t0 = time.perf_counter()
     res = Simulation(scenario, "apf", seed=0, max_frames=args.frames).run()

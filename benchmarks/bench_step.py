@@ -53,7 +53,7 @@ def build(n: int, seed: int = 0):
     pts = rng.uniform(1, 199, (4 * n, 2))
     pts = pts[world.free_mask(pts, 0.5)][:n]
     state = AgentState(pts, np.zeros((n, 2)), rng.uniform(-np.pi, np.pi, n))
-    strat = APFStrategy()
+    strat = APFStrategy(safety=False)
     strat.reset(MissionContext.from_scenario(sc, strat.command_kind), rng)
     return sc, world, state, strat
 

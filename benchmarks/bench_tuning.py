@@ -30,21 +30,21 @@ def main() -> None:
     ap.add_argument("--kernel", default="auto", help="Θ_i kernel: auto | numpy | numba")
     args = ap.parse_args()
     # compile the kernels (numba) before anything is timed
-    Simulation(load_scenario("ch3-open-40", ["run.max_time=0.2"]), APFStrategy(tuner="pso", kernel=args.kernel),
+    Simulation(load_scenario("ch3-open-40", ["run.max_time=0.2"]), APFStrategy(tuner="pso", kernel=args.kernel, safety=False),
                seed=0).run()
     for n in (6, 30):
         sc = load_scenario("ch3-open-40", ["run.max_time=2"])
         if n != 6:
             sc = with_agent_count(sc, n)
         for name in args.tuners.split(","):
-            st = APFStrategy(tuner=name, kernel=args.kernel)
+            st = APFStrategy(tuner=name, kernel=args.kernel, safety=False)
             Simulation(sc, st, seed=0).run()
             rep = st.report()
             print(f"{n:3d} agents  {name:7s} {st.backend:5s} {1e3 * rep['tune_time_per_step']:8.1f} ms per tuned step "
                   f"({rep['tunings']} steps, defaults)", flush=True)
     if args.mission:
         sc = with_agent_count(load_scenario("ch3-open-40", args.set), 30)
-        st = APFStrategy(tuner=args.mission, kernel=args.kernel)
+        st = APFStrategy(tuner=args.mission, kernel=args.kernel, safety=False)
         t0 = time.perf_counter()
         s = Simulation(sc, st, seed=args.seed).run().summary
         print(f"30-agent mission with {args.mission} (seed {args.seed}, {st.backend}): success {s['success']} at {s['mission_time']} s, "

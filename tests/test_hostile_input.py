@@ -84,6 +84,15 @@ MISUSE = [
     (["sweep", "{sweep_bad_workers}"], "workers"),
     (["sweep", "{sweep_ok}", "--out", "x.csv"], ".parquet"),
     (["sweep", "{sweep_ok}", "--workers", "0"], "--workers"),
+    (["generate", "nope"], "unknown map family"),
+    (["generate", "funnel", "--seed", "-1"], "--seed"),
+    (["generate", "funnel", "--agents", "0"], "--agents"),
+    (["generate", "funnel", "--set", "width=nan"], "funnel.width"),
+    (["generate", "funnel", "--set", "width=[1, 2, 3]"], "funnel.width"),
+    (["generate", "rooms", "--set", "rows=2.5"], "rooms.rows"),
+    (["generate", "funnel", "--set", "length=" + "9" * 300], "funnel.length"),
+    (["generate", "funnel", "--out", "{afile}"], "--out"),
+    (["generate", "funnel", "--out", "/"], "--out"),
 ]
 
 

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ScenarioError
+from ..limits import MAX_AGENTS
 from ..registry import Registry
 from .families import Family, SwarmSize
 from .passable import PassCheck, check_passable, swarm_clearance
@@ -104,8 +105,8 @@ def generate(family: str, seed: int = 0, params: dict | None = None, *, agents: 
     maker = families.make(family, params or {}, where=family)
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise GenerationError(f"--seed: must be an integer >= 0, got {seed!r}")
-    if not isinstance(agents, int) or isinstance(agents, bool) or not 1 <= agents <= 100_000:
-        raise GenerationError(f"--agents: must be an integer in 1..100000, got {agents!r}")
+    if not isinstance(agents, int) or isinstance(agents, bool) or not 1 <= agents <= MAX_AGENTS:
+        raise GenerationError(f"--agents: must be an integer in 1..{MAX_AGENTS}, got {agents!r}")
     swarm = SwarmSize(agents)
     reasons = []
     for attempt in range(max_attempts):
