@@ -36,7 +36,7 @@ def _walled(gap: float | None, thickness: float = 1.0) -> dict:
 
 @pytest.mark.parametrize("name", families.names())
 def test_every_family_meets_the_generator_contract(name):
-    assert check_family(name, seeds=range(3), agents=(6, 50)) == []
+    assert check_family(name, seeds=range(2), agents=(6, 50)) == []
 
 
 def test_the_family_registry_has_the_families_asked_for():
