@@ -405,3 +405,23 @@ def test_region_terms_kernel_agrees_exactly():
     ref = -0.4 * me
     ref -= ell._boundary_term(me, q, 3.0, 7.5)
     assert np.array_equal(ell.region_terms_loops(me, q, 0.4, 3.0, 7.5), ref)
+
+
+@pytest.mark.parametrize("kernel", ["numpy", "auto"])
+def test_a_deadlocked_agent_does_not_creep_into_a_neighbour(kernel):
+    """Two neighbours press on agent 0 from below; its creep away from them may not close on agent 3 above."""
+    from swarmshape.control import safety
+    from swarmshape.neighbors import NeighborList
+
+    dmin, gamma = 0.46, 10.0
+    c, s = np.cos(np.radians(60)), np.sin(np.radians(60))
+    x = np.array([[0.0, 0.0], [0.45 * c, -0.45 * s], [-0.45 * c, -0.45 * s], [0.0, 0.462]])
+    toward = -x / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-9)
+    v = np.zeros((4, 2))
+    v[1:3] = 0.3 * toward[1:3]  # the two below move in on agent 0 (they do not comply)
+    u = np.zeros((4, 2))
+    out = safety.separate_agents(x, u, v, dmin, gamma, NeighborList(1.0, kernel=kernel), sweeps=6)
+    n = (x[0] - x[3]) / np.linalg.norm(x[0] - x[3])  # from agent 3 to agent 0
+    own_approach = -float(out[0] @ n)
+    allowed = max(gamma * (np.linalg.norm(x[0] - x[3]) - dmin), 0.0)
+    assert own_approach <= allowed + 1e-12

@@ -99,6 +99,24 @@ def separate_agents(
         norm = np.linalg.norm(away, axis=1, keepdims=True)
         creep = 0.1 * gamma * min_distance * 0.1
         u[still] = np.where(norm > 1e-9, away / np.maximum(norm, 1e-9) * creep, 0.0)
+        u = _stop_creep_into_others(u, still, me, n_away, lim)
+    return u
+
+
+def _stop_creep_into_others(u: np.ndarray, still: np.ndarray, me: np.ndarray, n_away: np.ndarray,
+                            lim: np.ndarray) -> np.ndarray:
+    """Stop a deadlocked agent whose creep away from some neighbours closes on another.
+
+    The creep direction sums the violated constraints only; in a jammed crowd
+    it can point at a neighbour the agent does not violate yet. Its own
+    approach to every neighbour (their motion aside) may not exceed the
+    barrier's allowance (never negative: standing still is always allowed).
+    """
+    mine = np.isin(me, still)
+    own = -rowdot(rows(u, me[mine]), n_away[mine])
+    bad = own > np.maximum(lim[mine], 0.0) + 1e-12
+    if np.any(bad):
+        u[np.unique(me[mine][bad])] = 0.0
     return u
 
 
