@@ -22,7 +22,7 @@ import numpy as np
 from ..errors import ScenarioError
 from ..limits import MAX_AGENTS
 from ..registry import Registry
-from .families import Family, SwarmSize
+from .families import Family, GeometryRejected, SwarmSize
 from .passable import PassCheck, check_passable, swarm_clearance
 
 __all__ = ["families", "generate", "GeneratedMap", "GenerationError", "check_passable", "check_family",
@@ -111,7 +111,11 @@ def generate(family: str, seed: int = 0, params: dict | None = None, *, agents: 
     reasons = []
     for attempt in range(max_attempts):
         rng = np.random.default_rng([seed, attempt])
-        data = maker.build(rng, swarm)
+        try:
+            data = maker.build(rng, swarm)
+        except GeometryRejected as err:
+            reasons.append(str(err))
+            continue
         data.update(name=f"{family}-{seed}", seed=seed, controller={"kind": strategy},
                     description=_description(family, seed, params, agents, attempt))
         data["run"] = {"max_time": 1.0e4}

@@ -23,13 +23,17 @@ import numpy as np
 from ..limits import is_finite_number, short_repr
 from ..registry import Parameters
 
-__all__ = ["Family", "SwarmSize", "Funnel", "Bend", "Field", "Rooms", "Fork", "Crossing", "Clutter"]
+__all__ = ["Family", "GeometryRejected", "SwarmSize", "Funnel", "Bend", "Field", "Rooms", "Fork", "Crossing", "Clutter"]
 
 #: Agents occupy this many start-lattice cells each in the start disc and a
 #: goal disc (as ``--agents`` sizes the start region): room to move.
 ROOM_PER_AGENT = 1.6
 #: Free margin beyond the swarm's disc at the start and at a target [m].
 CLEAR_MARGIN = 1.5
+
+
+class GeometryRejected(ValueError):
+    """A draw whose geometry the scenario schema cannot hold (the generator tries the next draw)."""
 
 
 @dataclass(frozen=True)
@@ -282,7 +286,7 @@ def _polygons(geom) -> list[dict]:
         if p.area < 1e-6:
             continue
         if len(p.interiors):
-            raise ValueError("a generated obstacle has a hole")
+            raise GeometryRejected("a generated obstacle has a hole")
         coords = [[float(x), float(y)] for x, y in list(p.exterior.coords)[:-1]]
         out.append({"polygon": coords})
     return out
