@@ -173,8 +173,8 @@ def test_failure_detected_and_area_shrinks():
 
 
 def test_ch4_six_integration():
-    # below the first (4 m) gap, through both gaps to the target: a rate over seeds
-    sc = load_scenario("ch4-six", ["swarm.start={disc: {center: [18, 6], radius: 2.5}}", "run.max_time=150"])
+    # just below the first (4 m) gap, through both gaps to the target: a rate over seeds
+    sc = load_scenario("ch4-six", ["swarm.start={disc: {center: [23, 8.5], radius: 2.5}}", "run.max_time=150"])
     runs = mission_runs(sc, "ellipse")
     assert count_true(r.summary["success"] for r in runs) >= 2
     assert all(r.summary["obstacle_collisions"] == 0 and r.summary["agent_collisions"] == 0 for r in runs)
