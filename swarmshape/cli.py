@@ -374,6 +374,27 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: seconds a stopped command waits for its sweep workers to end
+_WORKER_GRACE = 2.0
+
+
+def _stop_workers() -> None:
+    """Terminate this process's worker processes (a sweep's pool), so none runs on as an orphan.
+
+    ``os._exit`` skips the pool's shutdown; a worker of a sweep stopped by
+    SIGTERM (sent to the parent alone, as job schedulers and ``kill`` do)
+    would otherwise finish its cell and wait for work that never comes.
+    """
+    import multiprocessing
+
+    children = multiprocessing.active_children()
+    for child in children:
+        child.terminate()
+    deadline = time.monotonic() + _WORKER_GRACE
+    for child in children:
+        child.join(max(0.0, deadline - time.monotonic()))
+
+
 def _on_stop_signal(signum, frame):
     """Ctrl-C or SIGTERM: remove staged output, say so in one line, exit at once.
 
@@ -384,6 +405,7 @@ def _on_stop_signal(signum, frame):
     from .rundir import abort_open_writers
 
     abort_open_writers()
+    _stop_workers()
     interrupted = signum == signal.SIGINT
     sys.stderr.write(("interrupted" if interrupted else "terminated") + "; no partial output left\n")
     sys.stderr.flush()

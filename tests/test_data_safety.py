@@ -7,6 +7,7 @@ import socket
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 import yaml
@@ -162,3 +163,42 @@ def test_writer_refuses_a_target_that_gained_files_during_the_run(tmp_path):
         w.commit()
     w.abort()
     assert (out / "late.txt").exists() and not staging.exists()
+
+
+def _spawned_workers(pid: int) -> list[int]:
+    """Pids of the multiprocessing workers whose parent is ``pid`` (Linux /proc)."""
+    out = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+            cmd = (entry / "cmdline").read_bytes()
+        except OSError:
+            continue
+        ppid = int(stat.rsplit(")", 1)[1].split()[1])
+        if ppid == pid and b"multiprocessing.spawn" in cmd:
+            out.append(int(entry.name))
+    return out
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
+def test_a_terminated_sweep_leaves_no_worker_running(tmp_path):
+    spec = tmp_path / "long.yaml"
+    spec.write_text("scenarios: [ch4-six]\nstrategies: [ellipse]\nseeds: 4\nworkers: 2\nset: {run.max_time: 2000}\n")
+    proc = subprocess.Popen([sys.executable, "-m", "swarmshape.cli", "sweep", str(spec), "--quiet"],
+                            stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    deadline = time.time() + 300
+    workers: list[int] = []
+    while time.time() < deadline and len(workers) < 2:
+        time.sleep(0.2)
+        workers = _spawned_workers(proc.pid)
+    assert len(workers) == 2, "the sweep's workers never started"
+    time.sleep(2.0)  # let them take their cells
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    deadline = time.time() + 10
+    while time.time() < deadline and any(Path(f"/proc/{w}").exists() for w in workers):
+        time.sleep(0.1)
+    assert not any(Path(f"/proc/{w}").exists() for w in workers), "a worker runs on after its sweep stopped"
