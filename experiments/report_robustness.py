@@ -65,7 +65,7 @@ def detail_table(df: pd.DataFrame) -> str:
         lines.append(
             f"| `{strat}` | {fam} | {len(g)} | {int(g['ok_success'].sum())} | "
             f"{o['reached_fraction'].mean():.2f} | {int(o['obstacle_collisions'].sum())} | "
-            f"{int(o['agent_collisions'].sum())} | {mt.mean():.1f} |" if len(o) else
+            f"{int(o['agent_collisions'].sum())} | {f'{mt.mean():.1f}' if len(mt) else '–'} |" if len(o) else
             f"| `{strat}` | {fam} | {len(g)} | 0 | – | – | – | – |")
     return "\n".join(lines)
 
