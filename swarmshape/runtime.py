@@ -368,9 +368,10 @@ class GoalMonitor(Monitor):
         self.reached_ = M.at_a_target(truth.positions, self.targets_, self.tol_)
         self.working_ = truth.working
         n_working = int(np.count_nonzero(self.working_))
-        group = max(1, math.ceil(SUB_SWARM_SHARE * n_working / len(self.targets_)))
-        counts = M.agents_at_targets(truth.positions[self.working_], self.targets_, self.tol_)
-        self.targets_reached_ |= counts >= group
+        if not self.targets_reached_.all():  # once every target is reached, they stay reached
+            group = max(1, math.ceil(SUB_SWARM_SHARE * n_working / len(self.targets_)))
+            counts = M.agents_at_targets(truth.positions[self.working_], self.targets_, self.tol_)
+            self.targets_reached_ |= counts >= group
         arrived = n_working > 0 and bool(np.all(self.reached_[self.working_]))
         self.done_ = arrived and (self.rule_ == "any" or bool(np.all(self.targets_reached_)))
         if self.done_ and self.mission_time_ is None:
