@@ -398,8 +398,16 @@ _TEMPLATES = {
 }
 
 
+def _loc_part(p: Any) -> str:
+    """One part of a field path, printable and short (a key with a newline or control character is quoted)."""
+    text = str(p)
+    if text.isprintable() and len(text) <= 80:
+        return text
+    return short_repr(text)
+
+
 def _loc_path(loc: tuple[Any, ...], prefix: str = "") -> str:
-    parts = [str(p) for p in loc if not (isinstance(p, str) and p.startswith("function-"))]
+    parts = [_loc_part(p) for p in loc if not (isinstance(p, str) and p.startswith("function-"))]
     path = ".".join(parts)
     if prefix:
         path = f"{prefix}.{path}" if path else prefix
