@@ -8,3 +8,5 @@ workers: 1
 set:
   controller.params.safety: false  # the thesis's pure model of Eqs. 3.2-3.5
   controller.params.kernel: numpy
+# the thesis's behaviour: straight at the target, no shared map (docs/interpretation.md, "Navigating the unknown")
+params: {route: false}

@@ -11,3 +11,5 @@ set:
   goal_tolerance: 7.0
   controller.params.tuner: bat
   controller.params.neighbour_motion: constant_velocity
+# the thesis's behaviour: straight at the target, no shared map (docs/interpretation.md, "Navigating the unknown")
+params: {route: false}

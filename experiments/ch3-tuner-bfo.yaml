@@ -8,3 +8,5 @@ set:
   controller.params.tuner: bfo
   controller.params.tuner_params: {bacteria: 20}
   controller.params.tune_every: 5
+# the thesis's behaviour: straight at the target, no shared map (docs/interpretation.md, "Navigating the unknown")
+params: {route: false}

@@ -5,3 +5,5 @@ seeds: 10
 workers: 2
 set:
   run.max_time: 400
+# the thesis's behaviour: straight at the target, no shared map (docs/interpretation.md, "Navigating the unknown")
+params: {route: false}

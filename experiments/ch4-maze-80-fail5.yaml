@@ -6,3 +6,5 @@ workers: 2
 set:
   run.max_time: 400
   faults: [{at: 14.0, kind: actuator, fraction: 0.05}]
+# the thesis's behaviour: straight at the target, no shared map (docs/interpretation.md, "Navigating the unknown")
+params: {route: false}

@@ -7,3 +7,5 @@ set:
   run.max_time: 400
   sensors.noise_std: 0.25
   sensors.dropout: 0.1
+# the thesis's behaviour: straight at the target, no shared map (docs/interpretation.md, "Navigating the unknown")
+params: {route: false}

@@ -12,3 +12,5 @@ scale_world: true
 workers: 2
 set:
   goal_tolerance: 14.0
+# the thesis's behaviour: straight at the target, no shared map (docs/interpretation.md, "Navigating the unknown")
+params: {route: false}

@@ -6,3 +6,5 @@ agents: [50, 100, 250, 500, 1000]
 seeds: 10
 scale_world: true
 workers: 2
+# the thesis's behaviour: straight at the target, no shared map (docs/interpretation.md, "Navigating the unknown")
+params: {route: false}

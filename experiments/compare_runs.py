@@ -4,7 +4,12 @@ Usage::
 
     python experiments/compare_runs.py digest before.json     # with one version installed or on PYTHONPATH
     python experiments/compare_runs.py digest after.json      # with the other
+    python experiments/compare_runs.py digest after.json route=false   # strategy parameters for every case
     python experiments/compare_runs.py compare before.json after.json
+
+Strategy parameters (``NAME=VALUE``, YAML values) are given to every case's
+strategy that accepts them (``route=false``: the thesis's behaviour, to
+compare with a version from before the route existed).
 
 The missions cover every strategy and the apf tuners; wall-clock figures
 (``wall_time`` and each strategy's ``timing_keys``) are left out of the comparison.
@@ -50,7 +55,19 @@ def digest(res):
     h["path"] = hashlib.sha256(np.asarray(res.path_lengths).tobytes()).hexdigest()[:16]
     return h
 
-def run_all(path: str) -> None:
+def case_strategy(sc, name, params: dict):
+    """The case's strategy: its name, or an instance with ``params`` where the strategy accepts them."""
+    from swarmshape.control import strategies
+    from swarmshape.registry import check_keyword_params
+
+    kind = name or sc.controller.kind
+    if not params or check_keyword_params(strategies.get(kind), params, "params"):
+        return name
+    base = dict(sc.controller.params) if kind == sc.controller.kind else {}
+    return strategies.make(kind, {**base, **params})
+
+
+def run_all(path: str, params: dict | None = None) -> None:
     out = {}
     for name, strat, seed, tmax, extra in CASES:
         if name.startswith("experiments/"):
@@ -60,7 +77,7 @@ def run_all(path: str) -> None:
         else:
             sc_name, ov = name, []
         sc = load_scenario(sc_name, ov + extra + [f"run.max_time={tmax}"])
-        res = Simulation(sc, strat, seed=seed).run()
+        res = Simulation(sc, case_strategy(sc, strat, params or {}), seed=seed).run()
         s = {k: v for k, v in res.summary.items() if k not in TIMING}
         key = f"{name}|{strat}|{seed}|{tmax}|{extra}"
         out[key] = {"summary": s, "hash": digest(res)}
@@ -87,8 +104,8 @@ def compare(a_path: str, b_path: str) -> int:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) == 3 and sys.argv[1] == "digest":
-        run_all(sys.argv[2])
+    if len(sys.argv) >= 3 and sys.argv[1] == "digest":
+        run_all(sys.argv[2], {k: yaml.safe_load(v) for k, v in (a.split("=", 1) for a in sys.argv[3:])})
     elif len(sys.argv) == 4 and sys.argv[1] == "compare":
         sys.exit(compare(sys.argv[2], sys.argv[3]))
     else:

@@ -52,14 +52,14 @@ def main() -> None:
     OUT.mkdir(parents=True, exist_ok=True)
     from swarmshape.control.polygon import PolygonStrategy
 
-    poly_ts, poly_sum = runs(PolygonStrategy)
-    ell_ts, ell_sum = runs(lambda: EllipseStrategy(max_aspect=20.0, clearance=0.5))
+    poly_ts, poly_sum = runs(lambda: PolygonStrategy(route=False))  # the thesis's behaviour: no shared map
+    ell_ts, ell_sum = runs(lambda: EllipseStrategy(max_aspect=20.0, clearance=0.5, route=False))
     for name, s in (("polygon", poly_sum), ("ellipse", ell_sum)):
         print(f"{name}: success {int(s['success'].sum())}/10, obstacle collisions {int(s['obstacle_collisions'].sum())},"
               f" agent collisions {int(s['agent_collisions'].sum())}, mission time mean {s['mission_time'].mean():.1f} s")
     # Fig. 5.9: the default open-space slack (growth 1.6) and a loose one (2.4),
     # closer to the thesis's contour, which follows the sensed free space
-    loose_ts, loose_sum = runs(lambda: PolygonStrategy(growth=LOOSE))
+    loose_ts, loose_sum = runs(lambda: PolygonStrategy(growth=LOOSE, route=False))
     print(f"polygon growth {LOOSE}: success {int(loose_sum['success'].sum())}/10, collisions "
           f"{int(loose_sum['obstacle_collisions'].sum() + loose_sum['agent_collisions'].sum())}, "
           f"mission time mean {loose_sum['mission_time'].mean():.1f} s")

@@ -71,7 +71,8 @@ def figures() -> None:
 
     FIGURES.mkdir(parents=True, exist_ok=True)
     for name in ("ch6-three-targets-100", "ch6-split-rejoin-40", "ch6-dynamic-targets"):
-        res = Simulation(load_scenario(name), seed=0).run()
+        # the thesis's behaviour: no shared map (docs/interpretation.md, "Navigating the unknown")
+        res = Simulation(load_scenario(name, ["controller.params.route=false"]), seed=0).run()
         s = res.summary
         print(f"{name} seed 0: success {s['success']} at {s['mission_time']} s, collisions "
               f"{s['obstacle_collisions']} / {s['agent_collisions']}, splits {s['splits']}, merges {s['merges']}, "

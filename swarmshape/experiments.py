@@ -10,6 +10,7 @@ A sweep spec is YAML::
     workers: 2                    # optional process-pool size
     out: results.parquet          # optional: default <spec>.parquet beside the spec
     scale_world: true             # optional: scale the world by sqrt(N / count) per cell
+    params: {route: false}        # optional: parameters given to every cell's strategy
     maps:                         # optional: generated maps (swarmshape.maps), one per seed
       funnel: {}                  #   label: {family: NAME (default the label), params: {...}}
       fork-one: {family: fork, params: {targets: one}}
@@ -50,7 +51,7 @@ __all__ = [
 
 KEY_COLUMNS = ["scenario", "strategy", "agents", "seed"]
 _SPEC_KEYS = {"scenarios", "strategies", "agents", "seeds", "set", "workers", "out", "max_time", "scale_world",
-              "maps"}
+              "maps", "params"}
 
 
 @dataclass(frozen=True)
@@ -66,6 +67,7 @@ class SweepSpec:
     out: Path
     scale_world: bool = False
     maps: dict[str, str] | None = None  # label -> {"family", "params"} as JSON
+    params: dict[str, Any] | None = None  # strategy parameters of every cell (over controller.params)
 
     def cells(self) -> list[dict[str, Any]]:
         named = [
@@ -196,6 +198,7 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
     if n_cells > MAX_SWEEP_CELLS:
         problems.append(f"(root): {n_cells:,} cells (scenarios x strategies x agents x seeds) exceed {MAX_SWEEP_CELLS:,}")
     problems += _unknown_strategies(strategies)
+    params = _strategy_params(data, strategies, problems)
     if problems:
         raise ScenarioError(problems)
     for sc in scenarios:  # every scenario (and the overrides) validated up front
@@ -205,7 +208,29 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
             problems += [f"scenarios[{sc}]: {q}" for q in err.problems]
     if problems:
         raise ScenarioError(problems)
-    return SweepSpec(scenarios, strategies, agents, seeds, overrides, workers, out_path, scale, maps or None)
+    return SweepSpec(scenarios, strategies, agents, seeds, overrides, workers, out_path, scale, maps or None,
+                     params)
+
+
+def _strategy_params(data: dict, names: list[str | None], problems: list[str]) -> dict[str, Any] | None:
+    """``params``: a mapping every named strategy accepts (checked against each)."""
+    from .control import strategies as registry
+    from .errors import ParameterError
+
+    raw = data.get("params")
+    if raw is None:
+        return None
+    if not isinstance(raw, dict) or not all(isinstance(k, str) for k in raw):
+        problems.append(f"params: must be a mapping of strategy parameters, got {short_repr(raw)}")
+        return None
+    for name in names:
+        if name is None or name not in registry:
+            continue
+        try:
+            registry.make(name, raw, where="params")
+        except ParameterError as err:
+            problems += [f"{q} ({name})" for q in err.problems]
+    return dict(raw)
 
 
 #: a generated map's strategy and swarm size when the sweep names none
@@ -328,11 +353,13 @@ def _scalar_column(df: pd.DataFrame, col: str) -> bool:
     return all(v is None or isinstance(v, str | int | float | bool | np.generic) for v in df[col])
 
 
-def run_cell(cell: dict[str, Any], overrides: list[str], scale_world: bool = False) -> dict[str, Any]:
+def run_cell(cell: dict[str, Any], overrides: list[str], scale_world: bool = False,
+             params: dict[str, Any] | None = None) -> dict[str, Any]:
     """Run one sweep cell; returns its table row (with ``error`` set on failure).
 
     With ``scale_world`` the world is scaled by ``sqrt(N / count)`` for a cell
-    of ``N`` agents (:func:`swarmshape.start.scale_world`).
+    of ``N`` agents (:func:`swarmshape.start.scale_world`); ``params`` are
+    given to the strategy over the scenario's ``controller.params``.
     """
     from .sim import Simulation
 
@@ -340,7 +367,7 @@ def run_cell(cell: dict[str, Any], overrides: list[str], scale_world: bool = Fal
     try:
         scenario, extra = cell_scenario(cell, overrides, scale_world)
         row.update(extra)
-        result = Simulation(scenario, cell["strategy"], seed=cell["seed"]).run()
+        result = Simulation(scenario, _cell_strategy(scenario, cell["strategy"], params), seed=cell["seed"]).run()
         row.update(result.summary)
         row["scenario"] = cell["scenario"]
         row["error"] = None
@@ -352,6 +379,17 @@ def run_cell(cell: dict[str, Any], overrides: list[str], scale_world: bool = Fal
     row["agents"] = row.get("agents") or cell["agents"]
     row["status"] = "ok" if row["error"] is None else "error"
     return row
+
+
+def _cell_strategy(scenario, name: str | None, params: dict[str, Any] | None):
+    """The cell's strategy: a name (the scenario's params apply), or an instance with ``params`` added."""
+    if not params:
+        return name
+    from .control import strategies as registry
+
+    kind = name or scenario.controller.kind
+    base = dict(scenario.controller.params) if kind == scenario.controller.kind else {}
+    return registry.make(kind, {**base, **params}, where="params")
 
 
 def _cell_key(row) -> tuple:
@@ -435,14 +473,14 @@ def run_sweep(
         return pd.DataFrame(rows)
     if spec.workers <= 1:
         for k, cell in enumerate(todo):
-            row = run_cell(cell, spec.overrides, spec.scale_world)
+            row = run_cell(cell, spec.overrides, spec.scale_world, spec.params)
             rows.append(row)
             _write_table(rows, spec.out)
             if on_row:
                 on_row(row, k + 1, total)
     else:
         with _single_threaded_workers() as ctx, ProcessPoolExecutor(max_workers=spec.workers, mp_context=ctx) as pool:
-            futures = [pool.submit(run_cell, cell, spec.overrides, spec.scale_world) for cell in todo]
+            futures = [pool.submit(run_cell, cell, spec.overrides, spec.scale_world, spec.params) for cell in todo]
             for k, fut in enumerate(as_completed(futures)):
                 row = fut.result()
                 rows.append(row)

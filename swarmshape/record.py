@@ -1,7 +1,8 @@
 """Recording, run results and the run-directory contract (docs/architecture.md).
 
 A run directory holds ``summary.json``, ``timeseries.parquet``,
-``trajectory.npz``, ``events.jsonl``, the resolved ``scenario.yaml`` and the
+``trajectory.npz``, ``events.jsonl``, the resolved ``scenario.yaml``, the
+shared occupancy map ``map.npz`` of a strategy following a route, and the
 figures, and the manifest ``.swarmshape-run.json`` naming them. It is written
 to a staging sibling and renamed into place (:mod:`swarmshape.rundir`), so a
 failure never leaves a half-written directory and no file swarmshape did not
@@ -184,6 +185,8 @@ class RunResult:
     world_polygons: list[np.ndarray] | None = None
     moving_shapes: list[np.ndarray] | None = None
     path_lengths: np.ndarray | None = None
+    #: the strategy's shared occupancy map (``map.npz``; :meth:`swarmshape.nav.Route.arrays`), None without a route
+    occupancy: dict[str, np.ndarray] | None = None
 
     def to_dataframe(self) -> pd.DataFrame:
         """Per-recorded-step metrics and region parameters."""
@@ -265,6 +268,8 @@ def _write_outputs(result: RunResult, tmp: Path, plot: bool, animate: bool) -> N
     if result.path_lengths is not None:
         arrays["path_lengths"] = np.asarray(result.path_lengths, dtype=np.float32)
     np.savez_compressed(tmp / "trajectory.npz", **arrays)
+    if result.occupancy is not None:
+        np.savez_compressed(tmp / "map.npz", **result.occupancy)
     with open(tmp / "events.jsonl", "w", encoding="utf-8") as fh:
         for e in result.events:
             fh.write(json.dumps(e, default=_json_default) + "\n")
@@ -306,6 +311,10 @@ def load_run(run_dir: str | Path) -> RunResult:
         arrays = {k: z[k] for k in z.files}
     events = [json.loads(s) for s in arrays.pop("events", np.array([], dtype=str)).tolist()]
     path_lengths = arrays.pop("path_lengths", None)
+    occupancy = None
+    if (d / "map.npz").exists():
+        with np.load(d / "map.npz") as z:
+            occupancy = {k: z[k] for k in z.files}
     scenario = parse_scenario(read_yaml(d / "scenario.yaml")) if (d / "scenario.yaml").exists() else None
     polys = None
     moving = None
@@ -315,4 +324,4 @@ def load_run(run_dir: str | Path) -> RunResult:
         w = World(scenario)
         polys = w.static_polygons
         moving = [m.base for m in w.moving] or None
-    return RunResult(summary, series, arrays, events, scenario, polys, moving, path_lengths)
+    return RunResult(summary, series, arrays, events, scenario, polys, moving, path_lengths, occupancy)

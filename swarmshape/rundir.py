@@ -48,7 +48,7 @@ STAGING_MARKER = ".swarmshape-staging.json"
 #: Every name swarmshape writes into a run directory.
 OWNED_NAMES = frozenset(
     {
-        "summary.json", "timeseries.parquet", "trajectory.npz", "events.jsonl", "scenario.yaml",
+        "summary.json", "timeseries.parquet", "trajectory.npz", "events.jsonl", "scenario.yaml", "map.npz",
         "trajectory.png", "metrics.png", "region.png", "formation.png", "animation.gif",
         MANIFEST, STAGING_MARKER,
     }

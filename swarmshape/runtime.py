@@ -645,6 +645,7 @@ class Mission:
             world_polygons=[p.copy() for p in world.static_polygons] if world is not None else None,
             moving_shapes=([m.base.copy() for m in world.moving] or None) if world is not None else None,
             path_lengths=self.paths.path,
+            occupancy=self.strategy.shared_map(),
         )
 
     def _summary(self, series) -> dict:

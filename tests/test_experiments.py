@@ -94,3 +94,28 @@ def test_sweep_workers_start_with_one_blas_thread(monkeypatch):
         mkl = pool.submit(os.getenv, "MKL_NUM_THREADS").result()
     assert (seen, mkl) == ("1", "3")
     assert "OPENBLAS_NUM_THREADS" not in os.environ and os.environ["MKL_NUM_THREADS"] == "3"
+
+
+def test_sweep_params_reach_every_strategy(tmp_path, tiny_scenario_dict):
+    p = spec_file(tmp_path, tiny_scenario_dict, strategies=["apf", "ellipse"], agents=[3], seeds=1,
+                  params={"route": False})
+    spec = load_sweep_spec(p)
+    assert spec.params == {"route": False}
+    df = run_sweep(spec)
+    assert set(df["status"]) == {"ok"} and len(df) == 2
+    assert "route_fields" not in df or df["route_fields"].isna().all()  # no shared map was built
+    on = run_sweep(load_sweep_spec(spec_file(tmp_path, tiny_scenario_dict, strategies=["apf", "ellipse"],
+                                             agents=[3], seeds=1, out="on.parquet")))
+    assert (on["map_updates"] > 0).all()
+
+
+def test_sweep_params_are_checked_against_each_strategy(tmp_path, tiny_scenario_dict):
+    p = spec_file(tmp_path, tiny_scenario_dict, strategies=["apf", "gathering"], params={"route": "sometimes"})
+    with pytest.raises(ScenarioError) as exc:
+        load_sweep_spec(p)
+    text = "\n".join(exc.value.problems)
+    assert "params.route: must be true, false or a mapping" in text and "(apf)" in text
+    assert "params.route: unknown parameter for 'gathering'" in text
+    bad = spec_file(tmp_path, tiny_scenario_dict, params=[1])
+    with pytest.raises(ScenarioError, match="params: must be a mapping"):
+        load_sweep_spec(bad)

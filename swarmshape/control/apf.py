@@ -24,6 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..accel import backend
+from ..nav import make_route, route_problems
 from ..neighbors import NeighborList, pair_sum, scatter_add
 from .base import Observation, Plan, Strategy, integers, positive
 from .safety import SafetyFilter, min_separation
@@ -51,6 +52,7 @@ def apf_terms(
     neighbor_radius: float,
     oa_range: float,
     neighbors: NeighborList | None = None,
+    apart: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
     """The unit-gain terms of Eqs. 3.3, 3.4 and 3.21 and the goal term, each ``(N, 2)``.
 
@@ -59,6 +61,9 @@ def apf_terms(
     ``R = Σ_j exp(−x_ij²/(δ r_s²)) (x_i − x_j)`` (Eq. 3.4),
     ``O = Σ_O exp(−d²/r_s²) (x_i − O)/d`` (Eq. 3.21) and the goal term ``G``.
     Also returns ``vbar`` (the neighbours' mean velocity) and ``xbar``.
+    ``apart`` ``(N,)`` bool marks agents cut off from the swarm by a known
+    obstacle (the route's map): they neither feel the attraction nor count
+    in ``x̄``, and follow their goal term (their route) back; None: nobody.
     """
     n = len(positions)
     zero = np.zeros((n, 2))
@@ -68,7 +73,8 @@ def apf_terms(
         return out
     x = positions
     v = velocities
-    xbar = x[idx].mean(axis=0)
+    together = idx if apart is None or apart[idx].all() else idx[~apart[idx]]
+    xbar = x[together].mean(axis=0)
 
     # neighbour pairs within the cutoff (KD-tree), repulsion (3.4) and v̄_i
     if neighbors is None:
@@ -102,7 +108,10 @@ def apf_terms(
         into = np.einsum("ij,ij->i", v_des[who], normal)
         slide = into < 0
         v_des[who[slide]] -= into[slide, None] * normal[slide]
-    return {"A": x - xbar, "W": v - vbar, "R": rep, "O": avoid, "G": k_g * (v_des - v), "vbar": vbar,
+    attract = x - xbar
+    if apart is not None:
+        attract[apart] = 0.0
+    return {"A": attract, "W": v - vbar, "R": rep, "O": avoid, "G": k_g * (v_des - v), "vbar": vbar,
             "xbar": xbar}
 
 
@@ -222,6 +231,13 @@ class APFStrategy(Strategy):
         of Eqs. 3.2-3.5 (large swarms started in formation then collapse onto
         their centroid: the attraction grows with the swarm, the repulsion does
         not).
+    route
+        ``true`` (default): each agent's goal term points along the route
+        over the swarm's shared occupancy map (:class:`~swarmshape.nav.Route`)
+        where the straight line to the target crosses a known obstacle, and
+        the tuner's Θ_i measures progress toward the swarm centre's
+        waypoint; a mapping sets the route's options; ``false``: straight at
+        the target (the thesis's model).
     kernel
         ``auto | numpy | numba``: how Θ_i is evaluated (numba: the ``fast``
         extra; ``auto`` uses it when installed). Both give the same costs to
@@ -256,6 +272,7 @@ class APFStrategy(Strategy):
         kernel: str = "auto",
         neighbour_motion: str = "static",
         safety: bool = True,
+        route=True,
     ):
         self.k_a = k_a
         self.k_v = k_v
@@ -276,6 +293,7 @@ class APFStrategy(Strategy):
         self.kernel = kernel
         self.neighbour_motion = neighbour_motion
         self.safety = safety
+        self.route = route
 
     def validate(self) -> list[str]:
         p = self.get_params()
@@ -289,7 +307,7 @@ class APFStrategy(Strategy):
         if not problems and self.goal_speed > 1:
             problems.append(f"goal_speed: must be <= 1 (a fraction of max_speed), got {self.goal_speed}")
         problems += self._tuning_problems()
-        return problems
+        return problems + route_problems(p["route"])
 
     def _tuning_problems(self) -> list[str]:
         from ..errors import ParameterError
@@ -373,6 +391,10 @@ class APFStrategy(Strategy):
         self.gain_sum_ = np.zeros(4)
         self.gain_sq_ = np.zeros(4)
         self.gain_n_ = 0
+        self.route_ = make_route(self.route)
+        if self.route_ is not None:
+            self.route_.reset(context)
+        self.swarm_goal_ = self.target_.copy()  # the swarm centre's waypoint, for the tuner
 
     @property
     def backend(self) -> str:
@@ -389,8 +411,15 @@ class APFStrategy(Strategy):
         """Lower and upper bounds ``(4,)`` the tuner searches the gains in."""
         return self.lo_, self.hi_
 
+    def navigator(self):
+        return self.route_
+
     def report(self) -> dict:
-        """Table 3.4: mean and std of each tuned gain over all agents and tunings; tuning time."""
+        """Table 3.4: mean and std of each tuned gain over all agents and tunings; tuning time; the route's figures."""
+        out = self.route_.report() if self.route_ is not None else {}
+        return out | self._gain_report()
+
+    def _gain_report(self) -> dict:
         if self.tuner_ is None or self.gain_n_ == 0:
             return {}
         mean = self.gain_sum_ / self.gain_n_
@@ -418,10 +447,34 @@ class APFStrategy(Strategy):
         return Plan(
             regions=[],
             group=np.zeros(n, dtype=np.int64),
-            goals=np.repeat(self.target_[None], n, axis=0),
+            goals=self._goals(obs, centre),
             leaders=np.array([-1]),
+            stuck=self._apart(obs, centre),
             info=info,
         )
+
+    def _goals(self, obs: Observation, centre: np.ndarray) -> np.ndarray:
+        """``(N, 2)`` point each agent's goal term heads for: the target, or its waypoint along the route."""
+        goals = np.repeat(self.target_[None], obs.n, axis=0)
+        if self.route_ is None:
+            return goals
+        self.route_.observe(obs)
+        alive = np.asarray(obs.alive, dtype=bool)
+        pts = np.vstack([obs.positions[alive], centre[None]])
+        wp, _, _ = self.route_.toward(pts, self.target_[None], obs.t)
+        goals[alive] = wp[:-1]
+        self.swarm_goal_ = wp[-1]
+        return goals
+
+    def _apart(self, obs: Observation, centre: np.ndarray) -> np.ndarray | None:
+        """Agents whose straight line to the swarm centre crosses a known obstacle (None without a route)."""
+        if self.route_ is None:
+            return None
+        alive = np.asarray(obs.alive, dtype=bool)
+        apart = np.zeros(obs.n, dtype=bool)
+        idx = np.flatnonzero(alive)
+        apart[idx] = ~self.route_.line_clear(obs.positions[idx], np.repeat(centre[None], len(idx), axis=0))
+        return apart
 
     def _tune(self, obs: Observation, terms: dict) -> None:
         """Each working agent's gains minimising Θ_i (Eq. 3.22) on the look-ahead state."""
@@ -443,7 +496,7 @@ class APFStrategy(Strategy):
         else:
             nb = np.full((len(agents), 0), -1)
         objective = GainObjective(
-            terms, x, obs.velocities, obs.hit_points, agents, nb, self.target_, horizon=self.lookahead,
+            terms, x, obs.velocities, obs.hit_points, agents, nb, self.swarm_goal_, horizon=self.lookahead,
             max_speed=self.vmax_, max_accel=self.amax_, r_s=self.r_s_, n_alive=len(agents), weights=self.weights_,
             min_distance=self.min_dist_, kernel=self.kernel_, neighbour_motion=self.neighbour_motion,
         )
@@ -472,6 +525,7 @@ class APFStrategy(Strategy):
             neighbor_radius=self.neighbor_radius_,
             oa_range=self.oa_range_,
             neighbors=self.neighbors_,
+            apart=plan.stuck,
         )
         if self.tuner_ is not None:
             # an agent that has hardly moved for a while away from its target has stalled (psoabg)

@@ -88,8 +88,9 @@ class Plan:
     formation: Any = None
     events: list[Event] = field(default_factory=list)  # typed (:mod:`swarmshape.events`)
     info: dict[str, float] = field(default_factory=dict)
-    #: (N,) bool or None: agents the local controller walks out of a pocket
-    #: (a detour heading) instead of driving toward their region
+    #: (N,) bool or None: agents the local controller treats apart — walked out
+    #: of a pocket (a detour heading) instead of driving toward their region, or
+    #: (``apf``) cut off from the swarm by a known obstacle
     stuck: np.ndarray | None = None
 
 
@@ -146,6 +147,15 @@ class Strategy(Parameters):
     def report(self) -> dict[str, Any]:
         """Strategy-specific figures of the finished run, merged into ``summary.json``."""
         return {}
+
+    def navigator(self):
+        """The :class:`~swarmshape.nav.Route` this strategy owns and feeds (None: it heads straight at targets)."""
+        return None
+
+    def shared_map(self) -> dict[str, np.ndarray] | None:
+        """The occupancy map the strategy built, for ``map.npz`` (:meth:`swarmshape.nav.Route.arrays`); None: none."""
+        nav = self.navigator()
+        return nav.arrays() if nav is not None else None
 
     def plan(self, obs: Observation) -> Plan:  # pragma: no cover - interface
         raise NotImplementedError

@@ -42,11 +42,12 @@ class BinaryBatStrategy(APFStrategy):
         kernel: str = "auto",
         neighbour_motion: str = "static",
         safety: bool = True,
+        route=True,
     ):
         super().__init__(
             k_a=k_a, k_v=k_v, k_r=k_r, k_oa=k_oa, k_g=k_g, delta=delta, goal_speed=goal_speed,
             goal_slow_radius=goal_slow_radius, neighbor_radius=neighbor_radius, tuner=tuner,
             tuner_params=tuner_params, tune_every=tune_every, lookahead=lookahead, gain_bounds=gain_bounds,
             theta_weights=theta_weights, neighbours_k=neighbours_k, kernel=kernel,
-            neighbour_motion=neighbour_motion, safety=safety,
+            neighbour_motion=neighbour_motion, safety=safety, route=route,
         )

@@ -34,6 +34,7 @@ from scipy.spatial import cKDTree
 
 from ..accel import have_numba, njit
 from ..events import Event, FailureDetected, FormationSwitched
+from ..nav import make_route, route_problems
 from ..neighbors import NeighborList, pair_sum
 from ..regions.ellipse import (
     average_distance,
@@ -279,6 +280,12 @@ class EllipseStrategy(Strategy):
     max_aspect
         Largest ``a / b`` the region may take; a gap that would need a longer
         ellipse is treated as closed and the region goes around it.
+    route
+        ``true`` (default): the region heads along the route over the
+        swarm's shared occupancy map (:class:`~swarmshape.nav.Route`) where
+        the straight line to the target crosses a known obstacle; a mapping
+        sets the route's options; ``false``: straight at the target, the
+        thesis's behaviour.
     """
 
     name = "ellipse"
@@ -306,6 +313,7 @@ class EllipseStrategy(Strategy):
         max_aspect: float = 8.0,
         gap_points: str = "outside",
         gap_memory: float = 0.0,
+        route=True,
     ):
         self.k_c = k_c
         self.k_f = k_f
@@ -325,6 +333,7 @@ class EllipseStrategy(Strategy):
         self.max_aspect = max_aspect
         self.gap_points = gap_points
         self.gap_memory = gap_memory
+        self.route = route
 
     # ------------------------------------------------------------------ params
     def validate(self) -> list[str]:
@@ -354,7 +363,7 @@ class EllipseStrategy(Strategy):
             from ..formation import check_formation_spec
 
             problems += [f"formation{q}" for q in check_formation_spec(p["formation"])]
-        return problems
+        return problems + route_problems(p["route"])
 
     def validate_for(self, context) -> list[str]:
         if self.formation is None:
@@ -400,6 +409,10 @@ class EllipseStrategy(Strategy):
             self.formation_ = make_formation(self.formation, self.n_, 2.0 * self.r_s_)
         self.base_formation_ = self.formation_
         self.rng_ = rng
+        self.route_ = make_route(self.route)
+        self.owns_route_ = self.route_ is not None
+        if self.route_ is not None:
+            self.route_.reset(context)
 
     # -------------------------------------------------------------------- plan
     @property
@@ -512,6 +525,17 @@ class EllipseStrategy(Strategy):
         """Consecutive replans with no member near the region (see :meth:`recentre_if_lost`)."""
         return self.lost_
 
+    def share_route(self, route) -> None:
+        """Head along ``route`` (a :class:`~swarmshape.nav.Route` another strategy owns and feeds); None: straight."""
+        self.route_ = route
+        self.owns_route_ = False
+
+    def navigator(self):
+        return self.route_ if self.owns_route_ else None
+
+    def report(self) -> dict:
+        return self.route_.report() if self.owns_route_ else {}
+
     def set_targets(self, targets: np.ndarray) -> None:
         """``(K, 2)`` points the region heads for (the nearest is taken)."""
         self.targets_ = np.asarray(targets, dtype=float).reshape(-1, 2)
@@ -548,10 +572,12 @@ class EllipseStrategy(Strategy):
         x = obs.positions
         if self.center_ is None:
             self._start_region(x, obs.alive & ~self.failed_)
+        if self.owns_route_:
+            self.route_.observe(obs)
         members, events = self._apply_failures(obs)
         self._update_stuck(obs, members)
         oe = self.center_
-        heading, dist = self._heading(oe)
+        heading, dist = self._heading(oe, obs.t)
         pts_all = pooled_points(obs, members, self.range_, self.body_)
         pts = pts_all[outside_region(pts_all, oe, self.a_, self.b_, self.theta_)]
         gap = self._gap_ahead(pts, pts_all, oe, heading)
@@ -622,12 +648,21 @@ class EllipseStrategy(Strategy):
         self.detour_dir_[~stuck & ~detouring] = -1
         self.stuck_ = stuck | (detouring & members)
 
-    def _heading(self, oe: np.ndarray) -> tuple[np.ndarray, float]:
-        """Unit vector from the centre to the nearest target and its distance (the current axis when there)."""
-        target = self.targets_[np.argmin(np.linalg.norm(self.targets_ - oe, axis=1))]
-        to_t = target - oe
-        dist = float(np.linalg.norm(to_t))
-        heading = to_t / dist if dist > 1e-9 else np.array([math.cos(self.theta_), math.sin(self.theta_)])
+    def _heading(self, oe: np.ndarray, t: float) -> tuple[np.ndarray, float]:
+        """Unit vector from the centre toward the nearest target and the distance left (the current axis when there).
+
+        With a route, toward its waypoint and the route's remaining cost;
+        else straight at the target (Eq. 4.31).
+        """
+        if self.route_ is not None:
+            wp, remaining, _ = self.route_.toward(oe[None], self.targets_, t)
+            to_t, dist = wp[0] - oe, float(remaining[0])
+        else:
+            target = self.targets_[np.argmin(np.linalg.norm(self.targets_ - oe, axis=1))]
+            to_t = target - oe
+            dist = float(np.linalg.norm(to_t))
+        step = float(np.linalg.norm(to_t))
+        heading = to_t / step if step > 1e-9 else np.array([math.cos(self.theta_), math.sin(self.theta_)])
         return heading, dist
 
     def _gap_ahead(self, pts: np.ndarray, pts_all: np.ndarray, oe: np.ndarray, heading: np.ndarray):

@@ -31,6 +31,7 @@ import math
 import numpy as np
 
 from ..events import PackingShort
+from ..nav import route_problems
 from ..neighbors import NeighborList, pair_sum
 from ..regions.efa import efa_fit, free_space_profile, profile_contour
 from ..regions.ellipse import free_space_gap
@@ -106,6 +107,9 @@ class PolygonStrategy(Strategy):
     bisections
         Bisection steps between no growth and ``max_growth`` that find the
         smallest contour holding ``N`` circles.
+    route
+        The guide region's route over the shared occupancy map (as
+        ``ellipse``'s ``route``): ``true``, ``false`` or route options.
     """
 
     name = "polygon"
@@ -127,6 +131,7 @@ class PolygonStrategy(Strategy):
         memory: int = 3,
         max_growth: float = 2.6,
         bisections: int = 3,
+        route=True,
     ):
         self.k_a = k_a
         self.k_r = k_r
@@ -140,12 +145,14 @@ class PolygonStrategy(Strategy):
         self.memory = memory
         self.max_growth = max_growth
         self.bisections = bisections
+        self.route = route
 
     def validate(self) -> list[str]:
         p = self.get_params()
         problems = positive(p, ("k_a", "growth", "arrive", "timeout", "max_growth"))
         problems += positive(p, ("k_r",), allow_zero=True)
         problems += integers(p, {"harmonics": 1, "points": 3, "bins": 8, "memory": 1, "bisections": 0})
+        problems += route_problems(p["route"])
         if p["step"] is not None:
             problems += positive(p, ("step",))
         if isinstance(p["arrive"], int | float) and not isinstance(p["arrive"], bool) and p["arrive"] > 1:
@@ -169,8 +176,15 @@ class PolygonStrategy(Strategy):
         from .ellipse import EllipseStrategy
 
         # the guide region: Chapter 4's planner, sized for N circles of radius r_s
-        self.mover_ = EllipseStrategy(packing=1.0 / self.growth, max_aspect=20.0, clearance=self.clear_)
+        self.mover_ = EllipseStrategy(packing=1.0 / self.growth, max_aspect=20.0, clearance=self.clear_,
+                                      route=self.route)
         self.mover_.reset(context, rng)
+
+    def navigator(self):
+        return self.mover_.navigator()
+
+    def report(self) -> dict:
+        return self.mover_.report()
 
     # ------------------------------------------------------------------ plan
     def _arrived(self, obs: Observation, members: np.ndarray) -> bool:

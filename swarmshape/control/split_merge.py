@@ -43,6 +43,7 @@ import math
 import numpy as np
 
 from ..events import Event, LeaderElected, Merge, Reassigned, Split
+from ..nav import make_route, route_problems
 from ..neighbors import NeighborList, decay_pair_sum
 from ..regions.ellipse import normalized_radius
 from ..regions.subregions import (
@@ -129,6 +130,10 @@ class SplitMergeStrategy(Strategy):
         target) after which a sub-swarm bound for one target may split over
         tracks leading to other targets too: a group too large for its lane
         hands the surplus to the lanes beside it.
+    route
+        One route over the swarm's shared occupancy map, followed by every
+        group toward its own target (as ``ellipse``'s ``route``): ``true``,
+        ``false`` or route options.
     """
 
     name = "split_merge"
@@ -156,6 +161,7 @@ class SplitMergeStrategy(Strategy):
         waypoint_timeout: float = 15.0,
         resplit: bool = True,
         stall: float = 30.0,
+        route=True,
     ):
         self.k_c = k_c
         self.k_f = k_f
@@ -175,14 +181,16 @@ class SplitMergeStrategy(Strategy):
         self.waypoint_timeout = waypoint_timeout
         self.resplit = resplit
         self.stall = stall
+        self.route = route
 
     # ------------------------------------------------------------------ params
     def _planner_params(self) -> dict:
-        return {k: getattr(self, k) for k in PLANNER_PARAMS}
+        # the groups' planners share the strategy's one route (share_route), never make their own
+        return {**{k: getattr(self, k) for k in PLANNER_PARAMS}, "route": False}
 
     def validate(self) -> list[str]:
         p = self.get_params()
-        problems = EllipseStrategy(**self._planner_params()).validate()
+        problems = EllipseStrategy(**self._planner_params()).validate() + route_problems(p["route"])
         problems += positive(p, ("prominence", "deep", "blocked", "lost", "waypoint_timeout", "stall"))
         problems += positive(p, ("cooldown",), allow_zero=True)
         for name in ("prominence", "deep", "blocked"):
@@ -199,6 +207,9 @@ class SplitMergeStrategy(Strategy):
         self.context_ = context
         self.keep_swarm_constants(context)
         self.rng_ = rng
+        self.route_ = make_route(self.route)
+        if self.route_ is not None:
+            self.route_.reset(context)
         self.next_gid_ = 0
         self.apart_: set[frozenset] = set()
         self.memory_: dict[int, list[np.ndarray]] = {}
@@ -212,6 +223,12 @@ class SplitMergeStrategy(Strategy):
         self.cohesion_nl_ = NeighborList(6.0 * self.r_s_)
         self.safety_ = SafetyFilter(body_radius=self.body_, max_speed=self.vmax_, dt=self.dt_)
 
+    def navigator(self):
+        return self.route_
+
+    def report(self) -> dict:
+        return self.route_.report() if self.route_ is not None else {}
+
     def _planner(self, count: int, area: float | None) -> EllipseStrategy:
         """A Chapter 4 planner for a group of ``count`` agents (of ``area``, default its own)."""
         params = self._planner_params()
@@ -220,6 +237,7 @@ class SplitMergeStrategy(Strategy):
             params["initial_radius"] = math.sqrt(area / math.pi)
         pl = EllipseStrategy(**params)
         pl.reset(self.context_, self.rng_.spawn(1)[0])
+        pl.share_route(self.route_)
         pl.set_count(count)  # Eq. 4.47 shrinks the area by the group's own losses
         return pl
 
@@ -249,6 +267,8 @@ class SplitMergeStrategy(Strategy):
         events: list[Event] = []
         # the readings every group's pooling keeps, tested against the agents once
         obs = dataclasses.replace(obs, usable=usable_readings(obs, self.range_, self.body_))
+        if self.route_ is not None:
+            self.route_.observe(obs)
         # groups without a working member are gone
         keep = []
         for g in self.groups_:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["trajectory_figure", "metrics_figure", "draw_world"]
+__all__ = ["trajectory_figure", "metrics_figure", "draw_world", "draw_occupancy"]
 
 
 def _plt():
@@ -21,11 +21,27 @@ def _plt():
     return plt
 
 
+def draw_occupancy(ax, occupancy: dict) -> None:
+    """The shared map under the world: cells believed occupied (orange), seen free (pale), unknown (blank)."""
+    from matplotlib.colors import ListedColormap
+
+    occ, seen = occupancy["occupied"], occupancy["seen"]
+    x0, y0 = (float(v) for v in occupancy["origin"])
+    c = float(occupancy["cell"])
+    ny, nx = occ.shape
+    img = np.where(occ, 2, np.where(seen, 1, 0))
+    cmap = ListedColormap([(1, 1, 1, 0), (0.85, 0.92, 1.0, 1.0), (1.0, 0.6, 0.2, 1.0)])
+    ax.imshow(img, origin="lower", extent=(x0, x0 + nx * c, y0, y0 + ny * c), cmap=cmap, vmin=0, vmax=2,
+              interpolation="nearest", zorder=0)
+
+
 def draw_world(ax, result) -> None:
-    """Obstacles (black), arena walls (magenta) and targets (green crosses)."""
+    """Obstacles (black), arena walls (magenta), targets (green crosses) and the shared map if any."""
     from matplotlib.patches import Polygon as MplPolygon
 
     sc = result.scenario
+    if getattr(result, "occupancy", None) is not None:
+        draw_occupancy(ax, result.occupancy)
     for poly in result.world_polygons or []:
         ax.add_patch(MplPolygon(poly, closed=True, facecolor="0.25", edgecolor="black", lw=1.0))
     if sc is not None:

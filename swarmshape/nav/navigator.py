@@ -1,0 +1,364 @@
+"""``Route``: the swarm's shared occupancy map and the routes every strategy follows.
+
+One ``Route`` per mission, fed every replan with the whole swarm's
+readings (:meth:`Route.observe`); planners ask it where to head
+(:meth:`Route.toward`). Where the straight line to the goal crosses no
+known obstacle the answer is the goal itself — the thesis's behaviour,
+unchanged in open space — and elsewhere it is the point ``lookahead`` along
+the descent of the navigation function (:mod:`swarmshape.nav.route`).
+The navigation functions are rebuilt at most every ``period`` seconds while
+the map changes, and at once when a route in use runs into a newly sensed
+obstacle.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import OrderedDict
+from typing import Any
+
+import numpy as np
+
+from ..limits import MAX_INT, short_repr
+from ..registry import Parameters, check_keyword_params
+from .occupancy import MAX_MAP_CELLS, grid_for, occupied, ray_cells, update_log_odds
+from .route import (
+    block_mean,
+    block_min,
+    clearance,
+    coarsen,
+    descend,
+    farthest_visible,
+    navigation_field,
+    navigation_speed,
+    nearest_finite,
+    segment_clear,
+)
+
+__all__ = ["Route", "make_route", "route_problems"]
+
+#: Navigation functions kept at once (one per goal set: the targets, a sub-swarm's own target, ...).
+MAX_FIELDS = 8
+#: Points whose line-of-sight test runs in one batch (bounds the samples held in memory).
+LOS_BATCH = 512
+#: A block of the map counts as known when this fraction of its cells has evidence.
+KNOWN_FRACTION = 0.5
+#: Evidence of occupied cells kept when no route reaches the goal (the map's old evidence is doubted).
+DOUBT_FACTOR = 0.5
+
+
+class Route(Parameters):
+    """The shared occupancy map and the routes to the goals over it.
+
+    Parameters
+    ----------
+    cell
+        Map cell side [length units]; default the body radius. Coarsened so
+        the map holds at most ``max_cells`` cells.
+    unknown_cost
+        Cost factor of crossing unknown cells (>= 1; 1: unknown is as good as free).
+    margin
+        Clearance beyond the body radius a route keeps from occupied cells;
+        default one body radius (the generator's passability test asks for 3).
+    keep_clear
+        Clearance above which a cell costs nothing extra; default ``3 r^s``:
+        routes keep to the middle of passages narrower than that.
+    period
+        Seconds between rebuilds of the navigation functions while the map changes.
+    lookahead
+        How far along the route the waypoint lies; default the sensing range.
+    fade
+        Half-life [s] of the occupied evidence of cells where something moved.
+    l_occ, l_free, l_max
+        Log-odds added by a hit, by a ray crossing (< 0), and the clamp ``±l_max``.
+    max_cells
+        Largest map (cells).
+    route_cells
+        Largest navigation grid (cells); the map is pooled in blocks to fit.
+    """
+
+    def __init__(
+        self,
+        *,
+        cell: float | None = None,
+        unknown_cost: float = 2.0,
+        margin: float | None = None,
+        keep_clear: float | None = None,
+        period: float = 1.0,
+        lookahead: float | None = None,
+        fade: float = 10.0,
+        l_occ: float = 0.85,
+        l_free: float = -0.4,
+        l_max: float = 3.5,
+        max_cells: int = MAX_MAP_CELLS,
+        route_cells: int = 65_536,
+    ):
+        self.cell = cell
+        self.unknown_cost = unknown_cost
+        self.margin = margin
+        self.keep_clear = keep_clear
+        self.period = period
+        self.lookahead = lookahead
+        self.fade = fade
+        self.l_occ = l_occ
+        self.l_free = l_free
+        self.l_max = l_max
+        self.max_cells = max_cells
+        self.route_cells = route_cells
+
+    # ------------------------------------------------------------------ params
+    def validate(self) -> list[str]:
+        p = self.get_params()
+        problems = []
+        for name in ("cell", "margin", "keep_clear", "lookahead", "period", "fade", "l_occ", "l_max", "unknown_cost"):
+            v = p[name]
+            if v is None and name in ("cell", "margin", "keep_clear", "lookahead"):
+                continue
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                problems.append(f"{name}: must be a finite number, got {short_repr(v)}")
+            elif v < 0 or (v == 0 and name not in ("margin", "fade")):
+                problems.append(f"{name}: must be > 0, got {short_repr(v)}")
+        v = p["l_free"]
+        if isinstance(v, bool) or not isinstance(v, int | float) or not (math.isfinite(v) and v < 0):
+            problems.append(f"l_free: must be a negative number, got {short_repr(v)}")
+        if not problems and self.unknown_cost < 1:
+            problems.append(f"unknown_cost: must be >= 1, got {short_repr(self.unknown_cost)}")
+        for name in ("max_cells", "route_cells"):
+            v = p[name]
+            if isinstance(v, bool) or not isinstance(v, int) or not 16 <= v <= min(MAX_INT, 2**26):
+                problems.append(f"{name}: must be an integer in [16, {2**26}], got {short_repr(v)}")
+        return problems
+
+    # ------------------------------------------------------------------- reset
+    def reset(self, context) -> None:
+        """An empty map over the mission's arena (a :class:`~swarmshape.runtime.MissionContext`)."""
+        body = float(context.body_radius)
+        self.spec_ = grid_for(context.bounds, float(self.cell or body), self.max_cells)
+        self.log_odds_ = np.zeros(self.spec_.shape, dtype=np.float32)
+        self.seen_ = np.zeros(self.spec_.shape, dtype=bool)
+        self.dynamic_ = np.zeros(self.spec_.shape, dtype=bool)
+        self.last_hit_ = np.zeros(self.spec_.shape, dtype=np.float32)
+        self.factor_ = max(1, math.ceil(math.sqrt(self.spec_.size / self.route_cells)))
+        self.coarse_ = coarsen(self.spec_, self.factor_)
+        self.hard_ = body + float(self.margin if self.margin is not None else body)
+        self.soft_ = max(float(self.keep_clear if self.keep_clear is not None else 3.0 * context.repulsion_radius),
+                         self.hard_ + self.coarse_.cell)
+        self.los_clear_ = body  # a straight line is blocked where it passes within a body radius of an occupied cell
+        self.look_ = float(self.lookahead if self.lookahead is not None else context.range_max)
+        self.range_ = (float(context.range_min), float(context.range_max))
+        self.body_ = body
+        self.speed_: np.ndarray | None = None
+        self.los_ok_: np.ndarray | None = None
+        self.fields_: OrderedDict[tuple, tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]] = OrderedDict()
+        self.changed_ = True
+        self.built_at_ = -math.inf
+        self.stats_ = {"map_updates": 0, "route_builds": 0, "route_fields": 0, "route_blocked": 0,
+                       "map_time": 0.0, "route_time": 0.0}
+
+    # ----------------------------------------------------------------- observe
+    def observe(self, obs) -> None:
+        """Add one observation's readings (every agent, every ray) to the map."""
+        from ..control.pooling import UsableReadings, usable_readings
+
+        t0 = time.perf_counter()
+        u = obs.usable
+        if not (isinstance(u, UsableReadings) and u.range_limits == self.range_ and u.body_radius == self.body_):
+            u = usable_readings(obs, self.range_, self.body_)
+        alive = np.asarray(obs.alive, dtype=bool)
+        angles = obs.ray_angles
+        if angles is None:  # directions of the hits only: misses tell nothing
+            rel = obs.hit_points - obs.positions[:, None, :]
+            angles = np.arctan2(rel[..., 1], rel[..., 0])
+        before = self._occupied_now(obs.t)
+        free, occ = ray_cells(self.spec_, obs.positions[alive], np.asarray(angles)[alive], obs.ranges[alive],
+                              u.mask[alive], *self.range_)
+        update_log_odds(self.log_odds_, self.seen_, self.dynamic_, self.last_hit_, free, occ, float(obs.t),
+                        l_free=float(self.l_free), l_occ=float(self.l_occ), l_min=-float(self.l_max),
+                        l_max=float(self.l_max))
+        touched = np.concatenate([free, occ])
+        if len(touched) and np.any(before.reshape(-1)[touched] != (self.log_odds_.reshape(-1)[touched] > 0)):
+            self.changed_ = True
+        self.t_ = float(obs.t)
+        self.stats_["map_updates"] += 1
+        self.stats_["map_time"] += time.perf_counter() - t0
+
+    def _occupied_now(self, t: float) -> np.ndarray:
+        return occupied(self.log_odds_, self.dynamic_, self.last_hit_, t, self.fade)
+
+    # ------------------------------------------------------------------- build
+    def _build(self, t: float) -> None:
+        """Clearance, speed and line-of-sight grids of the map as it is now; the old fields dropped."""
+        t0 = time.perf_counter()
+        occ = self._occupied_now(t)
+        clear = block_min(clearance(occ, self.spec_.cell), self.factor_) - 0.5 * self.spec_.cell
+        known = block_mean(self.seen_, self.factor_) >= KNOWN_FRACTION
+        self.speed_ = navigation_speed(clear, known, self.hard_, self.soft_, float(self.unknown_cost))
+        self.los_ok_ = clear >= self.los_clear_
+        self.sight_ok_ = self.speed_ > 0
+        self.fields_.clear()
+        self.changed_ = False
+        self.built_at_ = t
+        self.stats_["route_builds"] += 1
+        self.stats_["route_time"] += time.perf_counter() - t0
+
+    def _field(self, goals: np.ndarray):
+        """The navigation function toward ``goals`` and its nearest-finite-cell lookup (cached)."""
+        iy, ix = self.coarse_.clamped(goals)
+        key = tuple(sorted(zip(iy.tolist(), ix.tolist(), strict=True)))
+        if key in self.fields_:
+            self.fields_.move_to_end(key)
+            return self.fields_[key]
+        t0 = time.perf_counter()
+        field = navigation_field(self.coarse_, self.speed_, goals)
+        entry = (field, nearest_finite(field))
+        self.fields_[key] = entry
+        while len(self.fields_) > MAX_FIELDS:
+            self.fields_.popitem(last=False)
+        self.stats_["route_fields"] += 1
+        self.stats_["route_time"] += time.perf_counter() - t0
+        return entry
+
+    @property
+    def route_grid_cells(self) -> int:
+        """Cells of the navigation grid (the map pooled in blocks to at most ``route_cells``)."""
+        return int(self.coarse_.size)
+
+    def invalidate(self) -> None:
+        """Rebuild the grids and navigation functions at the next query, whatever the period."""
+        self.speed_ = None
+
+    def field_for(self, goals: np.ndarray) -> np.ndarray:
+        """The navigation function toward ``goals`` on the navigation grid (``inf`` where unreachable)."""
+        if self.speed_ is None:
+            self._build(getattr(self, "t_", 0.0))
+        return self._field(np.asarray(goals, dtype=float).reshape(-1, 2))[0]
+
+    # ------------------------------------------------------------------ toward
+    def toward(self, points: np.ndarray, goals: np.ndarray, t: float | None = None):
+        """Where each point should head to reach the nearest of ``goals``.
+
+        Parameters
+        ----------
+        points
+            ``(P, 2)`` positions (region centres or agents).
+        goals
+            ``(K, 2)`` goal points; the route leads to the nearest by route cost.
+        t
+            Time [s] (default: the last observation's).
+
+        Returns
+        -------
+        waypoints
+            ``(P, 2)``: the goal where the straight line to it is clear, else
+            the point ``lookahead`` along the route.
+        remaining
+            ``(P,)`` route cost to the goal [length units at full speed];
+            the straight distance where the line is clear.
+        routed
+            ``(P,)`` bool: the waypoint comes from the route.
+        """
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        g = np.asarray(goals, dtype=float).reshape(-1, 2)
+        t = self.t_ if t is None and hasattr(self, "t_") else (0.0 if t is None else float(t))
+        if self.speed_ is None or (self.changed_ and t - self.built_at_ >= self.period):
+            self._build(t)
+        d = np.linalg.norm(p[:, None, :] - g[None, :, :], axis=2)
+        nearest = g[np.argmin(d, axis=1)]
+        wp, remaining = nearest.copy(), d.min(axis=1)
+        clear = self._los(p, nearest)
+        routed = np.zeros(len(p), dtype=bool)
+        if clear.all():
+            return wp, remaining, routed
+        wp_r, rem_r, ok = self._descend(p[~clear], g)
+        if self.changed_ and not self._los(p[~clear][ok], wp_r[ok]).all():
+            self._build(t)  # the route runs into something just sensed: rebuild now
+            wp_r, rem_r, ok = self._descend(p[~clear], g)
+        if not ok.any():
+            self._doubt()
+        idx = np.flatnonzero(~clear)[ok]
+        wp[idx], remaining[idx], routed[idx] = wp_r[ok], rem_r[ok], True
+        return wp, remaining, routed
+
+    def line_clear(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Whether each straight segment ``a[k] → b[k]`` keeps a body radius from every known obstacle."""
+        if self.los_ok_ is None:
+            self._build(getattr(self, "t_", 0.0))
+        return self._los(np.asarray(a, dtype=float).reshape(-1, 2), np.asarray(b, dtype=float).reshape(-1, 2))
+
+    def _los(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        out = np.ones(len(a), dtype=bool)
+        for s in range(0, len(a), LOS_BATCH):
+            out[s : s + LOS_BATCH] = segment_clear(self.coarse_, self.los_ok_, a[s : s + LOS_BATCH],
+                                                   b[s : s + LOS_BATCH])
+        return out
+
+    def _descend(self, p: np.ndarray, goals: np.ndarray):
+        """Waypoints ``lookahead`` down the navigation function from ``p``; ``ok`` False where no route exists."""
+        field, (niy, nix) = self._field(goals)
+        iy, ix = self.coarse_.clamped(p)
+        iy, ix = niy[iy, ix], nix[iy, ix]
+        ok = np.isfinite(field[iy, ix])
+        steps = max(1, math.ceil(self.look_ / self.coarse_.cell))
+        ry, rx = descend(field, iy, ix, steps)
+        path = self.coarse_.centres(ry.ravel(), rx.ravel()).reshape(len(p), steps + 1, 2)
+        far = farthest_visible(self.coarse_, self.sight_ok_, p, path, skip=self.hard_)
+        return path[np.arange(len(p)), far], field[iy, ix], ok
+
+    def _doubt(self) -> None:
+        """No route reaches the goal: the map's occupied evidence is halved and the grids rebuilt soon."""
+        pos = self.log_odds_ > 0
+        self.log_odds_[pos] *= DOUBT_FACTOR
+        self.changed_ = True
+        self.stats_["route_blocked"] += 1
+
+    # ----------------------------------------------------------------- outputs
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The map for ``map.npz``: log-odds (float16), evidence mask, origin, cell, and occupied cells now."""
+        t = getattr(self, "t_", 0.0)
+        return {
+            "log_odds": self.log_odds_.astype(np.float16),
+            "seen": self.seen_.copy(),
+            "occupied": self._occupied_now(t),
+            "origin": np.asarray(self.spec_.origin, dtype=float),
+            "cell": np.asarray(self.spec_.cell, dtype=float),
+        }
+
+    def report(self) -> dict[str, Any]:
+        """Map and route figures for ``summary.json`` (reproducible: no wall-clock figure, see :meth:`timings`)."""
+        s = self.stats_
+        return {
+            "map_cell": float(self.spec_.cell),
+            "map_cells": int(self.spec_.size),
+            "map_known_fraction": float(self.seen_.mean()),
+            "map_updates": int(s["map_updates"]),
+            "route_fields": int(s["route_fields"]),
+            "route_blocked": int(s["route_blocked"]),
+        }
+
+    def timings(self) -> dict[str, float]:
+        """Wall-clock cost so far [ms]: mean map update, mean grid rebuild or navigation function."""
+        s = self.stats_
+        builds = s["route_builds"] + s["route_fields"]
+        return {"map_update_ms_mean": 1e3 * s["map_time"] / max(1, s["map_updates"]),
+                "route_build_ms_mean": 1e3 * s["route_time"] / max(1, builds),
+                "map_update_ms_total": 1e3 * s["map_time"], "route_ms_total": 1e3 * s["route_time"]}
+
+
+def route_problems(spec) -> list[str]:
+    """``route.name: reason`` problems of a strategy's ``route`` parameter (true, false or a mapping)."""
+    if isinstance(spec, bool):
+        return []
+    if not isinstance(spec, dict):
+        return [f"route: must be true, false or a mapping of route options, got {short_repr(spec)}"]
+    problems = check_keyword_params(Route, spec, "route")
+    if problems:
+        return problems
+    return [f"route.{p}" for p in Route(**spec).validate()]
+
+
+def make_route(spec) -> Route | None:
+    """The :class:`Route` a strategy's ``route`` parameter asks for (None for ``false``)."""
+    if spec is False or spec is None:
+        return None
+    return Route() if spec is True else Route(**spec)

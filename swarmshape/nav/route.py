@@ -1,0 +1,193 @@
+"""Routes over an occupancy grid: clearance, a navigation function by fast marching, and its descent.
+
+The navigation function ``T`` solves the eikonal equation ``|∇T| = 1/F``
+(Sethian's fast marching, scikit-fmm) from the goal outward; ``T(x)`` is the
+cost of the cheapest route from ``x`` to the goal and descending it never
+meets a local minimum, so it serves every agent and region at once. The
+speed ``F`` encodes the map:
+
+* cells closer than ``hard`` to an occupied cell are impassable (the
+  distance transform of the occupied cells, scipy.ndimage);
+* between ``hard`` and ``soft`` the speed rises linearly from
+  :data:`MIN_SPEED_FRACTION` to 1, so routes keep to the middle of a passage;
+* unknown cells are passable at ``1 / unknown_cost`` of the speed: an
+  optimistic planner in an unknown world.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import ndimage
+
+from .occupancy import GridSpec
+
+__all__ = ["clearance", "coarsen", "navigation_speed", "navigation_field", "descend", "farthest_visible",
+           "segment_clear",
+           "MIN_SPEED_FRACTION"]
+
+#: Speed at the ``hard`` clearance as a fraction of the open-space speed (> 0: the eikonal speed must be positive).
+MIN_SPEED_FRACTION = 0.2
+#: The 8-connected neighbourhood of a cell (row, column offsets).
+NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)], dtype=np.int64)
+
+
+def clearance(occupied: np.ndarray, cell: float, walls: bool = True) -> np.ndarray:
+    """Distance [length units] from each cell centre to the nearest occupied cell (or the arena edge)."""
+    occ = np.asarray(occupied, dtype=bool)
+    if walls:
+        occ = np.pad(occ, 1, constant_values=True)
+    if not occ.any():
+        return np.full(np.asarray(occupied).shape, np.inf)
+    d = ndimage.distance_transform_edt(~occ) * cell
+    return d[1:-1, 1:-1] if walls else d
+
+
+def coarsen(spec: GridSpec, factor: int) -> GridSpec:
+    """The grid with cells ``factor`` times larger over the same origin."""
+    ny, nx = spec.shape
+    return GridSpec(spec.origin, spec.cell * factor, (math.ceil(ny / factor), math.ceil(nx / factor)))
+
+
+def _blocks(a: np.ndarray, factor: int, fill) -> np.ndarray:
+    ny, nx = a.shape
+    py, px = (-ny) % factor, (-nx) % factor
+    a = np.pad(a, ((0, py), (0, px)), constant_values=fill)
+    return a.reshape(a.shape[0] // factor, factor, a.shape[1] // factor, factor)
+
+
+def block_min(a: np.ndarray, factor: int) -> np.ndarray:
+    """Minimum over ``factor × factor`` blocks (padding counts as 0: the edge is a wall)."""
+    return a if factor == 1 else _blocks(a, factor, 0.0).min(axis=(1, 3))
+
+
+def block_mean(a: np.ndarray, factor: int) -> np.ndarray:
+    """Mean over ``factor × factor`` blocks (padding counts as 0)."""
+    return a.astype(float) if factor == 1 else _blocks(a.astype(float), factor, 0.0).mean(axis=(1, 3))
+
+
+def navigation_speed(clear: np.ndarray, known: np.ndarray, hard: float, soft: float,
+                     unknown_cost: float) -> np.ndarray:
+    """The eikonal speed ``F`` of each cell; 0 where the cell is impassable (clearance under ``hard``).
+
+    Parameters
+    ----------
+    clear
+        Clearance of each cell [length units] (:func:`clearance`).
+    known
+        Bool, cells the map has evidence for; the others cost ``unknown_cost`` times more.
+    hard, soft
+        Clearances below which a cell is impassable, and above which it is open [length units].
+    unknown_cost
+        Cost factor of unknown cells (>= 1).
+    """
+    ramp = np.clip((clear - hard) / max(soft - hard, 1e-9), 0.0, 1.0)
+    speed = MIN_SPEED_FRACTION + (1.0 - MIN_SPEED_FRACTION) * ramp
+    speed = np.where(known, speed, speed / unknown_cost)
+    return np.where(clear >= hard, speed, 0.0)
+
+
+def navigation_field(spec: GridSpec, speed: np.ndarray, goals: np.ndarray) -> np.ndarray:
+    """Travel cost ``T`` from every cell to the nearest goal (fast marching); ``inf`` where unreachable.
+
+    The goals are discs of 1.5 cells, passable whatever the map says (a
+    goal is where the mission wants the swarm, sensed obstacles or not).
+    """
+    import skfmm
+
+    ny, nx = spec.shape
+    ys = spec.origin[1] + (np.arange(ny) + 0.5) * spec.cell
+    xs = spec.origin[0] + (np.arange(nx) + 0.5) * spec.cell
+    g = np.asarray(goals, dtype=float).reshape(-1, 2)
+    phi = np.full(spec.shape, np.inf)
+    for gx, gy in g:  # a handful of goals
+        phi = np.minimum(phi, np.hypot(xs[None, :] - gx, ys[:, None] - gy))
+    phi -= 1.5 * spec.cell
+    source = phi < 0
+    if not source.any():  # every goal outside the grid: aim at the nearest cells
+        iy, ix = spec.clamped(g)
+        source[iy, ix] = True
+        phi[iy, ix] = -1.0
+    sp = np.where(source, np.maximum(speed, 1.0), speed)
+    blocked = sp <= 0
+    if (~blocked & ~source).sum() == 0:
+        return np.where(source, 0.0, np.inf)
+    try:
+        t = skfmm.travel_time(np.ma.MaskedArray(phi, blocked), np.where(blocked, 1.0, sp), dx=spec.cell, order=1)
+    except ValueError:  # no zero contour reaches a passable cell
+        return np.where(source, 0.0, np.inf)
+    out = np.ma.filled(t.astype(float), np.inf)
+    out[source] = 0.0
+    return out
+
+
+def nearest_finite(field: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For every cell, the row and column of the nearest cell with a finite cost (itself where finite)."""
+    bad = ~np.isfinite(field)
+    if not bad.any() or bad.all():
+        iy, ix = np.indices(field.shape)
+        return iy, ix
+    _, (iy, ix) = ndimage.distance_transform_edt(bad, return_indices=True)
+    return iy, ix
+
+
+def descend(field: np.ndarray, start_iy: np.ndarray, start_ix: np.ndarray, steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """The cells of ``steps`` moves of each start cell to its cheapest 8-neighbour while the cost drops.
+
+    Fast marching leaves no local minimum, so every finite cell's descent
+    ends at the goal; a walk stays put once there (or where nothing is
+    cheaper). Vectorised over the starts. Returns rows and columns
+    ``(P, steps + 1)``, the start first.
+    """
+    iy, ix = np.asarray(start_iy, dtype=np.int64).copy(), np.asarray(start_ix, dtype=np.int64).copy()
+    padded = np.pad(field, 1, constant_values=np.inf)
+    rows, cols = [iy.copy()], [ix.copy()]
+    for _ in range(int(steps)):
+        cy = iy[:, None] + 1 + NEIGHBOURS[None, :, 0]
+        cx = ix[:, None] + 1 + NEIGHBOURS[None, :, 1]
+        vals = padded[cy, cx]  # (P, 8)
+        k = np.argmin(vals, axis=1)
+        best = vals[np.arange(len(k)), k]
+        move = best < field[iy, ix]
+        iy = np.where(move, iy + NEIGHBOURS[k, 0], iy)
+        ix = np.where(move, ix + NEIGHBOURS[k, 1], ix)
+        rows.append(iy.copy())
+        cols.append(ix.copy())
+    return np.stack(rows, axis=1), np.stack(cols, axis=1)
+
+
+def farthest_visible(spec: GridSpec, ok: np.ndarray, start: np.ndarray, path: np.ndarray, skip: float) -> np.ndarray:
+    """Index along each path of the farthest point the start sees with every earlier point (string pulling).
+
+    ``path`` is ``(P, K, 2)``; a point is seen when the straight segment to
+    it runs over ``ok`` cells, ignoring the first ``skip`` of it (the start
+    may itself lie close to a wall). The waypoint a straight move can reach
+    without cutting the corners the route turns around.
+    """
+    p, k = path.shape[:2]
+    a = np.repeat(np.asarray(start, dtype=float).reshape(-1, 1, 2), k, axis=1).reshape(-1, 2)
+    b = path.reshape(-1, 2)
+    seen = segment_clear(spec, ok, a, b, skip=skip).reshape(p, k)
+    seen[:, 0] = True
+    prefix = np.cumprod(seen, axis=1).astype(bool)
+    return prefix.sum(axis=1) - 1
+
+
+def segment_clear(spec: GridSpec, passable: np.ndarray, a: np.ndarray, b: np.ndarray,
+                  skip: float = 0.0) -> np.ndarray:
+    """Whether each straight segment ``a[k] → b[k]`` runs over passable cells only (sampled at half cells).
+
+    Samples within ``skip`` of ``a`` are not tested.
+    """
+    a = np.asarray(a, dtype=float).reshape(-1, 2)
+    b = np.asarray(b, dtype=float).reshape(-1, 2)
+    length = np.linalg.norm(b - a, axis=1)
+    k = max(2, int(math.ceil(float(length.max(initial=0.0)) / (0.5 * spec.cell))) + 1)
+    s = np.linspace(0.0, 1.0, k)
+    pts = a[:, None, :] + s[None, :, None] * (b - a)[:, None, :]  # (P, k, 2)
+    iy, ix = spec.clamped(pts.reshape(-1, 2))
+    ok = passable[iy, ix].reshape(len(a), k)
+    if skip > 0:
+        ok |= (s[None, :] * length[:, None]) < skip
+    return ok.all(axis=1)

@@ -1,0 +1,211 @@
+"""The shared occupancy map and the routes over it (swarmshape.nav)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from swarmshape.config import parse_scenario
+from swarmshape.control import strategies
+from swarmshape.errors import ParameterError
+from swarmshape.nav import Route
+from swarmshape.nav.occupancy import GridSpec, grid_for, occupied, ray_cells, update_log_odds
+from swarmshape.nav.route import clearance, descend, navigation_field, navigation_speed
+from swarmshape.runtime import MissionContext
+
+from .helpers import count_true, mission_runs
+
+SPEC = GridSpec((0.0, 0.0), 1.0, (10, 10))  # ten 1 m cells a side
+
+
+def _cell(iy, ix):
+    return iy * 10 + ix
+
+
+def _empty_map():
+    shape = SPEC.shape
+    return (np.zeros(shape, np.float32), np.zeros(shape, bool), np.zeros(shape, bool), np.zeros(shape, np.float32))
+
+
+# ----------------------------------------------------------------- the rays
+def test_a_ray_frees_the_cells_it_crosses_and_occupies_the_cell_it_hits():
+    free, occ = ray_cells(SPEC, np.array([[0.5, 2.5]]), np.array([[0.0]]), np.array([[4.0]]),
+                          np.array([[True]]), 0.1, 8.0)
+    assert occ.tolist() == [_cell(2, 4)]  # the hit at x = 4.5
+    assert free.tolist() == [_cell(2, k) for k in range(4)]  # x = 0.5 .. 3.5, not the hit's cell
+
+
+def test_a_miss_frees_the_ray_to_the_sensing_range():
+    free, occ = ray_cells(SPEC, np.array([[0.5, 0.5]]), np.array([[np.pi / 2]]), np.array([[np.inf]]),
+                          np.array([[False]]), 0.1, 5.0)
+    assert occ.size == 0
+    assert free.tolist() == [_cell(k, 0) for k in range(6)]  # y = 0.5 .. 5.5
+
+
+def test_a_reading_on_another_agent_frees_up_to_it_but_occupies_nothing():
+    free, occ = ray_cells(SPEC, np.array([[0.5, 0.5]]), np.array([[0.0]]), np.array([[3.0]]),
+                          np.array([[False]]), 0.1, 5.0)
+    assert occ.size == 0 and free.tolist() == [_cell(0, k) for k in range(4)]  # x = 0.5 .. 3.5
+
+
+def test_a_reading_under_the_minimum_range_tells_nothing():
+    free, occ = ray_cells(SPEC, np.array([[0.5, 0.5]]), np.array([[0.0]]), np.array([[0.05]]),
+                          np.array([[True]]), 0.1, 5.0)
+    assert free.size == 0 and occ.size == 0
+
+
+def test_many_rays_through_one_cell_count_once_per_scan():
+    origins = np.full((50, 2), 0.5)
+    free, occ = ray_cells(SPEC, origins, np.zeros((50, 1)), np.full((50, 1), 2.0), np.ones((50, 1), bool), 0.1, 5.0)
+    lo, seen, dyn, last = _empty_map()
+    update_log_odds(lo, seen, dyn, last, free, occ, 1.0, l_free=-0.4, l_occ=0.85, l_min=-3.5, l_max=3.5)
+    assert lo[0, 2] == pytest.approx(0.85) and lo[0, 0] == pytest.approx(-0.4)
+
+
+def test_evidence_is_clamped_and_a_moving_obstacle_fades_where_nobody_looks():
+    lo, seen, dyn, last = _empty_map()
+    wall, crossing = np.array([_cell(5, 5)]), np.array([_cell(2, 2)])
+    none = np.array([], dtype=np.int64)
+    update_log_odds(lo, seen, dyn, last, crossing, none, 0.0, l_free=-0.4, l_occ=0.85, l_min=-3.5, l_max=3.5)
+    for t in range(10):  # the wall is hit every scan, the crossing cell once, after it was seen free
+        hits = np.concatenate([wall, crossing]) if t == 0 else wall
+        update_log_odds(lo, seen, dyn, last, none, hits, float(t), l_free=-0.4, l_occ=0.85, l_min=-3.5, l_max=3.5)
+    assert lo[5, 5] == pytest.approx(3.5)  # clamped
+    assert dyn[2, 2] and not dyn[5, 5]
+    assert occupied(lo, dyn, last, 0.0, fade=2.0)[2, 2]
+    later = occupied(lo, dyn, last, 60.0, fade=2.0, threshold=0.1)
+    assert later[5, 5] and not later[2, 2]  # the wall stays, the moving obstacle's trace is gone
+    assert seen[2, 2] and not seen[0, 0]
+
+
+def test_the_map_has_bounded_cells_at_any_arena_size():
+    spec = grid_for((0, 0, 1e5, 1e5), 0.1, max_cells=2**20)
+    assert spec.size <= 2**20 and spec.cell * spec.shape[1] >= 1e5
+    small = grid_for((0, 0, 10, 5), 0.5)
+    assert small.shape == (10, 20) and small.cell == 0.5
+
+
+# ---------------------------------------------------------------- the route
+def _wall_world():
+    """A 40 x 20 grid of 0.5 m cells with a wall across x = 10 m from y = 0 to 15 m (a way round above)."""
+    spec = GridSpec((0.0, 0.0), 0.5, (40, 80))
+    occ = np.zeros(spec.shape, bool)
+    occ[0:30, 20] = True
+    return spec, occ
+
+
+def _walk(field, spec, start, goal, steps=400):
+    iy, ix = spec.clamped(np.asarray([start]))
+    path = [(int(iy[0]), int(ix[0]))]
+    ry, rx = descend(field, iy, ix, steps)
+    for y, x in zip(ry[0], rx[0], strict=True):
+        if (int(y), int(x)) != path[-1]:
+            path.append((int(y), int(x)))
+    return np.array(path)
+
+
+def test_the_route_goes_round_a_known_wall():
+    spec, occ = _wall_world()
+    speed = navigation_speed(clearance(occ, spec.cell), np.ones(spec.shape, bool), 0.6, 2.0, 2.0)
+    goal = np.array([[15.0, 2.0]])
+    field = navigation_field(spec, speed, goal)
+    path = _walk(field, spec, (5.0, 2.0), goal[0])
+    end = spec.centres(path[-1:, 0], path[-1:, 1])[0]
+    assert np.linalg.norm(end - goal[0]) < 1.0  # it arrives
+    assert not occ[path[:, 0], path[:, 1]].any()
+    assert path[:, 0].max() >= 30  # over the wall's end at y = 15 m
+    assert clearance(occ, spec.cell)[path[:, 0], path[:, 1]].min() >= 0.6
+
+
+def test_unknown_space_is_passable_at_a_cost():
+    spec, occ = _wall_world()
+    known = np.zeros(spec.shape, bool)
+    known[:, :30] = True  # right of x = 15 m nobody has looked
+    clear = clearance(occ, spec.cell)
+    speed = navigation_speed(clear, known, 0.6, 2.0, 3.0)
+    field = navigation_field(spec, speed, np.array([[35.0, 2.0]]))
+    assert np.isfinite(field[4, 10])  # the route reaches the goal through the unknown
+    open_field = navigation_field(spec, navigation_speed(clear, np.ones(spec.shape, bool), 0.6, 2.0, 3.0),
+                                  np.array([[35.0, 2.0]]))
+    assert field[4, 10] > open_field[4, 10]  # but dearer than known free space
+
+
+def test_a_closed_wall_leaves_no_route():
+    spec = GridSpec((0.0, 0.0), 0.5, (20, 40))
+    occ = np.zeros(spec.shape, bool)
+    occ[:, 20] = True
+    speed = navigation_speed(clearance(occ, spec.cell), np.ones(spec.shape, bool), 0.6, 2.0, 2.0)
+    field = navigation_field(spec, speed, np.array([[18.0, 5.0]]))
+    assert np.isinf(field[5, 5]) and np.isfinite(field[5, 30])
+
+
+def _context(**kw) -> MissionContext:
+    data = {"name": "nav", "arena": {"width": 40, "height": 20}, "targets": [[35.0, 5.0]],
+            "swarm": {"count": 4, "start": {"disc": {"center": [5, 5], "radius": 1}}}}
+    return MissionContext.from_scenario(parse_scenario(data))
+
+
+def test_route_heads_straight_in_open_space_and_round_a_sensed_wall():
+    route = Route(period=0.0)
+    route.reset(_context())
+    wp, rem, routed = route.toward(np.array([[5.0, 5.0]]), np.array([[35.0, 5.0]]), 0.0)
+    assert not routed[0] and np.allclose(wp[0], [35.0, 5.0]) and rem[0] == pytest.approx(30.0)
+    # an agent at (8, 5) looking east at a wall 2 m away across the way, rays fanned over 160 degrees
+    from swarmshape.control.base import Observation
+
+    ang = np.linspace(-1.4, 1.4, 29)[None, :]
+    ys = 8.0 + 10.0 * np.tan(ang)  # a wall at x = 10 from y = 0 to 16 seen along each ray
+    rng = np.where(np.abs(ys - 5.0) < 11.0, 2.0 / np.cos(ang), np.inf)
+    rng = np.where(rng <= 5.0, rng, np.inf)
+    pos = np.array([[8.0, 5.0]])
+    hits = np.where(np.isfinite(rng)[..., None], pos[:, None, :] + rng[..., None] * np.stack(
+        [np.cos(ang), np.sin(ang)], axis=-1), np.nan)
+    obs = Observation(t=1.0, positions=pos, velocities=np.zeros((1, 2)), headings=np.zeros(1),
+                      alive=np.ones(1, bool), ranges=rng, hit_points=hits, targets=np.array([[35.0, 5.0]]),
+                      ray_angles=ang)
+    route.observe(obs)
+    wp, rem, routed = route.toward(pos, np.array([[35.0, 5.0]]), 1.0)
+    assert routed[0] and rem[0] > 27.0
+    assert abs(wp[0, 1] - 5.0) > 2.0  # it turns along the wall, not into it
+    assert route.report()["map_updates"] == 1 and route.report()["route_fields"] == 1
+
+
+def test_route_options_are_checked_by_name():
+    with pytest.raises(ParameterError, match=r"params\.route\.cell: must be > 0"):
+        strategies.make("ellipse", {"route": {"cell": -1}})
+    with pytest.raises(ParameterError, match=r"route\.colour: unknown parameter"):
+        strategies.make("split_merge", {"route": {"colour": 1}})
+    with pytest.raises(ParameterError, match=r"params\.route: must be true, false or a mapping"):
+        strategies.make("apf", {"route": "yes"})
+    with pytest.raises(ParameterError, match=r"route\.unknown_cost: must be >= 1"):
+        strategies.make("polygon", {"route": {"unknown_cost": 0.5}})
+
+
+# --------------------------------------------------------------- missions
+def _pocket(count: int = 12) -> dict:
+    """A U-shaped pocket around the start, open away from the target behind its closed end."""
+    walls = [{"rectangle": {"min": [9.0, 4.0], "max": [10.0, 17.0]}},
+             {"rectangle": {"min": [20.0, 4.0], "max": [21.0, 17.0]}},
+             {"rectangle": {"min": [9.0, 16.0], "max": [21.0, 17.0]}}]
+    return {"name": "pocket", "arena": {"width": 30, "height": 32, "walls": True}, "obstacles": walls,
+            "targets": [[15.0, 27.0]], "goal_tolerance": 3.0,
+            "swarm": {"count": count, "body_radius": 0.2, "repulsion_radius": 0.5,
+                      "start": {"disc": {"center": [15.0, 11.0], "radius": 1.6}}},
+            "run": {"max_time": 150.0}}
+
+
+@pytest.mark.parametrize("strategy", ["ellipse", "apf"])
+def test_a_swarm_in_a_dead_end_pocket_backs_out_and_arrives(strategy):
+    sc = parse_scenario(_pocket())
+    runs = mission_runs(sc, strategy)
+    assert count_true(r.summary["success"] for r in runs) >= 2
+    assert all(r.summary["obstacle_collisions"] == 0 for r in runs)
+    assert all(r.summary["route_fields"] >= 1 for r in runs)
+    assert all(r.occupancy is not None and r.occupancy["occupied"].any() for r in runs)
+
+
+def test_without_the_route_the_pocket_holds_the_swarm():
+    sc = parse_scenario({**_pocket(), "run": {"max_time": 60.0}})
+    runs = mission_runs(sc, strategies.make("ellipse", {"route": False}), seeds=(0,))
+    assert not runs[0].summary["success"] and runs[0].occupancy is None
+    assert "route_fields" not in runs[0].summary
