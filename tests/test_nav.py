@@ -150,24 +150,61 @@ def test_route_heads_straight_in_open_space_and_round_a_sensed_wall():
     route.reset(_context())
     wp, rem, routed = route.toward(np.array([[5.0, 5.0]]), np.array([[35.0, 5.0]]), 0.0)
     assert not routed[0] and np.allclose(wp[0], [35.0, 5.0]) and rem[0] == pytest.approx(30.0)
-    # an agent at (8, 5) looking east at a wall 2 m away across the way, rays fanned over 160 degrees
-    from swarmshape.control.base import Observation
-
-    ang = np.linspace(-1.4, 1.4, 29)[None, :]
-    ys = 8.0 + 10.0 * np.tan(ang)  # a wall at x = 10 from y = 0 to 16 seen along each ray
-    rng = np.where(np.abs(ys - 5.0) < 11.0, 2.0 / np.cos(ang), np.inf)
-    rng = np.where(rng <= 5.0, rng, np.inf)
-    pos = np.array([[8.0, 5.0]])
-    hits = np.where(np.isfinite(rng)[..., None], pos[:, None, :] + rng[..., None] * np.stack(
-        [np.cos(ang), np.sin(ang)], axis=-1), np.nan)
-    obs = Observation(t=1.0, positions=pos, velocities=np.zeros((1, 2)), headings=np.zeros(1),
-                      alive=np.ones(1, bool), ranges=rng, hit_points=hits, targets=np.array([[35.0, 5.0]]),
-                      ray_angles=ang)
+    obs = _seeing_wall(10.0, 1.0, span=(-6.0, 16.0))  # a wall 2 m ahead, across the way from y = -6 to 16
+    pos = obs.positions
     route.observe(obs)
     wp, rem, routed = route.toward(pos, np.array([[35.0, 5.0]]), 1.0)
     assert routed[0] and rem[0] > 27.0
     assert abs(wp[0, 1] - 5.0) > 2.0  # it turns along the wall, not into it
     assert route.report()["map_updates"] == 1 and route.report()["route_fields"] == 1
+
+
+def _seeing_wall(x_wall: float, t: float, span=(0.0, 20.0), ys=(5.0,)):
+    """An observation of agents at x = 8 m (heights ``ys``) whose 29 rays each see a wall at ``x_wall`` over ``span``."""
+    from swarmshape.control.base import Observation
+
+    n = len(ys)
+    pos = np.stack([np.full(n, 8.0), np.asarray(ys, dtype=float)], axis=1)
+    ang = np.repeat(np.linspace(-1.4, 1.4, 29)[None, :], n, axis=0)
+    d = (x_wall - 8.0) / np.cos(ang)
+    y = pos[:, 1:2] + d * np.sin(ang)
+    rng = np.where((d <= 5.0) & (y >= span[0]) & (y <= span[1]), d, np.inf)
+    hits = np.where(np.isfinite(rng)[..., None], pos[:, None, :] + rng[..., None] * np.stack(
+        [np.cos(ang), np.sin(ang)], axis=-1), np.nan)
+    return Observation(t=t, positions=pos, velocities=np.zeros((n, 2)), headings=np.zeros(n),
+                       alive=np.ones(n, bool), ranges=rng, hit_points=hits, targets=np.array([[35.0, 5.0]]),
+                       ray_angles=ang)
+
+
+def test_with_no_route_on_the_map_the_planner_heads_straight_and_doubts_the_map():
+    route = Route(period=0.0)
+    route.reset(_context())
+    for k in range(8):  # agents along x = 8 m see a wall right across the arena, again and again
+        route.observe(_seeing_wall(10.0, float(k), span=(-100.0, 100.0), ys=np.arange(0.5, 20.0, 2.0)))
+    route.invalidate()
+    before = route.arrays()["log_odds"].max()
+    wp, _, routed = route.toward(np.array([[8.0, 5.0]]), np.array([[35.0, 5.0]]), 8.0)
+    assert not routed[0] and np.allclose(wp[0], [35.0, 5.0])
+    assert route.report()["route_blocked"] == 1
+    assert route.arrays()["log_odds"].max() == pytest.approx(before / 2, rel=0.01)
+
+
+def test_the_map_is_written_to_the_run_directory_and_drawn(tmp_path):
+    from swarmshape.record import load_run, write_run
+    from swarmshape.sim import Simulation
+
+    sc = parse_scenario({**_pocket(6), "run": {"max_time": 8.0}})
+    res = Simulation(sc, "ellipse", seed=0).run()
+    write_run(res, tmp_path / "run", plot=False)
+    back = load_run(tmp_path / "run")
+    assert (tmp_path / "run" / "map.npz").exists()
+    assert np.array_equal(back.occupancy["occupied"], res.occupancy["occupied"])
+    assert back.occupancy["seen"].any() and float(back.occupancy["cell"]) == pytest.approx(0.2)
+    fig = back.plot("trajectory")
+    assert any(im.get_array().shape == res.occupancy["occupied"].shape for im in fig.axes[0].get_images())
+    straight = Simulation(sc, strategies.make("ellipse", {"route": False}), seed=0).run()
+    write_run(straight, tmp_path / "straight", plot=False)
+    assert not (tmp_path / "straight" / "map.npz").exists()
 
 
 def test_route_options_are_checked_by_name():
@@ -194,7 +231,8 @@ def _pocket(count: int = 12) -> dict:
             "run": {"max_time": 150.0}}
 
 
-@pytest.mark.parametrize("strategy", ["ellipse", "apf"])
+@pytest.mark.parametrize("strategy", ["ellipse", "apf", "split_merge",
+                                      pytest.param("polygon", marks=pytest.mark.slow)])
 def test_a_swarm_in_a_dead_end_pocket_backs_out_and_arrives(strategy):
     sc = parse_scenario(_pocket())
     runs = mission_runs(sc, strategy)

@@ -150,7 +150,7 @@ class Route(Parameters):
         self.body_ = body
         self.speed_: np.ndarray | None = None
         self.los_ok_: np.ndarray | None = None
-        self.fields_: OrderedDict[tuple, tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]] = OrderedDict()
+        self.fields_: OrderedDict[tuple, tuple[np.ndarray, tuple[np.ndarray, ...]]] = OrderedDict()
         self.changed_ = True
         self.built_at_ = -math.inf
         self.stats_ = {"map_updates": 0, "route_builds": 0, "route_fields": 0, "route_blocked": 0,
@@ -203,7 +203,7 @@ class Route(Parameters):
         self.stats_["route_time"] += time.perf_counter() - t0
 
     def _field(self, goals: np.ndarray):
-        """The navigation function toward ``goals`` and its nearest-finite-cell lookup (cached)."""
+        """The navigation function toward ``goals`` and its nearest-finite-cell lookup and distance (cached)."""
         iy, ix = self.coarse_.clamped(goals)
         key = tuple(sorted(zip(iy.tolist(), ix.tolist(), strict=True)))
         if key in self.fields_:
@@ -295,10 +295,12 @@ class Route(Parameters):
 
     def _descend(self, p: np.ndarray, goals: np.ndarray):
         """Waypoints ``lookahead`` down the navigation function from ``p``; ``ok`` False where no route exists."""
-        field, (niy, nix) = self._field(goals)
+        field, (niy, nix, gap) = self._field(goals)
         iy, ix = self.coarse_.clamped(p)
+        # a start inside an obstacle's margin joins the route at the nearest
+        # passable cell; one farther away is cut off from the goal (no route)
+        ok = gap[iy, ix] * self.coarse_.cell <= self.hard_ + 2.0 * self.coarse_.cell
         iy, ix = niy[iy, ix], nix[iy, ix]
-        ok = np.isfinite(field[iy, ix])
         steps = max(1, math.ceil(self.look_ / self.coarse_.cell))
         ry, rx = descend(field, iy, ix, steps)
         path = self.coarse_.centres(ry.ravel(), rx.ravel()).reshape(len(p), steps + 1, 2)

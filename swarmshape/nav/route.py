@@ -122,14 +122,14 @@ def navigation_field(spec: GridSpec, speed: np.ndarray, goals: np.ndarray) -> np
     return out
 
 
-def nearest_finite(field: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """For every cell, the row and column of the nearest cell with a finite cost (itself where finite)."""
+def nearest_finite(field: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For every cell, the row and column of the nearest cell with a finite cost and the distance to it [cells]."""
     bad = ~np.isfinite(field)
     if not bad.any() or bad.all():
         iy, ix = np.indices(field.shape)
-        return iy, ix
-    _, (iy, ix) = ndimage.distance_transform_edt(bad, return_indices=True)
-    return iy, ix
+        return iy, ix, np.where(bad, np.inf, 0.0)
+    dist, (iy, ix) = ndimage.distance_transform_edt(bad, return_indices=True)
+    return iy, ix, dist
 
 
 def descend(field: np.ndarray, start_iy: np.ndarray, start_ix: np.ndarray, steps: int) -> tuple[np.ndarray, np.ndarray]:
