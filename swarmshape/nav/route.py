@@ -50,21 +50,27 @@ def coarsen(spec: GridSpec, factor: int) -> GridSpec:
     return GridSpec(spec.origin, spec.cell * factor, (math.ceil(ny / factor), math.ceil(nx / factor)))
 
 
-def _blocks(a: np.ndarray, factor: int, fill) -> np.ndarray:
+def _padded(a: np.ndarray, factor: int, fill) -> np.ndarray:
     ny, nx = a.shape
-    py, px = (-ny) % factor, (-nx) % factor
-    a = np.pad(a, ((0, py), (0, px)), constant_values=fill)
-    return a.reshape(a.shape[0] // factor, factor, a.shape[1] // factor, factor)
+    return np.pad(a, ((0, (-ny) % factor), (0, (-nx) % factor)), constant_values=fill)
 
 
 def block_min(a: np.ndarray, factor: int) -> np.ndarray:
     """Minimum over ``factor × factor`` blocks (padding counts as 0: the edge is a wall)."""
-    return a if factor == 1 else _blocks(a, factor, 0.0).min(axis=(1, 3))
+    if factor == 1:
+        return a
+    p = _padded(a, factor, 0.0)
+    rows = p.reshape(p.shape[0] // factor, factor, p.shape[1]).min(axis=1)  # contiguous reductions, rows first
+    return rows.reshape(rows.shape[0], rows.shape[1] // factor, factor).min(axis=2)
 
 
 def block_mean(a: np.ndarray, factor: int) -> np.ndarray:
     """Mean over ``factor × factor`` blocks (padding counts as 0)."""
-    return a.astype(float) if factor == 1 else _blocks(a.astype(float), factor, 0.0).mean(axis=(1, 3))
+    if factor == 1:
+        return a.astype(float)
+    p = _padded(a.astype(np.float32), factor, 0.0)
+    rows = p.reshape(p.shape[0] // factor, factor, p.shape[1]).sum(axis=1)
+    return rows.reshape(rows.shape[0], rows.shape[1] // factor, factor).sum(axis=2) / float(factor * factor)
 
 
 def navigation_speed(clear: np.ndarray, known: np.ndarray, hard: float, soft: float,
