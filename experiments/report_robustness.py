@@ -2,9 +2,12 @@
 
     swarmshape sweep experiments/robustness-quick.yaml
     python experiments/report_robustness.py experiments/robustness-quick.parquet
+    python experiments/report_robustness.py experiments/route-quick.parquet --beside experiments/route-quick-straight.parquet
 
 Prints Markdown: success per strategy and family, per strategy and swarm
 size, contacts and mission times, and every failed run put in a named class.
+``--beside OTHER`` adds success in both tables side by side over the cells
+both hold (the same map, strategy, size and seed).
 """
 
 from __future__ import annotations
@@ -19,24 +22,26 @@ import pandas as pd
 CLASSES = (
     "success",
     "error: no passable map or the run failed",
-    "none arrived (stopped before an obstacle)",
+    "none arrived",
     "some arrived, the rest did not",
     "all arrived but not at every target",
 )
+#: Metres the working agents moved on average in a run's last 10 s above which a failed run was still travelling.
+MOVING = 1.0
 
 
 def outcome(row) -> str:
-    """The named class of one run."""
+    """The named class of one run; a failed one says whether the swarm still moved at the end."""
     if row.get("status") != "ok":
         return CLASSES[1]
     if bool(row["success"]):
         return CLASSES[0]
     rf = float(row["reached_fraction"] or 0.0)
-    if rf <= 0.0:
-        return CLASSES[2]
-    if rf < 1.0:
-        return CLASSES[3]
-    return CLASSES[4]
+    base = CLASSES[2] if rf <= 0.0 else CLASSES[3] if rf < 1.0 else CLASSES[4]
+    motion = row.get("motion_last_10s_mean")
+    if motion is None or not np.isfinite(motion):
+        return base
+    return f"{base}: {'still moving at the time limit' if motion >= MOVING else 'standing still at the end'}"
 
 
 def _rate(s: pd.Series) -> str:
@@ -72,7 +77,7 @@ def detail_table(df: pd.DataFrame) -> str:
 
 def class_table(df: pd.DataFrame) -> str:
     """Every failed run in a named class, per strategy and family."""
-    failed = df[df["outcome"] != CLASSES[0]]
+    failed = df[df["outcome"] != CLASSES[0]]  # every class but success
     if failed.empty:
         return "No failed runs."
     counts = failed.groupby(["strategy", "scenario", "outcome"]).size()
@@ -98,13 +103,36 @@ def contact_runs(df: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
+KEYS = ["scenario", "strategy", "agents", "seed"]
+
+
+def beside_table(df: pd.DataFrame, other: pd.DataFrame, names: tuple[str, str]) -> str:
+    """Success of two tables per strategy and family over their common cells, and the cells that differ."""
+    both = df[KEYS + ["ok_success"]].merge(other[KEYS + ["ok_success"]], on=KEYS, suffixes=("_a", "_b"))
+    lines = [f"{len(both)} cells in both tables\n",
+             f"| strategy | family | {names[0]} | {names[1]} | only {names[0]} | only {names[1]} |",
+             "|---|---|---:|---:|---:|---:|"]
+    groups = list(both.groupby(["strategy", "scenario"])) + [(("all", "all"), both)]
+    for (strat, fam), g in groups:
+        a, b = g["ok_success_a"], g["ok_success_b"]
+        lines.append(f"| `{strat}` | {fam} | {_rate(a)} | {_rate(b)} | {int((a & ~b).sum())} | "
+                     f"{int((b & ~a).sum())} |")
+    return "\n".join(lines)
+
+
+def _load(path: str) -> pd.DataFrame:
+    df = pd.read_parquet(path)
+    df["ok_success"] = (df["status"] == "ok") & df["success"].fillna(False).astype(bool)
+    df["outcome"] = [outcome(r) for r in df.to_dict("records")]
+    return df
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("table", help="the sweep's Parquet table")
+    ap.add_argument("--beside", help="a second sweep table over the same cells (e.g. the route off)")
     args = ap.parse_args(argv)
-    df = pd.read_parquet(args.table)
-    df["ok_success"] = (df["status"] == "ok") & df["success"].fillna(False).astype(bool)
-    df["outcome"] = [outcome(r) for r in df.to_dict("records")]
+    df = _load(args.table)
     seeds = df.groupby(["scenario", "strategy", "agents"])["seed"].nunique()
     print(f"{len(df)} runs; maps per family, strategy and size: {int(seeds.min())}–{int(seeds.max())} "
           f"(seeds {int(df['seed'].min())}–{int(df['seed'].max())})\n")
@@ -118,6 +146,9 @@ def main(argv: list[str] | None = None) -> int:
     print(class_table(df), "\n")
     print("### Runs with contacts\n")
     print(contact_runs(df))
+    if args.beside:
+        print(f"\n### Beside {args.beside}\n")
+        print(beside_table(df, _load(args.beside), ("this", "beside")))
     errors = df[df["status"] != "ok"]
     if len(errors):
         print("\n### Errors\n")

@@ -22,6 +22,7 @@ from .accel import have_numba, njit
 
 __all__ = [
     "at_a_target",
+    "recent_motion",
     "pair_count_within",
     "pair_counts",
     "pair_metrics",
@@ -271,6 +272,22 @@ def travel_variance_index(lengths) -> float:
     if sq == 0:
         return 1.0
     return float(np.sum(v) ** 2 / (len(v) * sq))
+
+
+def recent_motion(t: np.ndarray, positions: np.ndarray, working: np.ndarray, window: float) -> float:
+    """Mean straight-line displacement of the working agents over the last ``window`` seconds [length units].
+
+    ``t`` ``(F,)`` frame times, ``positions`` ``(F, N, 2)``, ``working``
+    ``(N,)``. It tells a swarm still travelling when a run ends from one
+    that stood still; ``nan`` with fewer than two frames or no working agent.
+    """
+    t = np.asarray(t, dtype=float)
+    if len(t) < 2 or not np.any(working):
+        return float("nan")
+    k = int(np.searchsorted(t, t[-1] - window, side="right")) - 1
+    k = min(max(k, 0), len(t) - 2)
+    d = np.linalg.norm(np.asarray(positions[-1], float) - np.asarray(positions[k], float), axis=1)
+    return float(d[np.asarray(working, dtype=bool)].mean())
 
 
 def unused_area(area: float, n: int, r_s: float) -> float:

@@ -633,13 +633,14 @@ class Mission:
     def result(self) -> RunResult:
         """The run so far: summary, per-frame metrics, frames and events."""
         series = self.recorder.recorder.timeseries()
-        summary = self._summary(series)
+        frames = self.recorder.recorder.frames()
+        summary = self._summary(series, frames)
         summary["wall_time"] = round(time.perf_counter() - self.wall0_, 4)
         world = getattr(self.plant, "world", None)
         return RunResult(
             summary=summary,
             timeseries=series,
-            frames=self.recorder.recorder.frames(),
+            frames=frames,
             events=[e.to_dict() for e in self.events_],
             scenario=self.scenario,
             world_polygons=[p.copy() for p in world.static_polygons] if world is not None else None,
@@ -648,7 +649,7 @@ class Mission:
             occupancy=self.strategy.shared_map(),
         )
 
-    def _summary(self, series) -> dict:
+    def _summary(self, series, frames: dict) -> dict:
         """``summary.json``: the run-directory contract's keys, the monitors' and the strategy's figures."""
         working = self.goals.working
         path = self.paths.path
@@ -678,6 +679,8 @@ class Mission:
             "tvi": M.travel_variance_index(path[working]) if np.any(working) else None,
             "path_length_mean": float(path[working].mean()) if np.any(working) else None,
             "failed_agents": int((~working).sum()),
+            # how far the working agents moved in the run's last 10 s (recorded frames)
+            "motion_last_10s_mean": M.recent_motion(frames["t"], frames["positions"], working, FINAL_MOTION_WINDOW),
             "failures_detected": int((~self.believed_alive_).sum()),
             **count_events(self.events_),
             "region_area_mean": _mean(series, "region_area"),
@@ -689,6 +692,10 @@ class Mission:
         for m in self.extra_monitors:
             summary.update(m.summary())
         return {k: _clean(v) for k, v in summary.items()}
+
+
+#: Seconds over which ``motion_last_10s_mean`` measures the working agents' displacement at the end of a run.
+FINAL_MOTION_WINDOW = 10.0
 
 
 def _mean(series, col: str):

@@ -77,6 +77,12 @@ DETOUR_SPEED = 0.8
 FULL_GAIN_AGENTS = 50.0
 #: A candidate region must stay this fraction of the clearance off every sensed point.
 REGION_MARGIN = 0.5
+#: ``max_aspect`` without a route: a gap needing a longer ellipse is treated as closed and the region goes round it.
+STRAIGHT_MAX_ASPECT = 8.0
+#: ``max_aspect`` with a route: going round is the route's job, and where it leads through a gap the
+#: region squeezes to what the gap needs (a single file of ~30 agent widths at most); the candidate
+#: search still refuses any shape that does not fit the sensed free space.
+ROUTE_MAX_ASPECT = 32.0
 #: Smallest sideways step of the candidate search, as a fraction of the minor axis.
 LATERAL_STEP = 0.25
 
@@ -279,7 +285,10 @@ class EllipseStrategy(Strategy):
         Bound ``K`` on the spanning trees scored by the shape matching (Algorithm 1).
     max_aspect
         Largest ``a / b`` the region may take; a gap that would need a longer
-        ellipse is treated as closed and the region goes around it.
+        ellipse is treated as closed and the region goes around it. Default
+        :data:`STRAIGHT_MAX_ASPECT` (8) without a route and
+        :data:`ROUTE_MAX_ASPECT` (32) with one: where the route leads through
+        a gap there is no cheaper way round.
     route
         ``true`` (default): the region heads along the route over the
         swarm's shared occupancy map (:class:`~swarmshape.nav.Route`) where
@@ -310,7 +319,7 @@ class EllipseStrategy(Strategy):
         wait_tolerance: float = 0.05,
         formation=None,
         max_trees: int = 32,
-        max_aspect: float = 8.0,
+        max_aspect: float | None = None,
         gap_points: str = "outside",
         gap_memory: float = 0.0,
         route=True,
@@ -339,10 +348,11 @@ class EllipseStrategy(Strategy):
     def validate(self) -> list[str]:
         p = self.get_params()
         problems = positive(p, ("k_c", "k_f", "k_b", "k_v", "region_speed", "packing", "axis_rate", "follow"))
-        if isinstance(p["max_aspect"], int | float) and not isinstance(p["max_aspect"], bool) and p["max_aspect"] < 1:
-            problems.append(f"max_aspect: must be >= 1, got {p['max_aspect']}")
-        elif not isinstance(p["max_aspect"], int | float) or isinstance(p["max_aspect"], bool):
-            problems.append(f"max_aspect: must be a number, got {p['max_aspect']!r}")
+        ma = p["max_aspect"]
+        if isinstance(ma, int | float) and not isinstance(ma, bool) and ma < 1:
+            problems.append(f"max_aspect: must be >= 1, got {ma}")
+        elif ma is not None and (not isinstance(ma, int | float) or isinstance(ma, bool)):
+            problems.append(f"max_aspect: must be a number, got {ma!r}")
         problems += positive(p, ("wait_tolerance", "gap_memory"), allow_zero=True)
         if p["gap_points"] not in ("outside", "all"):
             problems.append(f"gap_points: must be 'outside' or 'all', got {p['gap_points']!r}")
@@ -696,12 +706,17 @@ class EllipseStrategy(Strategy):
         b_fs = fit_gap["b_fs"]
         mid_ahead = float((fit_gap["mid"] - oe) @ fit_gap["axis"]) > -self.a_
         fit = fit_to_gap(r_c, b_fs, self.clear_, self.b_min_, self.area_)
-        passable = fit[0] <= self.max_aspect * fit[1] + 1e-9
+        passable = fit[0] <= self._max_aspect() * fit[1] + 1e-9
         if b_fs < 2.0 * (r_c + self.clear_) and mid_ahead and passable:
             shape = (fit[0], fit[1], math.atan2(fit_gap["axis"][1], fit_gap["axis"][0]))
             d_aim = fit_gap["mid"] + fit_gap["axis"] * fit[0] - oe
             steer = d_aim / max(float(np.linalg.norm(d_aim)), 1e-9)
         return shape, steer, b_fs
+
+    def _max_aspect(self) -> float:
+        if self.max_aspect is not None:
+            return float(self.max_aspect)
+        return ROUTE_MAX_ASPECT if self.route_ is not None else STRAIGHT_MAX_ASPECT
 
     def _update_waiting(self, gap, pts: np.ndarray) -> None:
         """Eqs. 4.36-4.37: wait while a moving obstacle closes the free space.
