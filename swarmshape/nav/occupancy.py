@@ -124,7 +124,7 @@ def ray_cells(spec: GridSpec, origins: np.ndarray, angles: np.ndarray, ranges: n
         np.float32)[:, None]
     keep = (t[None, :] < free_to[:, None]) & (fx >= 0) & (fx < nx) & (fy >= 0) & (fy < ny)
     free = np.zeros(spec.size, dtype=bool)
-    free[fy.astype(np.int64)[keep] * nx + fx.astype(np.int64)[keep]] = True
+    free[fy[keep].astype(np.int64) * nx + fx[keep].astype(np.int64)] = True
     hit = informative & np.asarray(obstacle, dtype=bool).ravel() & np.isfinite(r) & (r <= range_max)
     occ_flat = spec.flat(o[hit] + r[hit, None] * np.stack([np.cos(ang[hit]), np.sin(ang[hit])], axis=1))
     free[occ_flat] = False
