@@ -76,6 +76,9 @@ class Route(Parameters):
         Largest map (cells).
     route_cells
         Largest navigation grid (cells); the map is pooled in blocks to fit.
+    max_rays
+        Most rays whose free space one update traces (a larger swarm's agents
+        take turns; every hit is marked each update).
     """
 
     def __init__(
@@ -93,6 +96,7 @@ class Route(Parameters):
         l_max: float = 3.5,
         max_cells: int = MAX_MAP_CELLS,
         route_cells: int = 65_536,
+        max_rays: int = 20_000,
     ):
         self.cell = cell
         self.unknown_cost = unknown_cost
@@ -106,6 +110,7 @@ class Route(Parameters):
         self.l_max = l_max
         self.max_cells = max_cells
         self.route_cells = route_cells
+        self.max_rays = max_rays
 
     # ------------------------------------------------------------------ params
     def validate(self) -> list[str]:
@@ -124,7 +129,7 @@ class Route(Parameters):
             problems.append(f"l_free: must be a negative number, got {short_repr(v)}")
         if not problems and self.unknown_cost < 1:
             problems.append(f"unknown_cost: must be >= 1, got {short_repr(self.unknown_cost)}")
-        for name in ("max_cells", "route_cells"):
+        for name in ("max_cells", "route_cells", "max_rays"):
             v = p[name]
             if isinstance(v, bool) or not isinstance(v, int) or not 16 <= v <= min(MAX_INT, 2**26):
                 problems.append(f"{name}: must be an integer in [16, {2**26}], got {short_repr(v)}")
@@ -170,14 +175,15 @@ class Route(Parameters):
         if angles is None:  # directions of the hits only: misses tell nothing
             rel = obs.hit_points - obs.positions[:, None, :]
             angles = np.arctan2(rel[..., 1], rel[..., 0])
-        before = self._occupied_now(obs.t)
-        free, occ = ray_cells(self.spec_, obs.positions[alive], np.asarray(angles)[alive], obs.ranges[alive],
-                              u.mask[alive], *self.range_)
+        idx = np.flatnonzero(alive)
+        free, occ = ray_cells(self.spec_, obs.positions[idx], np.asarray(angles)[idx], obs.ranges[idx],
+                              u.mask[idx], *self.range_, trace=self._traced(len(idx), obs.ranges.shape[1]))
+        touched = np.concatenate([free, occ])
+        before = self._occupied_at(touched, obs.t)
         update_log_odds(self.log_odds_, self.seen_, self.dynamic_, self.last_hit_, free, occ, float(obs.t),
                         l_free=float(self.l_free), l_occ=float(self.l_occ), l_min=-float(self.l_max),
                         l_max=float(self.l_max))
-        touched = np.concatenate([free, occ])
-        if len(touched) and np.any(before.reshape(-1)[touched] != (self.log_odds_.reshape(-1)[touched] > 0)):
+        if len(touched) and np.any(before != self._occupied_at(touched, obs.t)):
             self.changed_ = True
         self.t_ = float(obs.t)
         self.stats_["map_updates"] += 1
@@ -185,6 +191,25 @@ class Route(Parameters):
 
     def _occupied_now(self, t: float) -> np.ndarray:
         return occupied(self.log_odds_, self.dynamic_, self.last_hit_, t, self.fade)
+
+    def _occupied_at(self, cells: np.ndarray, t: float) -> np.ndarray:
+        """Whether each of the flat ``cells`` is believed occupied now."""
+        return occupied(self.log_odds_.reshape(-1)[cells], self.dynamic_.reshape(-1)[cells],
+                        self.last_hit_.reshape(-1)[cells], t, self.fade)
+
+    def _traced(self, n: int, rays: int) -> np.ndarray | None:
+        """Agents whose rays are traced this update: all, or a rotating share of ``max_rays`` rays.
+
+        Every agent's hits mark the map each update; with more than
+        ``max_rays`` rays, the free space along them is traced for one of
+        ``k`` interleaved agent subsets per update, each in turn, so a dense
+        swarm's update costs at most ``max_rays`` rays (its neighbours' rays
+        cross the same cells).
+        """
+        if n * rays <= self.max_rays:
+            return None
+        k = math.ceil(n * rays / self.max_rays)
+        return (np.arange(n) % k) == (self.stats_["map_updates"] % k)
 
     # ------------------------------------------------------------------- build
     def _build(self, t: float) -> None:

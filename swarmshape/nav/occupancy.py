@@ -80,7 +80,7 @@ def grid_for(bounds, cell: float, max_cells: int = MAX_MAP_CELLS) -> GridSpec:
 
 
 def ray_cells(spec: GridSpec, origins: np.ndarray, angles: np.ndarray, ranges: np.ndarray, obstacle: np.ndarray,
-              range_min: float, range_max: float) -> tuple[np.ndarray, np.ndarray]:
+              range_min: float, range_max: float, trace: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The cells the rays saw free and occupied in one scan, each listed once.
 
     Parameters
@@ -98,6 +98,9 @@ def ray_cells(spec: GridSpec, origins: np.ndarray, angles: np.ndarray, ranges: n
     range_min, range_max
         The sensor's limits: a reading under ``range_min`` tells nothing (the
         ray is skipped); a ray with no reading was free out to ``range_max``.
+    trace
+        ``(N,)`` bool: the agents whose rays free the cells they cross
+        (default all); every agent's hits are marked.
 
     Returns
     -------
@@ -111,18 +114,20 @@ def ray_cells(spec: GridSpec, origins: np.ndarray, angles: np.ndarray, ranges: n
     o = np.repeat(np.asarray(origins, dtype=float).reshape(-1, 2), m, axis=0)
     informative = ~(r < range_min) & np.isfinite(ang)
     length = np.where(np.isfinite(r), np.minimum(r, range_max), range_max)
-    free_to = np.where(informative, length, -1.0)
+    traced = informative if trace is None else informative & np.repeat(np.asarray(trace, dtype=bool), m)
+    free_to = np.where(traced, length, -1.0)
     step = 0.5 * spec.cell  # half a cell: no cell a ray crosses is skipped along its axis
     t = np.arange(max(1, math.ceil(range_max / step))) * step
     ny, nx = spec.shape
     # cell coordinates of every sample, (rays, samples), one multiply-add each
     inv = 1.0 / spec.cell
     tk = t.astype(np.float32)
-    fx = ((o[:, 0] - spec.origin[0]) * inv).astype(np.float32)[:, None] + tk * (np.cos(ang) * inv).astype(
+    rows = np.flatnonzero(traced)
+    fx = ((o[rows, 0] - spec.origin[0]) * inv).astype(np.float32)[:, None] + tk * (np.cos(ang[rows]) * inv).astype(
         np.float32)[:, None]
-    fy = ((o[:, 1] - spec.origin[1]) * inv).astype(np.float32)[:, None] + tk * (np.sin(ang) * inv).astype(
+    fy = ((o[rows, 1] - spec.origin[1]) * inv).astype(np.float32)[:, None] + tk * (np.sin(ang[rows]) * inv).astype(
         np.float32)[:, None]
-    keep = (t[None, :] < free_to[:, None]) & (fx >= 0) & (fx < nx) & (fy >= 0) & (fy < ny)
+    keep = (t[None, :] < free_to[rows, None]) & (fx >= 0) & (fx < nx) & (fy >= 0) & (fy < ny)
     free = np.zeros(spec.size, dtype=bool)
     free[fy[keep].astype(np.int64) * nx + fx[keep].astype(np.int64)] = True
     hit = informative & np.asarray(obstacle, dtype=bool).ravel() & np.isfinite(r) & (r <= range_max)
