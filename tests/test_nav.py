@@ -54,6 +54,26 @@ def test_a_reading_under_the_minimum_range_tells_nothing():
     assert free.size == 0 and occ.size == 0
 
 
+def test_untraced_rays_mark_their_hits_but_free_nothing():
+    origins = np.array([[0.5, 0.5], [0.5, 5.5]])
+    free, occ = ray_cells(SPEC, origins, np.zeros((2, 1)), np.full((2, 1), 3.0), np.ones((2, 1), bool), 0.1, 5.0,
+                          trace=np.array([True, False]))
+    assert occ.tolist() == [_cell(0, 3), _cell(5, 3)]
+    assert free.tolist() == [_cell(0, k) for k in range(3)]
+
+
+def test_a_large_swarm_traces_a_rotating_share_of_its_rays():
+    obs = _seeing_wall(10.0, 0.0, ys=np.arange(0.5, 20.0, 2.0))  # 10 agents x 29 rays
+    maps = {}
+    for budget in (16, 20_000):
+        route = Route(max_rays=budget)
+        route.reset(_context())
+        route.observe(obs)
+        maps[budget] = route.arrays()
+    assert np.array_equal(maps[16]["occupied"], maps[20_000]["occupied"])  # every hit marks the map
+    assert maps[16]["seen"].sum() < maps[20_000]["seen"].sum() / 2  # one agent of ten traced its rays
+
+
 def test_many_rays_through_one_cell_count_once_per_scan():
     origins = np.full((50, 2), 0.5)
     free, occ = ray_cells(SPEC, origins, np.zeros((50, 1)), np.full((50, 1), 2.0), np.ones((50, 1), bool), 0.1, 5.0)
