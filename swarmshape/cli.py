@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from .errors import ScenarioError, SwarmshapeError
-from .limits import MAX_AGENTS, MAX_INT
+from .limits import MAX_AGENTS, MAX_INT, short_repr
 
 DEMO_SCENARIO = "ch3-open-40"
 DEMO_STRATEGY = "apf"
@@ -200,7 +200,7 @@ def cmd_strategies(args) -> int:
 
 def _family_params(items: list[str]) -> dict:
     """``--set param=value`` items of ``generate`` as a mapping (values parsed as YAML)."""
-    from .config import _parse_value
+    from .config import parse_override_value
 
     params, problems = {}, []
     for item in items:
@@ -209,7 +209,7 @@ def _family_params(items: list[str]) -> dict:
         if not sep or not key:
             problems.append(f"--set {item}: expected PARAM=VALUE")
             continue
-        params[key] = _parse_value(raw)
+        params[key] = parse_override_value(raw)
     if problems:
         raise ScenarioError(problems)
     return params
@@ -274,6 +274,8 @@ def cmd_sweep(args) -> int:
         from .experiments import check_table_path
 
         spec = replace(spec, out=check_table_path(Path(args.out), "--out"))
+    if args.param:
+        spec = _with_params(spec, args)
 
     def on_row(row, k, total):
         if not args.quiet:
@@ -285,6 +287,29 @@ def cmd_sweep(args) -> int:
     failed = int((df["status"] != "ok").sum()) if len(df) else 0
     print(f"{len(df)} cells in {spec.out} ({failed} failed)")
     return 0
+
+
+def _with_params(spec, args):
+    """The spec with ``--param NAME=VALUE`` strategy parameters over its ``params`` (its table untouched)."""
+    from dataclasses import replace
+
+    from .config import parse_override_value
+    from .experiments import check_strategy_params
+
+    if not args.out:
+        raise ScenarioError("--param: needs --out (the spec's own table holds cells run with the spec's params)")
+    extra = {}
+    for item in args.param:
+        name, sep, raw = item.partition("=")
+        if not sep or not name.strip():
+            raise ScenarioError(f"--param {short_repr(item)}: expected NAME=VALUE")
+        extra[name.strip()] = parse_override_value(raw)
+    params = {**(spec.params or {}), **extra}
+    problems: list[str] = []
+    check_strategy_params(params, spec.strategies, problems, where="--param")
+    if problems:
+        raise ScenarioError(problems)
+    return replace(spec, params=params)
 
 
 def cmd_stats(args) -> int:
@@ -362,6 +387,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--workers", type=int)
     s.add_argument("--out")
     s.add_argument("--retry-failed", action="store_true", help="run failed cells again")
+    s.add_argument("--param", action="append", metavar="NAME=VALUE",
+                   help="a strategy parameter for every cell, over the spec's params (needs --out)")
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=cmd_sweep)
 

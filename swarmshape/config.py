@@ -491,7 +491,7 @@ def load_scenario_file(path: str | Path, overrides: list[str] | None = None) -> 
     return parse_scenario(data, source=str(path))
 
 
-def _parse_value(text: str) -> Any:
+def parse_override_value(text: str) -> Any:
     """A ``--set`` value as YAML (within the input limits), or the text itself if it is not YAML."""
     try:
         return load_yaml_text(text, "--set")
@@ -530,7 +530,7 @@ def _apply_override(out: dict[str, Any], item: str) -> str | None:
     if problem:
         return problem
     last = parts[-1]
-    value = _parse_value(raw)
+    value = parse_override_value(raw)
     if isinstance(node, list):
         if not last.isdigit() or int(last) > len(node):
             return f"{key}: no such list item"

@@ -46,7 +46,7 @@ from .limits import MAX_AGENTS, MAX_INT, MAX_SWEEP_CELLS, short_repr
 
 __all__ = [
     "SweepSpec", "load_sweep_spec", "run_sweep", "run_cell", "describe", "stats_table", "KEY_COLUMNS",
-    "check_table_path", "read_table",
+    "check_table_path", "read_table", "check_strategy_params",
 ]
 
 KEY_COLUMNS = ["scenario", "strategy", "agents", "seed"]
@@ -214,23 +214,29 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
 
 def _strategy_params(data: dict, names: list[str | None], problems: list[str]) -> dict[str, Any] | None:
     """``params``: a mapping every named strategy accepts (checked against each)."""
-    from .control import strategies as registry
-    from .errors import ParameterError
-
     raw = data.get("params")
     if raw is None:
         return None
     if not isinstance(raw, dict) or not all(isinstance(k, str) for k in raw):
         problems.append(f"params: must be a mapping of strategy parameters, got {short_repr(raw)}")
         return None
+    check_strategy_params(raw, names, problems)
+    return dict(raw)
+
+
+def check_strategy_params(params: dict[str, Any], names: list[str | None], problems: list[str],
+                          where: str = "params") -> None:
+    """Append ``where.name: reason (strategy)`` for each named strategy that refuses ``params``."""
+    from .control import strategies as registry
+    from .errors import ParameterError
+
     for name in names:
         if name is None or name not in registry:
             continue
         try:
-            registry.make(name, raw, where="params")
+            registry.make(name, params, where=where)
         except ParameterError as err:
             problems += [f"{q} ({name})" for q in err.problems]
-    return dict(raw)
 
 
 #: a generated map's strategy and swarm size when the sweep names none

@@ -119,3 +119,15 @@ def test_sweep_params_are_checked_against_each_strategy(tmp_path, tiny_scenario_
     bad = spec_file(tmp_path, tiny_scenario_dict, params=[1])
     with pytest.raises(ScenarioError, match="params: must be a mapping"):
         load_sweep_spec(bad)
+
+
+def test_sweep_param_option_runs_the_spec_with_other_strategy_params(tmp_path, tiny_scenario_dict, capsys):
+    p = spec_file(tmp_path, tiny_scenario_dict, strategies=["ellipse"], agents=[3], seeds=1, params={"route": False})
+    out = tmp_path / "on.parquet"
+    assert main(["sweep", str(p), "--quiet", "--param", "route=true", "--out", str(out)]) == 0
+    assert (pd.read_parquet(out)["map_updates"] > 0).all()
+    capsys.readouterr()
+    assert main(["sweep", str(p), "--quiet", "--param", "route=true"]) == 2  # its own table holds route: false
+    assert main(["sweep", str(p), "--param", "route=sometimes", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "--param: needs --out" in err and "route: must be true, false or a mapping" in err
