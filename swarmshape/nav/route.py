@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import ndimage
 
 from .occupancy import GridSpec
 
@@ -35,6 +34,8 @@ NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1,
 
 def clearance(occupied: np.ndarray, cell: float, walls: bool = True) -> np.ndarray:
     """Distance [length units] from each cell centre to the nearest occupied cell (or the arena edge)."""
+    from scipy import ndimage  # imported on use: importing swarmshape stays light
+
     occ = np.asarray(occupied, dtype=bool)
     if walls:
         occ = np.pad(occ, 1, constant_values=True)
@@ -130,6 +131,8 @@ def navigation_field(spec: GridSpec, speed: np.ndarray, goals: np.ndarray) -> np
 
 def nearest_finite(field: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For every cell, the row and column of the nearest cell with a finite cost and the distance to it [cells]."""
+    from scipy import ndimage
+
     bad = ~np.isfinite(field)
     if not bad.any() or bad.all():
         iy, ix = np.indices(field.shape)
