@@ -4,8 +4,9 @@ One ``Route`` per mission, fed every replan with the whole swarm's
 readings (:meth:`Route.observe`); planners ask it where to head
 (:meth:`Route.toward`). Where the straight line to the goal crosses no
 known obstacle the answer is the goal itself — the thesis's behaviour,
-unchanged in open space — and elsewhere it is the point ``lookahead`` along
-the descent of the navigation function (:mod:`swarmshape.nav.route`).
+unchanged in open space — and elsewhere it is the farthest point, at most
+``lookahead`` along the descent of the navigation function
+(:mod:`swarmshape.nav.route`), that is seen with every point before it.
 The navigation functions are rebuilt at most every ``period`` seconds while
 the map changes, and at once when a route in use runs into a newly sensed
 obstacle.
@@ -276,7 +277,8 @@ class Route(Parameters):
         -------
         waypoints
             ``(P, 2)``: the goal where the straight line to it is clear, else
-            the point ``lookahead`` along the route.
+            the farthest point of the route, at most ``lookahead`` along it,
+            seen over passable cells with every point before it.
         remaining
             ``(P,)`` route cost to the goal [length units at full speed];
             the straight distance where the line is clear.
@@ -319,7 +321,7 @@ class Route(Parameters):
         return out
 
     def _descend(self, p: np.ndarray, goals: np.ndarray):
-        """Waypoints ``lookahead`` down the navigation function from ``p``; ``ok`` False where no route exists."""
+        """Waypoints down the navigation function from ``p`` (string-pulled); ``ok`` False where no route exists."""
         field, (niy, nix, gap) = self._field(goals)
         iy, ix = self.coarse_.clamped(p)
         # a start inside an obstacle's margin joins the route at the nearest
