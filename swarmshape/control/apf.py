@@ -416,8 +416,7 @@ class APFStrategy(Strategy):
 
     def report(self) -> dict:
         """Table 3.4: mean and std of each tuned gain over all agents and tunings; tuning time; the route's figures."""
-        out = self.route_.report() if self.route_ is not None else {}
-        return out | self._gain_report()
+        return super().report() | self._gain_report()
 
     def _gain_report(self) -> dict:
         if self.tuner_ is None or self.gain_n_ == 0:

@@ -145,8 +145,9 @@ class Strategy(Parameters):
         self.targets_ = np.asarray(context.targets, dtype=float)
 
     def report(self) -> dict[str, Any]:
-        """Strategy-specific figures of the finished run, merged into ``summary.json``."""
-        return {}
+        """Strategy-specific figures of the finished run, merged into ``summary.json`` (the route's, if any)."""
+        nav = self.navigator()
+        return nav.report() if nav is not None else {}
 
     def navigator(self):
         """The :class:`~swarmshape.nav.Route` this strategy owns and feeds (None: it heads straight at targets)."""

@@ -543,9 +543,6 @@ class EllipseStrategy(Strategy):
     def navigator(self):
         return self.route_ if self.owns_route_ else None
 
-    def report(self) -> dict:
-        return self.route_.report() if self.owns_route_ else {}
-
     def set_targets(self, targets: np.ndarray) -> None:
         """``(K, 2)`` points the region heads for (the nearest is taken)."""
         self.targets_ = np.asarray(targets, dtype=float).reshape(-1, 2)

@@ -183,9 +183,6 @@ class PolygonStrategy(Strategy):
     def navigator(self):
         return self.mover_.navigator()
 
-    def report(self) -> dict:
-        return self.mover_.report()
-
     # ------------------------------------------------------------------ plan
     def _arrived(self, obs: Observation, members: np.ndarray) -> bool:
         """Whether ``arrive`` of the members reached their packed circles (none working: not arrived)."""

@@ -226,9 +226,6 @@ class SplitMergeStrategy(Strategy):
     def navigator(self):
         return self.route_
 
-    def report(self) -> dict:
-        return self.route_.report() if self.route_ is not None else {}
-
     def _planner(self, count: int, area: float | None) -> EllipseStrategy:
         """A Chapter 4 planner for a group of ``count`` agents (of ``area``, default its own)."""
         params = self._planner_params()

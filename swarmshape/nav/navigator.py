@@ -159,6 +159,7 @@ class Route(Parameters):
         self.fields_: OrderedDict[tuple, tuple[np.ndarray, tuple[np.ndarray, ...]]] = OrderedDict()
         self.changed_ = True
         self.built_at_ = -math.inf
+        self.t_ = 0.0  # time of the last observation [s]
         self.stats_ = {"map_updates": 0, "route_builds": 0, "route_fields": 0, "route_blocked": 0,
                        "map_time": 0.0, "route_time": 0.0}
 
@@ -257,7 +258,7 @@ class Route(Parameters):
     def field_for(self, goals: np.ndarray) -> np.ndarray:
         """The navigation function toward ``goals`` on the navigation grid (``inf`` where unreachable)."""
         if self.speed_ is None:
-            self._build(getattr(self, "t_", 0.0))
+            self._build(self.t_)
         return self._field(np.asarray(goals, dtype=float).reshape(-1, 2))[0]
 
     # ------------------------------------------------------------------ toward
@@ -287,7 +288,7 @@ class Route(Parameters):
         """
         p = np.asarray(points, dtype=float).reshape(-1, 2)
         g = np.asarray(goals, dtype=float).reshape(-1, 2)
-        t = self.t_ if t is None and hasattr(self, "t_") else (0.0 if t is None else float(t))
+        t = self.t_ if t is None else float(t)
         if self.speed_ is None or (self.changed_ and t - self.built_at_ >= self.period):
             self._build(t)
         d = np.linalg.norm(p[:, None, :] - g[None, :, :], axis=2)
@@ -310,7 +311,7 @@ class Route(Parameters):
     def line_clear(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Whether each straight segment ``a[k] → b[k]`` keeps a body radius from every known obstacle."""
         if self.los_ok_ is None:
-            self._build(getattr(self, "t_", 0.0))
+            self._build(self.t_)
         return self._los(np.asarray(a, dtype=float).reshape(-1, 2), np.asarray(b, dtype=float).reshape(-1, 2))
 
     def _los(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -344,7 +345,7 @@ class Route(Parameters):
     # ----------------------------------------------------------------- outputs
     def arrays(self) -> dict[str, np.ndarray]:
         """The map for ``map.npz``: log-odds (float16), evidence mask, origin, cell, and occupied cells now."""
-        t = getattr(self, "t_", 0.0)
+        t = self.t_
         return {
             "log_odds": self.log_odds_.astype(np.float16),
             "seen": self.seen_.copy(),
