@@ -100,6 +100,20 @@ def test_swept_contact_fraction_hand_case():
     assert s[0] == pytest.approx((5 - np.sqrt(0.75)) / 10)
 
 
+def test_a_body_overlapping_a_segment_end_backs_out_past_it():
+    a, b = np.array([[0.0, -2.0]]), np.array([[0.0, 0.0]])  # a face along x = 0 ending at the origin
+
+    def s(p, d):
+        return swept_contact_fraction(np.array([p]), np.array([d]), a, b, 0.2)[0]
+
+    # overlapping the end point: a step that nears it for a moment and ends farther away is free
+    assert np.isinf(s([-0.03, 0.13], [0.05, 0.01]))
+    assert s([-0.1, 0.15], [-0.02, -0.1]) == 0.0  # ends nearer (beside the face): stopped
+    assert s([-0.1, -1.0], [0.05, 0.0]) == 0.0  # straight into the face
+    assert s([-0.01, -1.0], [0.05, 0.0]) == 0.0  # through it, ending farther on the other side
+    assert np.isinf(s([-0.1, -1.0], [-0.05, 0.0]))  # straight out
+
+
 def test_moving_obstacle_cannot_pass_through_agent():
     w = make_world([{"moving": {"circle": {"center": [5, 10], "radius": 1}, "velocity": [30, 0]}}])
     still = np.array([[6.2, 10.0]])

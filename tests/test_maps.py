@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pandas as pd
@@ -88,6 +89,18 @@ def test_bigger_swarms_get_bigger_start_and_goal_discs_not_wider_openings():
     assert big.scenario.goal_tolerance > small.scenario.goal_tolerance
     gap = [ob.rectangle for ob in big.scenario.obstacles]
     assert gap[1].min[0] - gap[0].max[0] == pytest.approx(4.0)
+
+
+def test_the_goal_disc_holds_a_packed_formation_of_the_swarm():
+    from swarmshape.maps.families import SwarmSize
+
+    for n in (6, 20, 50, 200):
+        size = SwarmSize(n)
+        packed_radius = size.repulsion_radius * math.sqrt(n / 0.8)  # n discs of radius r^s at density 0.8
+        assert size.goal_tolerance() >= packed_radius + size.repulsion_radius - 1e-12
+        assert size.goal_tolerance() >= size.goal_disc()
+    assert SwarmSize(20).goal_tolerance() == SwarmSize(20).goal_disc() == 3.0  # small swarms: the 3 m floor
+    assert SwarmSize(50).room == pytest.approx(SwarmSize(50).goal_disc() + 1.5)  # the map's room is not widened
 
 
 def test_bad_family_parameters_are_named():

@@ -267,3 +267,55 @@ def test_without_the_route_the_pocket_holds_the_swarm():
     runs = mission_runs(sc, strategies.make("ellipse", {"route": False}), seeds=(0,))
     assert not runs[0].summary["success"] and runs[0].occupancy is None
     assert "route_fields" not in runs[0].summary
+
+
+# ----------------------------------------------------- a region on a route
+def test_a_region_that_fits_nowhere_steps_on_while_its_centre_keeps_clear():
+    from swarmshape.regions.ellipse import centre_step
+
+    walls = np.array([[0.0, 2.0], [3.0, 2.0], [0.0, -2.0], [3.0, -2.0]])  # a corridor 4 m wide
+    east = np.array([1.0, 0.0])
+    moved = centre_step(walls, np.zeros(2), east, 0.5, 1.0)
+    assert np.allclose(moved, [0.5, 0.0])
+    assert centre_step(walls, np.zeros(2), np.array([0.0, 1.0]), 1.5, 1.0) is None  # toward the wall: too close
+    assert centre_step(walls, np.zeros(2), east, 0.0, 1.0) is None  # no step, no move
+    assert np.allclose(centre_step(np.zeros((0, 2)), np.zeros(2), east, 2.0, 1.0), [2.0, 0.0])
+
+
+def _planner_seeing_wall(route=True):
+    planner = strategies.make("ellipse", {"route": route})
+    planner.reset(_context(), np.random.default_rng(0))
+    if route:
+        planner.navigator().observe(_seeing_wall(10.0, 1.0, span=(-6.0, 16.0)))
+    return planner
+
+
+def test_a_stuck_agent_cut_off_by_a_known_wall_heads_for_the_route_not_the_centre():
+    planner = _planner_seeing_wall()
+    centre = np.array([12.0, 5.0])  # beyond the wall at x = 10 m
+    aims = planner.detour_aims(np.array([[8.0, 5.0], [11.0, 8.0]]), centre)
+    assert abs(aims[0, 1] - 5.0) > 2.0  # along the wall toward its end, not into it
+    assert np.allclose(aims[1], centre)  # on the centre's side: straight to it
+    straight = _planner_seeing_wall(route=False)
+    assert np.allclose(straight.detour_aims(np.array([[8.0, 5.0]]), centre), centre[None])
+
+
+@pytest.mark.slow
+def test_a_large_region_turns_a_corridor_corner():
+    from swarmshape.maps import generate
+
+    runs = [mission_runs(generate("bend", seed, agents=50).scenario, "ellipse", seeds=(seed,))[0]
+            for seed in range(3)]
+    assert count_true(r.summary["success"] for r in runs) >= 2
+    assert all(r.summary["obstacle_collisions"] == 0 for r in runs)
+
+
+def test_a_packed_member_cut_off_from_its_circle_follows_the_route():
+    polygon = strategies.make("polygon")
+    polygon.reset(_context(), np.random.default_rng(0))
+    obs = _seeing_wall(10.0, 1.0, span=(-6.0, 16.0))
+    polygon.navigator().observe(obs)
+    goals = np.array([[12.0, 5.0]])  # its circle, beyond the wall at x = 10 m
+    routed = polygon._route_goals(obs, np.ones(1, bool), goals)
+    assert abs(routed[0, 1] - 5.0) > 2.0  # along the wall toward its end
+    assert np.allclose(polygon._route_goals(obs, np.ones(1, bool), np.array([[6.0, 5.0]])), [[6.0, 5.0]])

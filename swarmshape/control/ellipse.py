@@ -40,6 +40,7 @@ from ..regions.ellipse import (
     average_distance,
     back_away,
     candidate_shapes,
+    centre_step,
     cohesion_distance,
     fit_to_gap,
     free_space_gap,
@@ -83,6 +84,10 @@ STRAIGHT_MAX_ASPECT = 8.0
 #: region squeezes to what the gap needs (a single file of ~30 agent widths at most); the candidate
 #: search still refuses any shape that does not fit the sensed free space.
 ROUTE_MAX_ASPECT = 32.0
+#: A routed region that fits nowhere still moves along the route when its centre keeps this many
+#: minimum minor axes off every sensed point: the members squeeze into the region's free part (a
+#: large swarm turning a corridor's corner or crossing a field, where no ellipse of its area is clear).
+ROUTE_CENTRE_CLEARANCE = 1.0
 #: Smallest sideways step of the candidate search, as a fraction of the minor axis.
 LATERAL_STEP = 0.25
 
@@ -770,12 +775,37 @@ class EllipseStrategy(Strategy):
         chosen, self.slide_side_ = search_region_move(
             pts_all, oe, steer, step, lateral_step, shapes, self.slide_side_, margin
         )
+        if chosen is None and self.route_ is not None:
+            chosen = self._overlap_move(pts_all, steer, step, new_shape)
         if chosen is None:
             centroid = x[members].mean(axis=0) if np.any(members) else None
             chosen = (back_away(pts_all, oe, self.a_, self.b_, self.theta_, margin, centroid, step), *new_shape)
         self.center_, self.a_, self.b_, self.theta_ = (
             np.asarray(chosen[0], float), float(chosen[1]), float(chosen[2]), float(chosen[3])
         )
+
+    def _overlap_move(self, pts_all: np.ndarray, steer: np.ndarray, step: float,
+                      new_shape: tuple[float, float, float]):
+        """A routed region that fits nowhere: one step along the route, overlapping the obstacles.
+
+        Taken when the centre keeps :data:`ROUTE_CENTRE_CLEARANCE` minimum
+        minor axes (plus the candidates' margin) off every sensed point; the
+        waypoint is in sight of the centre over passable cells, so the centre
+        travels free space and the members squeeze into the region's free
+        part. None when it would come closer, or when a point inside the
+        region lies where the map has seen something move (the region backs
+        away).
+        """
+        margin = self.clear_ * REGION_MARGIN
+        a, b, theta = new_shape
+        clear = ROUTE_CENTRE_CLEARANCE * self.b_min_ + margin
+        cand = centre_step(pts_all, self.center_, steer, step, clear)
+        if cand is None:
+            return None
+        inside = pts_all[normalized_radius(pts_all, cand, a + margin, b + margin, theta) < 1.0]
+        if np.any(self.route_.moving(inside)):
+            return None  # a moving obstacle inside: the members would be run into, not squeezed
+        return (cand, *new_shape)
 
     def _update_formation(self, t: float) -> list[dict]:
         """Algorithm 1: switch to the best spanning tree when the formation no longer fits."""
@@ -809,7 +839,8 @@ class EllipseStrategy(Strategy):
         by how much they point toward the region; the agent takes the best
         heading with a free run of at least half the look-ahead (else the
         longest free run) and follows it for ``2 look / v_max`` seconds, so it
-        walks out of the pocket instead of pressing back into it.
+        walks out of the pocket instead of pressing back into it. "Toward the
+        region" is toward :meth:`detour_aims`.
         """
         idx = np.flatnonzero(stuck)
         look = DETOUR_LOOK
@@ -828,7 +859,7 @@ class EllipseStrategy(Strategy):
         hit = (proj > 0) & (perp2 < reach * reach)
         free = np.where(hit, proj - np.sqrt(np.maximum(reach * reach - perp2, 0.0)), np.inf)
         free = np.nan_to_num(free, nan=np.inf).min(axis=2).clip(max=look)  # (S, D)
-        to_c = center - x[idx]
+        to_c = self.detour_aims(x[idx], center) - x[idx]
         to_c /= np.maximum(np.linalg.norm(to_c, axis=1), 1e-9)[:, None]
         score = to_c @ dirs.T  # (S, D)
         ok = free >= 0.5 * look
@@ -838,6 +869,23 @@ class EllipseStrategy(Strategy):
         self.detour_until_[idx[~keep]] = t + 2.0 * look / self.vmax_
         self.detour_dir_[idx] = chosen
         return DETOUR_SPEED * self.vmax_ * dirs[chosen]
+
+    def detour_aims(self, points: np.ndarray, center: np.ndarray) -> np.ndarray:
+        """``(S, 2)``: where stuck agents at ``points`` head for — the region's centre, or the route's waypoint.
+
+        With a route, an agent whose straight line to the centre crosses a
+        known obstacle heads for its waypoint toward the planner's targets
+        instead: the region travels the same route, so the agent walks round
+        the wall (through the door the region took) and catches up, where
+        the centre's bearing would press it into the wall.
+        """
+        aims = np.repeat(np.asarray(center, dtype=float)[None], len(points), axis=0)
+        if self.route_ is None or not len(points):
+            return aims
+        cut_off = ~self.route_.line_clear(points, aims)
+        if np.any(cut_off):
+            aims[cut_off] = self.route_.toward(points[cut_off], self.targets_)[0]
+        return aims
 
     def cohesion_distance(self, region: VirtualRegion, n_members: int) -> float:
         """``R_s`` of Eq. 4.45 for ``n_members`` agents in ``region``."""

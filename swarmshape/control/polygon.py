@@ -203,8 +203,8 @@ class PolygonStrategy(Strategy):
         self.memory_.append(pts_now)
         self.memory_ = self.memory_[-self.memory :]
         if self.plan_ is not None and not self._arrived(obs, members) and obs.t - self.planned_at_ < self.timeout:
-            return Plan(self.plan_.regions, self.plan_.group, self.plan_.goals, self.plan_.leaders,
-                        events=list(guide.events), info=dict(self.plan_.info))
+            return Plan(self.plan_.regions, self.plan_.group, self._route_goals(obs, members, self.plan_.goals),
+                        self.plan_.leaders, events=list(guide.events), info=dict(self.plan_.info))
         job = self._contour_job(obs, members, guide.regions[0])
         best = self._smallest_holding_contour(job)
         events = list(guide.events)
@@ -215,7 +215,27 @@ class PolygonStrategy(Strategy):
             plan = self._packed_plan(obs, members, job, best, pts_now, events)
         self.plan_ = plan
         self.planned_at_ = obs.t
-        return plan
+        return dataclasses.replace(plan, goals=self._route_goals(obs, members, plan.goals))
+
+    def _route_goals(self, obs: Observation, members: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        """``goals`` with each member cut off from its circle by a known wall sent along the route instead.
+
+        The member heads for its waypoint toward the mission's targets (the
+        guide region travels that route) until the straight line to its
+        circle keeps clear of every known obstacle (docs/interpretation.md,
+        "Members cut off from the region"). Without a route: ``goals``.
+        """
+        route = self.mover_.navigator()
+        idx = np.flatnonzero(members)
+        if route is None or not len(idx):
+            return goals
+        x = obs.positions[idx]
+        cut_off = ~route.line_clear(x, goals[idx])
+        if not np.any(cut_off):
+            return goals
+        out = goals.copy()
+        out[idx[cut_off]] = route.toward(x[cut_off], self.targets_, obs.t)[0]
+        return out
 
     def _contour_job(self, obs: Observation, members: np.ndarray, ell: VirtualRegion) -> _ContourJob:
         """What every contour attempt of this replan shares: points, caps, arena, obstacles, weights."""

@@ -28,6 +28,9 @@ __all__ = ["Family", "GeometryRejected", "SwarmSize", "Funnel", "Bend", "Field",
 #: Agents occupy this many start-lattice cells each in the start disc and a
 #: goal disc (as ``--agents`` sizes the start region): room to move.
 ROOM_PER_AGENT = 1.6
+#: Packing density of the discs of radius ``r^s`` the goal tolerance holds: between the densest
+#: packing ``polygon`` reaches in a contour (0.72) and the hexagonal lattice's 0.907.
+GOAL_PACKING = 0.8
 #: Free margin beyond the swarm's disc at the start and at a target [m].
 CLEAR_MARGIN = 1.5
 
@@ -63,14 +66,28 @@ class SwarmSize:
         cell = self.spacing**2 * math.sqrt(3) / 2
         return math.sqrt(ROOM_PER_AGENT * n * cell / math.pi) + self.spacing
 
-    def goal_tolerance(self, n: int | None = None) -> float:
-        """A goal disc ``n`` agents (default all) fit in: their disc plus one ``r^s``, at least 3 m."""
+    def goal_disc(self, n: int | None = None) -> float:
+        """The disc a target keeps for ``n`` agents (default all): their disc plus one ``r^s``, at least 3 m."""
         return max(3.0, self.disc_radius(n) + self.repulsion_radius)
+
+    def goal_tolerance(self, n: int | None = None) -> float:
+        """The goal tolerance for ``n`` agents (default all) [m].
+
+        The target's disc (:meth:`goal_disc`), or the disc that holds ``n``
+        discs of radius ``r^s`` at :data:`GOAL_PACKING` plus one ``r^s`` where
+        that is larger: Chapter 5's packed formation places agents at least
+        ``2 r^s`` apart, and from about 30 agents it no longer fits the start
+        lattice's disc (50 agents: 4.45 m instead of 3.35 m; up to 20 agents
+        the tolerance is unchanged).
+        """
+        n = self.n if n is None else n
+        packed = self.repulsion_radius * (math.sqrt(n / GOAL_PACKING) + 1.0)
+        return max(self.goal_disc(n), packed)
 
     @property
     def room(self) -> float:
         """Radius of the free space kept around the start and each target [m]."""
-        return self.goal_tolerance() + CLEAR_MARGIN
+        return self.goal_disc() + CLEAR_MARGIN
 
 
 def draw(rng: np.random.Generator, value) -> float:
@@ -502,7 +519,7 @@ class Fork(Family):
     def build(self, rng, swarm):
         k = draw_int(rng, self.lanes)
         share = math.ceil(swarm.n / k)
-        lane = max(draw(rng, self.lane_width), 2 * swarm.goal_tolerance(share) + 1.0)
+        lane = max(draw(rng, self.lane_width), 2 * swarm.goal_disc(share) + 1.0)
         div, length = draw(rng, self.divider), draw(rng, self.lane_length)
         room = swarm.room
         inner = k * lane + (k - 1) * div
@@ -510,7 +527,7 @@ class Fork(Family):
         x0 = (w - inner) / 2
         y0 = 2 * room + 2.0  # the lanes begin beyond the start room
         each = self.targets == "each"
-        pocket = 2 * swarm.goal_tolerance(share) + 2.0
+        pocket = 2 * swarm.goal_disc(share) + 2.0
         y1 = y0 + length
         h = y1 + (pocket if each else 2 * room + 2.0)
         top = h if each else y1

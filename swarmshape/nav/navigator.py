@@ -308,6 +308,11 @@ class Route(Parameters):
         wp[idx], remaining[idx], routed[idx] = wp_r[ok], rem_r[ok], True
         return wp, remaining, routed
 
+    def moving(self, points: np.ndarray) -> np.ndarray:
+        """``(P,)`` bool: the points lie in cells where the map has seen something move (dynamic cells)."""
+        iy, ix, inside = self.spec_.index(points)
+        return inside & self.dynamic_[iy, ix]
+
     def line_clear(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Whether each straight segment ``a[k] → b[k]`` keeps a body radius from every known obstacle."""
         if self.los_ok_ is None:

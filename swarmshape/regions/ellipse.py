@@ -28,6 +28,7 @@ __all__ = [
     "candidate_shapes",
     "search_region_move",
     "back_away",
+    "centre_step",
     "ROTATION_TRIALS",
     "LATERAL_TRIALS",
     "STEP_SCALES",
@@ -297,3 +298,20 @@ def back_away(points: np.ndarray, center: np.ndarray, a: float, b: float, theta:
         if float(np.linalg.norm(home)) > a and float(push @ home) < 0.0:
             push = home
     return center + push / max(float(np.linalg.norm(push)), 1e-9) * max(step, 0.1 * b)
+
+
+def centre_step(points: np.ndarray, center: np.ndarray, steer: np.ndarray, step: float,
+                clearance: float) -> np.ndarray | None:
+    """The centre moved ``step`` along ``steer`` if it keeps ``clearance`` off every point, else None.
+
+    The move of a routed region that no candidate of
+    :func:`search_region_move` fits (docs/interpretation.md, "Navigating the
+    unknown"): the region may overlap the sensed obstacles while its centre
+    travels the route's free space. No step (``step <= 0``) is no move.
+    """
+    if step <= 0.0:
+        return None
+    cand = np.asarray(center, dtype=float) + np.asarray(steer, dtype=float) * step
+    if len(points) and float(np.min(np.linalg.norm(np.asarray(points) - cand, axis=1))) < clearance:
+        return None
+    return cand

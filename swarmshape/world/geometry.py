@@ -91,8 +91,9 @@ def swept_contact_fraction(p, delta, a, b, radius: float) -> np.ndarray:
     A disc of ``radius`` centred at ``p`` moves by ``delta``; the function
     returns the smallest ``s`` with ``dist(p + s * delta, [a, b]) == radius``,
     or ``inf`` if it never comes that close during the move. Pairs that already
-    overlap at ``s = 0`` return ``inf`` when the move increases their distance
-    and ``0`` when it decreases it, so bodies can always back out of contact.
+    overlap at ``s = 0`` return ``0`` when the move ends nearer the segment or
+    across its line beside it, else ``inf``, so bodies can always back out of
+    contact (sliding round an end point included).
 
     All inputs broadcast as ``(..., 2)`` arrays.
     """
@@ -129,10 +130,17 @@ def swept_contact_fraction(p, delta, a, b, radius: float) -> np.ndarray:
         okq &= (sq >= 0) & (sq <= 1)
         best = np.where(okq, np.minimum(best, sq), best)
 
-    # already overlapping: block only motion that goes further in
+    # already overlapping: block the move if it ends nearer the segment or
+    # across its line beside it; a body may slide round an end point or along
+    # the face (a move that first nears an end point and then leaves it, in
+    # one step, backs out), so one overlap never glues two bodies together
     d0 = point_segment_distance(p, a, b)
     inside = d0 < radius
     if np.any(inside):
-        d1 = point_segment_distance(p + 1e-3 * delta, a, b)
-        best = np.where(inside & (d1 < d0), 0.0, np.where(inside, np.inf, best))
+        p1 = p + delta
+        h1 = h0 + hd
+        u1 = np.einsum("...k,...k->...", p1 - a, e) / np.where(le > 0, le * le, 1.0)
+        across = (sgn * h1 < 0) & (u1 >= 0) & (u1 <= 1)
+        further_in = (point_segment_distance(p1, a, b) < d0) | across
+        best = np.where(inside & further_in, 0.0, np.where(inside, np.inf, best))
     return best
