@@ -1,0 +1,24 @@
+"""The robot fleet (Chapter 7): messages between the central controller, the robots and the camera.
+
+So far: the authenticated wire format (:mod:`swarmshape.fleet.messages`) and
+the receiving end of a link, which counts what it drops and why
+(:mod:`swarmshape.fleet.links`). Needs the ``robots`` extra (msgpack).
+"""
+
+from .links import LinkStats, Receiver
+from .messages import (
+    KINDS,
+    MAX_MESSAGE_BYTES,
+    VERSION,
+    CameraPoses,
+    Command,
+    Heartbeat,
+    MessageRefused,
+    ReplayWindow,
+    Sensing,
+    decode,
+    encode,
+)
+
+__all__ = ["KINDS", "MAX_MESSAGE_BYTES", "VERSION", "CameraPoses", "Command", "Heartbeat", "MessageRefused",
+           "ReplayWindow", "Sensing", "decode", "encode", "LinkStats", "Receiver"]
