@@ -1,8 +1,10 @@
 """The robot fleet (Chapter 7): messages between the central controller, the robots and the camera.
 
-So far: the authenticated wire format (:mod:`swarmshape.fleet.messages`) and
+So far: the authenticated wire format (:mod:`swarmshape.fleet.messages`),
 the receiving end of a link, which counts what it drops and why
-(:mod:`swarmshape.fleet.links`). Needs the ``robots`` extra (msgpack).
+(:mod:`swarmshape.fleet.links`) — both need the ``robots`` extra (msgpack) —
+and SonPI's sensor models and pose estimation (:mod:`swarmshape.fleet.sonpi`:
+HC-SR04 cones, encoders, odometry, the vision loop's complementary filter).
 """
 
 from .links import LinkStats, Receiver
