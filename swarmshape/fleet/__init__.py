@@ -2,8 +2,9 @@
 
 So far: the authenticated wire format (:mod:`swarmshape.fleet.messages`),
 the receiving end of a link, which counts what it drops and why
-(:mod:`swarmshape.fleet.links`) — both need the ``robots`` extra (msgpack) —
-and SonPI's sensor models and pose estimation (:mod:`swarmshape.fleet.sonpi`:
+(:mod:`swarmshape.fleet.links`), the Zenoh transport
+(:mod:`swarmshape.fleet.transport`) — these need the ``robots`` extra
+(msgpack, eclipse-zenoh) — and SonPI's sensor models and pose estimation (:mod:`swarmshape.fleet.sonpi`:
 HC-SR04 cones, encoders, odometry, the vision loop's complementary filter).
 """
 
