@@ -111,3 +111,16 @@ def test_a_flood_beyond_the_buffer_is_dropped_and_counted():
             time.sleep(0.02)
         assert len(central.poll()) == 8  # the buffer's worth; the rest counted, not held
         assert central.stats.dropped["overflow"] == 32
+
+
+def test_the_config_takes_router_endpoints_and_tls_files():
+    import zenoh
+
+    cfg = zenoh_config(mode="client", connect=["tls/localhost:7447"],
+                       tls={"root_ca_certificate": "ca.pem", "listen_certificate": "c.pem",
+                            "listen_private_key": "k.pem"})
+    assert isinstance(cfg, zenoh.Config)
+    with pytest.raises(ValueError, match="mode"):
+        zenoh_config(mode="router")
+    with pytest.raises(Exception, match="unknown key"):
+        zenoh_config(tls={"colour": "x"})
