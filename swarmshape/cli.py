@@ -168,6 +168,23 @@ def cmd_validate(args) -> int:
     return status
 
 
+def cmd_fleet_validate(args) -> int:
+    """``swarmshape fleet validate FILE...``: each fleet file and its keys checked; one line per problem."""
+    from .fleet.config import load_fleet
+
+    status = 0
+    for name in args.files:
+        try:
+            fleet, keys = load_fleet(name)
+            print(f"{name}: ok (fleet {fleet.fleet}: {len(fleet.robots)} robots, {len(keys)} keys, "
+                  f"{fleet.network.mode} mode, cycle {fleet.cycle:g} s)")
+        except ScenarioError as err:
+            for p in err.problems:
+                print(f"{name}: {p}", file=sys.stderr)
+            status = 2
+    return status
+
+
 def cmd_scenarios(args) -> int:
     from .scenarios import list_scenarios
 
@@ -365,6 +382,12 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("files", nargs="+")
     v.add_argument("--set", action="append", metavar="KEY=VALUE")
     v.set_defaults(func=cmd_validate)
+
+    fl = sub.add_parser("fleet", help="the robot fleet (Chapter 7): fleet files")
+    fl_sub = fl.add_subparsers(dest="fleet_command", required=True)
+    fv = fl_sub.add_parser("validate", help="check fleet files and their keys; one line per problem, exit 2 if any")
+    fv.add_argument("files", nargs="+")
+    fv.set_defaults(func=cmd_fleet_validate)
 
     sub.add_parser("scenarios", help="list the built-in scenarios").set_defaults(func=cmd_scenarios)
     sub.add_parser("strategies", help="list the registered strategies").set_defaults(func=cmd_strategies)

@@ -1,0 +1,213 @@
+"""The fleet file: robots, keys, network, cycle, timeouts and link faults (validated like scenarios).
+
+A fleet file is YAML; unknown keys are errors and every problem is one
+``field.path: reason`` line (:class:`~swarmshape.errors.ScenarioError`)::
+
+    fleet: lab                       # the key expressions' fleet name
+    cycle: 0.25                      # sensing exchange period [s] (Chapter 7: 250 ms)
+    timeouts: {failure: 1.0, watchdog: 0.5}
+    network:
+      mode: peer                     # peer (default) or client (toward a router)
+      listen: [tcp/127.0.0.1:7447]   # the central controller listens here ...
+      connect: []                    # ... and the others connect to it
+      tls: {root_ca_certificate: ca.pem, listen_certificate: c.pem, listen_private_key: k.pem}
+    central: {id: 0, key_file: keys/central.key}
+    camera: {id: 900, key: 5f0c...}  # optional; rate [Hz]
+    robots:
+      - id: 1
+        key: 1d9a...                 # at least 16 bytes as hex, or key_file
+        body: {wheel_radius: 0.0325, axle: 0.12, max_wheel_speed: 10, max_wheel_accel: 40}
+    faults: {loss: 0.0, latency: 0.0, jitter: 0.0}
+
+Keys are secrets: a ``key_file`` (relative to the fleet file) keeps them out
+of the file; either way a key must be at least :data:`MIN_KEY_BYTES` long.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from ..config import format_validation_error
+from ..errors import ScenarioError
+from ..limits import read_yaml_file
+from .transport import FLEET_NAME
+
+__all__ = ["FleetFile", "RobotEntry", "load_fleet", "parse_fleet", "MIN_KEY_BYTES", "MAX_ROBOTS"]
+
+#: Shortest HMAC key accepted [bytes] (HMAC-SHA256's security needs at least 128 bits).
+MIN_KEY_BYTES = 16
+#: Longest key file read [bytes].
+MAX_KEY_FILE_BYTES = 1024
+#: Most robots one fleet file may hold.
+MAX_ROBOTS = 1000
+#: Largest sender id (the wire format's 16 bits).
+MAX_ID = 65_535
+
+
+def _positive_finite(v: float) -> float:
+    if not math.isfinite(v) or v <= 0:
+        raise ValueError("must be a finite number > 0")
+    return v
+
+
+def _probability(v: float) -> float:
+    if not math.isfinite(v) or not 0.0 <= v < 1.0:
+        raise ValueError("must be in [0, 1)")
+    return v
+
+
+def _delay(v: float) -> float:
+    if not math.isfinite(v) or not 0.0 <= v <= 10.0:
+        raise ValueError("must be in [0, 10] seconds")
+    return v
+
+
+Positive = Annotated[float, AfterValidator(_positive_finite)]
+Probability = Annotated[float, AfterValidator(_probability)]
+Delay = Annotated[float, AfterValidator(_delay)]
+def _fleet_name(v: str) -> str:
+    if not FLEET_NAME.match(v):
+        raise ValueError("letters, digits, '_' and '-' only (1-64 characters)")
+    return v
+
+
+FleetName = Annotated[str, AfterValidator(_fleet_name)]
+Endpoint = Annotated[str, Field(pattern=r"^(tcp|udp|tls|quic)/[A-Za-z0-9_.:\[\]-]{1,200}$")]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Keyed(_Strict):
+    """A sender: its id and its HMAC key (``key`` as hex, or ``key_file``)."""
+
+    id: Annotated[int, Field(ge=0, le=MAX_ID)]
+    key: str | None = None
+    key_file: str | None = None
+
+    @model_validator(mode="after")
+    def _one_key(self):
+        if (self.key is None) == (self.key_file is None):
+            raise ValueError("give exactly one of key and key_file")
+        if self.key is not None:
+            try:
+                raw = bytes.fromhex(self.key)
+            except ValueError:
+                raise ValueError("key must be hexadecimal") from None
+            if len(raw) < MIN_KEY_BYTES:
+                raise ValueError(f"key must be at least {MIN_KEY_BYTES} bytes ({2 * MIN_KEY_BYTES} hex digits)")
+        return self
+
+
+class Body(_Strict):
+    """A SonPI's drive: wheel radius and axle [m], wheel limits [rad/s, rad/s²], encoder, body radius [m]."""
+
+    wheel_radius: Positive = 0.0325
+    axle: Positive = 0.12
+    max_wheel_speed: Positive = 10.0
+    max_wheel_accel: Positive = 40.0
+    ticks_per_rev: Annotated[int, Field(ge=1, le=1_000_000)] = 80
+    body_radius: Positive = 0.08
+
+
+class RobotEntry(Keyed):
+    """One robot: id, key, body."""
+
+    body: Body = Body()
+
+
+class Camera(Keyed):
+    """The overhead camera's sender id and key, and its frame rate [Hz]."""
+
+    rate: Positive = 30.0
+
+
+class Network(_Strict):
+    """Zenoh: ``peer`` mode on explicit endpoints (default: the central controller listens on localhost)."""
+
+    mode: Literal["peer", "client"] = "peer"
+    listen: Annotated[list[Endpoint], Field(max_length=16)] = ["tcp/127.0.0.1:7447"]
+    connect: Annotated[list[Endpoint], Field(max_length=16)] = []
+    tls: dict[Literal["root_ca_certificate", "listen_certificate", "listen_private_key",
+                      "connect_certificate", "connect_private_key"], str] = {}
+
+
+class Timeouts(_Strict):
+    """``failure``: a robot silent this long is declared failed [s]; ``watchdog``: a robot with no valid
+    command this long stops [s]."""
+
+    failure: Positive = 1.0
+    watchdog: Positive = 0.5
+
+
+class Faults(_Strict):
+    """Link faults injected on every message: ``loss`` probability, ``latency`` and ``jitter`` [s]."""
+
+    loss: Probability = 0.0
+    latency: Delay = 0.0
+    jitter: Delay = 0.0
+
+
+class FleetFile(_Strict):
+    """A validated fleet file (module docstring)."""
+
+    fleet: FleetName
+    cycle: Positive = 0.25
+    timeouts: Timeouts = Timeouts()
+    network: Network = Network()
+    central: Keyed
+    camera: Camera | None = None
+    robots: Annotated[list[RobotEntry], Field(min_length=1, max_length=MAX_ROBOTS)]
+    faults: Faults = Faults()
+
+    @model_validator(mode="after")
+    def _distinct_ids(self):
+        ids = [self.central.id] + ([self.camera.id] if self.camera else []) + [r.id for r in self.robots]
+        dup = sorted({i for i in ids if ids.count(i) > 1})
+        if dup:
+            raise ValueError(f"ids must be distinct across central, camera and robots: {dup} repeated")
+        return self
+
+    def keys(self, base: Path | None = None) -> dict[int, bytes]:
+        """Every sender's key by id (key files read relative to ``base``)."""
+        senders = [self.central] + ([self.camera] if self.camera else []) + list(self.robots)
+        return {s.id: _key_bytes(s, base) for s in senders}
+
+
+def _key_bytes(sender: Keyed, base: Path | None) -> bytes:
+    if sender.key is not None:
+        return bytes.fromhex(sender.key)
+    path = Path(sender.key_file)
+    if not path.is_absolute() and base is not None:
+        path = base / path
+    try:
+        raw = path.read_bytes()[: MAX_KEY_FILE_BYTES + 1]
+    except OSError as err:
+        raise ScenarioError(f"key_file: cannot read {path}: {err.strerror}") from None
+    if len(raw) > MAX_KEY_FILE_BYTES:
+        raise ScenarioError(f"key_file: {path} is longer than {MAX_KEY_FILE_BYTES} bytes")
+    raw = raw.strip()
+    if len(raw) < MIN_KEY_BYTES:
+        raise ScenarioError(f"key_file: {path} holds fewer than {MIN_KEY_BYTES} bytes")
+    return raw
+
+
+def parse_fleet(data: Any, source: str = "fleet file") -> FleetFile:
+    """Validate a mapping into a :class:`FleetFile`; :class:`ScenarioError` with one line per problem."""
+    if not isinstance(data, dict):
+        raise ScenarioError(f"(root): {source} must be a mapping of fields, got {type(data).__name__}")
+    try:
+        return FleetFile.model_validate(data)
+    except ValidationError as err:
+        raise ScenarioError(format_validation_error(err)) from None
+
+
+def load_fleet(path: str | Path) -> tuple[FleetFile, dict[int, bytes]]:
+    """Read, validate and resolve a fleet file: the file and every sender's key."""
+    fleet = parse_fleet(read_yaml_file(path), str(path))
+    return fleet, fleet.keys(Path(path).resolve().parent)
