@@ -111,3 +111,25 @@ def test_fusing_turns_the_heading_the_shorter_way_and_leaves_unseen_robots():
     assert out[1] == pytest.approx(odo[1])
     with pytest.raises(ValueError, match="gain"):
         fuse_pose(odo, cam, np.array([True, True]), gain=1.5)
+
+
+def test_the_wheels_never_exceed_their_limits_whatever_is_asked():
+    from swarmshape.fleet.sonpi import limit_wheels
+
+    out = limit_wheels(np.array([1e9, -np.inf]), np.zeros(2), 10.0, 40.0, 0.05)
+    assert out.tolist() == [2.0, 0.0]  # one step of 40 rad/s² for 50 ms; -inf read as a stop
+    w = np.zeros(2)
+    for _ in range(100):
+        w = limit_wheels(np.array([50.0, np.nan]), w, 10.0, 40.0, 0.05)
+    assert w.tolist() == [10.0, 0.0]
+
+
+def test_the_watchdog_stops_a_robot_that_hears_nothing():
+    from swarmshape.fleet.sonpi import WheelGuard
+
+    guard = WheelGuard(max_speed=10.0, max_accel=1000.0, watchdog=0.5)
+    guard.command([4.0, 4.0], t=0.0)
+    assert guard.step(0.4, 0.05).tolist() == [4.0, 4.0]
+    assert guard.step(0.6, 0.05).tolist() == [0.0, 0.0]  # 0.6 s since the last command
+    guard.command([-3.0, 3.0], t=0.7)
+    assert guard.step(0.75, 0.05).tolist() == [-3.0, 3.0]

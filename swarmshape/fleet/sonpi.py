@@ -16,6 +16,9 @@ robot and estimate its pose the way the central controller will:
   drive).
 * :func:`fuse_pose` — the vision loop as a complementary filter: the
   encoder estimate pulled toward the camera's pose by a gain per update.
+* :func:`limit_wheels` and :class:`WheelGuard` — what a robot drives
+  whatever it is sent: wheel speed and acceleration limits, and a watchdog
+  that stops it when no valid command arrived for a while.
 
 All are vectorised over robots (``(N, ...)`` arrays), with no state of their
 own; :class:`HCSR04` and :class:`Encoder` hold the sensors' parameters.
@@ -31,7 +34,7 @@ from ..registry import Parameters
 from ..world.sensing import cast_rays
 
 __all__ = ["HCSR04", "Encoder", "SONAR_MOUNTS", "sonar_ranges", "ray_disc_ranges", "ping_due",
-           "encoder_ticks", "odometry_step", "fuse_pose"]
+           "encoder_ticks", "odometry_step", "fuse_pose", "limit_wheels", "WheelGuard"]
 
 #: SonPI's five sonars, 45° apart across the front half-plane [rad from the heading].
 SONAR_MOUNTS = np.deg2rad([-90.0, -45.0, 0.0, 45.0, 90.0])
@@ -213,3 +216,48 @@ def fuse_pose(odometry: np.ndarray, camera: np.ndarray, seen: np.ndarray, gain: 
     dth = np.angle(np.exp(1j * (cam[k, 2] - out[k, 2])))
     out[k, 2] = np.angle(np.exp(1j * (out[k, 2] + gain * dth)))
     return out
+
+
+def limit_wheels(target: np.ndarray, current: np.ndarray, max_speed: float, max_accel: float,
+                 dt: float) -> np.ndarray:
+    """Wheel speeds ``(..., 2)`` [rad/s] one step of ``dt`` toward ``target``, within the wheels' limits.
+
+    Non-finite targets are read as 0 (stop); the result never exceeds
+    ``max_speed`` and changes by at most ``max_accel · dt`` per step,
+    whatever was asked.
+    """
+    tgt = np.where(np.isfinite(target), target, 0.0)
+    tgt = np.clip(tgt, -max_speed, max_speed)
+    step = max_accel * dt
+    return np.clip(np.asarray(current, dtype=float) + np.clip(tgt - current, -step, step), -max_speed, max_speed)
+
+
+class WheelGuard:
+    """A robot's last line of defence: wheel limits and the command watchdog.
+
+    Parameters
+    ----------
+    max_speed, max_accel
+        Wheel limits [rad/s, rad/s²].
+    watchdog
+        A robot that has heard no valid command for this long stops [s].
+    """
+
+    def __init__(self, *, max_speed: float, max_accel: float, watchdog: float = 0.5):
+        self.max_speed = max_speed
+        self.max_accel = max_accel
+        self.watchdog = watchdog
+        self.target_ = np.zeros(2)
+        self.wheels_ = np.zeros(2)
+        self.heard_ = -math.inf
+
+    def command(self, wheels, t: float) -> None:
+        """A valid command arrived at ``t`` [s] (it was authenticated and in sequence)."""
+        self.target_ = np.asarray(wheels, dtype=float).reshape(2)
+        self.heard_ = float(t)
+
+    def step(self, t: float, dt: float) -> np.ndarray:
+        """The wheel speeds to drive for the next ``dt``: toward the command, or to a stop when it is stale."""
+        target = self.target_ if float(t) - self.heard_ <= self.watchdog else np.zeros(2)
+        self.wheels_ = limit_wheels(target, self.wheels_, self.max_speed, self.max_accel, dt)
+        return self.wheels_
