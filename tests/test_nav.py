@@ -319,16 +319,3 @@ def test_a_packed_member_cut_off_from_its_circle_follows_the_route():
     routed = polygon._route_goals(obs, np.ones(1, bool), goals)
     assert abs(routed[0, 1] - 5.0) > 2.0  # along the wall toward its end
     assert np.allclose(polygon._route_goals(obs, np.ones(1, bool), np.array([[6.0, 5.0]])), [[6.0, 5.0]])
-
-
-def test_an_obstacle_where_the_map_saw_free_space_is_moving_a_wall_is_not():
-    route = Route()
-    route.reset(_context())
-    for k in range(5):  # a wall at x = 10 m, seen from x = 8 m five times
-        route.observe(_seeing_wall(10.0, float(k)))
-    wall = _seeing_wall(10.0, 5.0)
-    route.observe(wall)
-    assert not route.moving(wall.hit_points[0][np.isfinite(wall.ranges[0])]).any()
-    mover = _seeing_wall(9.3, 6.0, span=(4.0, 6.0))  # something now 1.3 m ahead, where the rays ran free
-    route.observe(mover)
-    assert route.moving(mover.hit_points[0][np.isfinite(mover.ranges[0])]).all()

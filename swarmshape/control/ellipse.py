@@ -792,20 +792,11 @@ class EllipseStrategy(Strategy):
         minor axes (plus the candidates' margin) off every sensed point; the
         waypoint is in sight of the centre over passable cells, so the centre
         travels free space and the members squeeze into the region's free
-        part. None when it would come closer, or when a point inside the
-        region lies where the map has seen something move (the region backs
-        away).
+        part. None when it would come closer (the region backs away).
         """
-        margin = self.clear_ * REGION_MARGIN
-        a, b, theta = new_shape
-        clear = ROUTE_CENTRE_CLEARANCE * self.b_min_ + margin
+        clear = ROUTE_CENTRE_CLEARANCE * self.b_min_ + self.clear_ * REGION_MARGIN
         cand = centre_step(pts_all, self.center_, steer, step, clear)
-        if cand is None:
-            return None
-        inside = pts_all[normalized_radius(pts_all, cand, a + margin, b + margin, theta) < 1.0]
-        if np.any(self.route_.moving(inside)):
-            return None  # a moving obstacle inside: the members would be run into, not squeezed
-        return (cand, *new_shape)
+        return None if cand is None else (cand, *new_shape)
 
     def _update_formation(self, t: float) -> list[dict]:
         """Algorithm 1: switch to the best spanning tree when the formation no longer fits."""

@@ -308,18 +308,6 @@ class Route(Parameters):
         wp[idx], remaining[idx], routed[idx] = wp_r[ok], rem_r[ok], True
         return wp, remaining, routed
 
-    def moving(self, points: np.ndarray) -> np.ndarray:
-        """``(P,)`` bool: sensed points where the map still believes free space — something moved in.
-
-        A cell seen free for a while and hit only in the last scan or two
-        keeps a non-positive log-odds: the leading edge of a moving obstacle
-        (a 0.4 m/s obstacle crosses a body-radius cell in two scans). A wall
-        first seen now has positive evidence at once (unknown, then hit),
-        and one seen for a while is clamped high.
-        """
-        iy, ix, inside = self.spec_.index(points)
-        return inside & self.seen_[iy, ix] & (self.log_odds_[iy, ix] <= 0.0)
-
     def line_clear(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Whether each straight segment ``a[k] → b[k]`` keeps a body radius from every known obstacle."""
         if self.los_ok_ is None:
