@@ -150,39 +150,41 @@ def cmd_demo(args) -> int:
     return cmd_run(args)
 
 
-def cmd_validate(args) -> int:
-    from .scenarios import load_scenario
-    from .sim import make_strategy
-
+def _validate_each(files, check) -> int:
+    """Print ``FILE: ok (...)`` or one ``FILE: problem`` line per problem for each file; 2 if any failed."""
     status = 0
-    for name in args.files:
+    for name in files:
         try:
-            sc = load_scenario(name, list(args.set or []))
-            make_strategy(sc)
-            print(f"{name}: ok ({sc.name}: {sc.swarm.count} agents, {len(sc.obstacles)} obstacles, "
-                  f"strategy {sc.controller.kind})")
+            print(f"{name}: ok ({check(name)})")
         except ScenarioError as err:
             for p in err.problems:
                 print(f"{name}: {p}", file=sys.stderr)
             status = 2
     return status
+
+
+def cmd_validate(args) -> int:
+    from .scenarios import load_scenario
+    from .sim import make_strategy
+
+    def check(name: str) -> str:
+        sc = load_scenario(name, list(args.set or []))
+        make_strategy(sc)
+        return f"{sc.name}: {sc.swarm.count} agents, {len(sc.obstacles)} obstacles, strategy {sc.controller.kind}"
+
+    return _validate_each(args.files, check)
 
 
 def cmd_fleet_validate(args) -> int:
     """``swarmshape fleet validate FILE...``: each fleet file and its keys checked; one line per problem."""
     from .fleet.config import load_fleet
 
-    status = 0
-    for name in args.files:
-        try:
-            fleet, keys = load_fleet(name)
-            print(f"{name}: ok (fleet {fleet.fleet}: {len(fleet.robots)} robots, {len(keys)} keys, "
-                  f"{fleet.network.mode} mode, cycle {fleet.cycle:g} s)")
-        except ScenarioError as err:
-            for p in err.problems:
-                print(f"{name}: {p}", file=sys.stderr)
-            status = 2
-    return status
+    def check(name: str) -> str:
+        fleet, keys = load_fleet(name)
+        return (f"fleet {fleet.fleet}: {len(fleet.robots)} robots, {len(keys)} keys, "
+                f"{fleet.network.mode} mode, cycle {fleet.cycle:g} s")
+
+    return _validate_each(args.files, check)
 
 
 def cmd_scenarios(args) -> int:

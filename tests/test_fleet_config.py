@@ -34,7 +34,7 @@ def _problems(data) -> list[str]:
 
 @pytest.mark.parametrize("over, line", [
     ({"colour": 1}, "colour: unknown key"),
-    ({"cycle": 0}, "cycle: must be a finite number > 0"),
+    ({"cycle": 0}, "cycle: must be > 0"),
     ({"fleet": "a/b"}, "fleet: letters, digits"),
     ({"central": {"id": 0, "key": "abcd"}}, "central: key must be at least 16 bytes"),
     ({"central": {"id": 0}}, "central: give exactly one of key and key_file"),
@@ -75,6 +75,6 @@ def test_the_command_prints_one_line_per_problem_and_exits_2(tmp_path, capsys):
     assert "ok (fleet lab: 1 robots" in capsys.readouterr().out
     assert main(["fleet", "validate", str(bad), str(tmp_path / "missing.yaml")]) == 2
     err = capsys.readouterr().err.splitlines()
-    assert f"{bad}: cycle: must be a finite number > 0, got -1" in err
+    assert f"{bad}: cycle: must be > 0, got -1" in err
     assert f"{bad}: robots.0.colour: unknown key" in err
     assert any(line.startswith(f"{tmp_path / 'missing.yaml'}: ") for line in err)

@@ -31,7 +31,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from ..config import format_validation_error
+from ..config import Positive, format_validation_error
 from ..errors import ScenarioError
 from ..limits import read_yaml_file
 from .transport import FLEET_NAME
@@ -48,12 +48,6 @@ MAX_ROBOTS = 1000
 MAX_ID = 65_535
 
 
-def _positive_finite(v: float) -> float:
-    if not math.isfinite(v) or v <= 0:
-        raise ValueError("must be a finite number > 0")
-    return v
-
-
 def _probability(v: float) -> float:
     if not math.isfinite(v) or not 0.0 <= v < 1.0:
         raise ValueError("must be in [0, 1)")
@@ -66,7 +60,6 @@ def _delay(v: float) -> float:
     return v
 
 
-Positive = Annotated[float, AfterValidator(_positive_finite)]
 Probability = Annotated[float, AfterValidator(_probability)]
 Delay = Annotated[float, AfterValidator(_delay)]
 def _fleet_name(v: str) -> str:
