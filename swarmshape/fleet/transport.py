@@ -116,7 +116,6 @@ class FleetLink:
         self.inbox_: deque[tuple[bytes, float]] = deque()
         self.queue = queue
         self.lock_ = threading.Lock()
-        self.seq_ = 0
         self.session_ = zenoh.open(config)
         self.subscribers_: list = []
         self.publishers_: dict[str, object] = {}
@@ -152,10 +151,6 @@ class FleetLink:
         return self.receiver_.stats_
 
     # -------------------------------------------------------------------- send
-    def next_seq(self) -> int:
-        self.seq_ += 1
-        return self.seq_ - 1
-
     def put_raw(self, key: str, data: bytes) -> None:
         """Publish ``data`` as it is on ``key`` (the wire, for tests of what receivers refuse)."""
         pub = self.publishers_.get(key)
