@@ -385,11 +385,12 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--set", action="append", metavar="KEY=VALUE")
     v.set_defaults(func=cmd_validate)
 
-    fl = sub.add_parser("fleet", help="the robot fleet (Chapter 7): fleet files")
+    fl = sub.add_parser("fleet", help="the robot fleet (Chapter 7): fleet files, world, central controller")
     fl_sub = fl.add_subparsers(dest="fleet_command", required=True)
     fv = fl_sub.add_parser("validate", help="check fleet files and their keys; one line per problem, exit 2 if any")
     fv.add_argument("files", nargs="+")
     fv.set_defaults(func=cmd_fleet_validate)
+    _fleet_parsers(sub, fl_sub)
 
     sub.add_parser("scenarios", help="list the built-in scenarios").set_defaults(func=cmd_scenarios)
     sub.add_parser("strategies", help="list the registered strategies").set_defaults(func=cmd_strategies)
@@ -426,6 +427,70 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _fleet_parsers(sub, fl_sub) -> None:
+    """``fleet world``, ``fleet run``, ``fleet up`` and ``robot`` (their code is imported when one runs)."""
+
+    def fc_cmd(name: str):
+        def run(args):
+            from .fleet import commands
+
+            return getattr(commands, name)(args)
+
+        return run
+
+    def clock_opts(sp, child: bool):
+        sp.add_argument("--time-scale", type=float, default=1.0,
+                        help="fleet seconds per wall second (simulated fleets only; 1 on robots)")
+        if child:
+            sp.add_argument("--parent", type=int, help=argparse.SUPPRESS)
+            sp.add_argument("--duration", type=float, help="stop after this many fleet seconds")
+
+    def mission_opts(sp):
+        sp.add_argument("scenario", help="built-in scenario name or YAML file")
+        sp.add_argument("--strategy", help="strategy name (default: the scenario's controller.kind)")
+        sp.add_argument("--seed", type=int, help="mission seed (default: the scenario's seed)")
+        sp.add_argument("--out", help="run directory (default runs/<scenario>-<strategy>-<seed>-fleet)")
+        sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario field")
+        sp.add_argument("--no-plot", action="store_true", help="skip the figures")
+        sp.add_argument("--quiet", action="store_true")
+        sp.add_argument("--start-timeout", type=float, help="seconds to wait for every robot (default 20)")
+
+    w = fl_sub.add_parser("world", help="a simulated fleet's world process: true state, echoes, camera")
+    w.add_argument("scenario")
+    w.add_argument("--fleet", required=True, help="fleet file")
+    w.add_argument("--seed", type=int, default=0, help="mission seed (start placement, slip, camera noise)")
+    w.add_argument("--set", action="append", metavar="KEY=VALUE")
+    clock_opts(w, child=True)
+    w.set_defaults(func=fc_cmd("cmd_fleet_world"))
+
+    r = fl_sub.add_parser("run", help="the central controller: run a mission over a fleet, write a run directory")
+    mission_opts(r)
+    r.add_argument("--fleet", required=True, help="fleet file")
+    clock_opts(r, child=False)
+    r.set_defaults(func=fc_cmd("cmd_fleet_run"))
+
+    u = fl_sub.add_parser("up", help="start world, robots and central controller on this machine; run the mission")
+    mission_opts(u)
+    u.add_argument("--simulated", action="store_true", help="simulated robots (required)")
+    u.add_argument("--robots", type=int, help="number of robots (default: the scenario's agents, or --fleet's)")
+    u.add_argument("--fleet", help="fleet file (default: generated, with fresh keys)")
+    u.add_argument("--loss", type=float, help="message loss probability on every fleet link")
+    u.add_argument("--latency", type=float, help="latency added to every fleet message [s]")
+    u.add_argument("--jitter", type=float, help="latency jitter [s]")
+    u.add_argument("--kill", action="append", metavar="ROBOT@SECONDS", help="kill a robot's process at that time")
+    clock_opts(u, child=False)
+    u.set_defaults(func=fc_cmd("cmd_fleet_up"))
+
+    rb = sub.add_parser("robot", help="a robot node (Chapter 7's SonPI): commands in, sensing out")
+    rb.add_argument("--id", type=int, required=True, help="this robot's id in the fleet file")
+    rb.add_argument("--fleet", required=True, help="fleet file")
+    rb.add_argument("--simulated", action="store_true", required=True,
+                    help="a body simulated by the fleet's world process")
+    rb.add_argument("--seed", type=int, default=0, help="seed of the sonars' noise")
+    clock_opts(rb, child=True)
+    rb.set_defaults(func=fc_cmd("cmd_robot"))
+
+
 #: seconds a stopped command waits for its sweep workers to end
 _WORKER_GRACE = 2.0
 
@@ -458,6 +523,8 @@ def _on_stop_signal(signum, frame):
 
     abort_open_writers()
     _stop_workers()
+    if "swarmshape.fleet.launch" in sys.modules:
+        sys.modules["swarmshape.fleet.launch"].stop_launched()
     interrupted = signum == signal.SIGINT
     sys.stderr.write(("interrupted" if interrupted else "terminated") + "; no partial output left\n")
     sys.stderr.flush()

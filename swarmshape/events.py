@@ -21,6 +21,8 @@ __all__ = [
     "Event",
     "FaultInjected",
     "FailureDetected",
+    "LinkLost",
+    "Readmitted",
     "Split",
     "Merge",
     "FormationSwitched",
@@ -85,6 +87,31 @@ class FailureDetected(Event):
     area: float = 0.0
     working: int = 0
     group: int | None = None
+
+
+@dataclass(frozen=True)
+class LinkLost(Event):
+    """The plant heard nothing from ``agents`` (robots) for ``timeout`` s; they leave ``Observation.alive``.
+
+    A robot fleet's failure detector (a simulated plant never raises it):
+    the runtime treats it as a :class:`FailureDetected` and tells the
+    strategy (:meth:`~swarmshape.control.base.Strategy.notice_failures`).
+    """
+
+    kind: ClassVar[str] = "failure_detected"
+    counter: ClassVar[str | None] = "links_lost"
+    agents: list[int] = field(default_factory=list)
+    timeout: float = 0.0
+    source: str = "link"
+
+
+@dataclass(frozen=True)
+class Readmitted(Event):
+    """Robots ``agents`` declared failed were heard again and rejoin ``Observation.alive``."""
+
+    kind: ClassVar[str] = "readmitted"
+    counter: ClassVar[str | None] = "readmissions"
+    agents: list[int] = field(default_factory=list)
 
 
 @dataclass(frozen=True)

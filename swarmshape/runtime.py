@@ -30,7 +30,7 @@ import numpy as np
 from . import metrics as M
 from .control.base import Observation, Plan, Strategy
 from .errors import SwarmshapeError
-from .events import Event, FailureDetected, count_events
+from .events import Event, FailureDetected, LinkLost, Readmitted, count_events
 from .faults import FaultInjector
 from .neighbors import NeighborList
 from .record import Recorder, RunResult
@@ -573,7 +573,8 @@ class Mission:
     def _observe(self) -> Observation:
         leaders = self.plan_.leaders if self.plan_ is not None else None
         reading, events = self.plant.sense(leaders, with_ids=self.plant.steps % self.record_every == 0)
-        self.events_.extend(events)
+        for ev in events:
+            self._plant_event(ev.stamped(self.plant.t))
         self.reading_ = reading
         state = self.plant.state()
         return Observation(
@@ -587,6 +588,18 @@ class Mission:
             targets=self.context.targets,
             ray_angles=reading.angles,
         )
+
+    def _plant_event(self, ev: Event) -> None:
+        """Record a plant's event; a robot fleet's lost or re-admitted robots change ``alive``."""
+        self.events_.append(ev)
+        if isinstance(ev, LinkLost | Readmitted) and len(ev.agents):
+            rows = np.asarray(ev.agents, dtype=np.int64)
+            self.believed_alive_ = self.believed_alive_.copy()
+            self.believed_alive_[rows] = isinstance(ev, Readmitted)
+            if isinstance(ev, LinkLost):
+                self.strategy.notice_failures(rows)
+            else:
+                self.strategy.notice_recoveries(rows)
 
     def step(self) -> StepInfo:
         """One plant step: replan if the controller clock says so, act, apply, update the monitors."""

@@ -170,6 +170,17 @@ class Strategy(Parameters):
         """
         raise NotImplementedError
 
+    def notice_failures(self, agents: np.ndarray) -> None:
+        """The plant declared ``agents`` failed (a robot silent past its timeout); default: nothing.
+
+        The runtime has already dropped them from ``Observation.alive``; a
+        strategy with a failure rule of its own (Eq. 4.47's area shrink)
+        applies it here.
+        """
+
+    def notice_recoveries(self, agents: np.ndarray) -> None:
+        """Agents the plant declared failed are back (re-admitted); default: nothing."""
+
     def observe_command(self, obs: Observation, command: np.ndarray) -> None:
         """The commands sent this step, for the planner's accounting (Eq. 4.46 compares motion with them).
 

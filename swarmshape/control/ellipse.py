@@ -405,6 +405,7 @@ class EllipseStrategy(Strategy):
         self.cmd_travel_ = np.zeros((self.n_, 2))
         self.contact_t_ = np.full(self.n_, -np.inf)  # last time each agent touched an obstacle
         self.failed_ = np.zeros(self.n_, dtype=bool)
+        self.rescale_ = False  # the plant changed the members (notice_failures): Eq. 4.47 again
         self.prev_gap_: dict | None = None
         self.seen_gap_: tuple[float, dict] | None = None  # (time, gap) last sensed, for gap_memory
         self.prev_ad_: float | None = None
@@ -627,17 +628,36 @@ class EllipseStrategy(Strategy):
         self.theta_ = math.atan2(to_t[1], to_t[0])
 
     def _apply_failures(self, obs: Observation) -> tuple[np.ndarray, list[Event]]:
-        """Eqs. 4.46-4.47: newly failed agents leave the members and shrink the area."""
+        """Eqs. 4.46-4.47: newly failed agents leave the members and shrink the area.
+
+        Agents the plant declared failed or re-admitted since the last
+        replan (:meth:`notice_failures`) rescale the area the same way,
+        without an event of the strategy's own (the plant raised it).
+        """
         members = obs.alive & ~self.failed_
         events: list[Event] = []
         failed_now = self._detect_failures(obs, members)
         if failed_now:
             self.failed_[failed_now] = True
             members = obs.alive & ~self.failed_
+        if failed_now or self.rescale_:
             n_alive = int(members.sum())
-            self.area_ = self.area0_ * n_alive / self.count_  # Eq. 4.47
-            events.append(FailureDetected(agents=failed_now, area=self.area_, working=n_alive))
+            # Eq. 4.47; with no member left the area of one keeps the region's axes finite
+            self.area_ = self.area0_ * max(1, n_alive) / self.count_
+            self.rescale_ = False
+            if failed_now:
+                events.append(FailureDetected(agents=failed_now, area=self.area_, working=n_alive))
         return members, events
+
+    def notice_failures(self, agents: np.ndarray) -> None:
+        """Robots the plant lost leave the members; the area shrinks at the next replan (Eq. 4.47)."""
+        self.failed_[np.asarray(agents, dtype=np.int64)] = True
+        self.rescale_ = True
+
+    def notice_recoveries(self, agents: np.ndarray) -> None:
+        """Robots the plant re-admitted rejoin the members; the area grows back at the next replan."""
+        self.failed_[np.asarray(agents, dtype=np.int64)] = False
+        self.rescale_ = True
 
     def _update_stuck(self, obs: Observation, members: np.ndarray) -> None:
         """Members outside the region that have not moved for a while are at a local minimum.

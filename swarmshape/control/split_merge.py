@@ -226,6 +226,16 @@ class SplitMergeStrategy(Strategy):
     def navigator(self):
         return self.route_
 
+    def notice_failures(self, agents: np.ndarray) -> None:
+        """Robots the plant lost leave every group's members (each group's area shrinks, Eq. 4.47)."""
+        for g in self.groups_:
+            g.planner.notice_failures(agents)
+
+    def notice_recoveries(self, agents: np.ndarray) -> None:
+        """Robots the plant re-admitted rejoin the group they belong to."""
+        for g in self.groups_:
+            g.planner.notice_recoveries(agents)
+
     def _planner(self, count: int, area: float | None) -> EllipseStrategy:
         """A Chapter 4 planner for a group of ``count`` agents (of ``area``, default its own)."""
         params = self._planner_params()

@@ -12,12 +12,16 @@ A fleet file is YAML; unknown keys are errors and every problem is one
       connect: []                    # ... and the others connect to it
       tls: {root_ca_certificate: ca.pem, listen_certificate: c.pem, listen_private_key: k.pem}
     central: {id: 0, key_file: keys/central.key}
-    camera: {id: 900, key: 5f0c...}  # optional; rate [Hz]
+    camera: {id: 900, key: 5f0c..., rate: 10, position_noise: 0.005, heading_noise: 0.02}
+    world: {id: 901, key: 77ab...}   # a simulated fleet's world process
     robots:
       - id: 1
         key: 1d9a...                 # at least 16 bytes as hex, or key_file
         body: {wheel_radius: 0.0325, axle: 0.12, max_wheel_speed: 10, max_wheel_accel: 40}
+        faults: {loss: 0.2}          # this robot's links, over the fleet's
     faults: {loss: 0.0, latency: 0.0, jitter: 0.0}
+
+Lengths are metres and angles radians whatever the scenario's ``units``.
 
 Keys are secrets: a ``key_file`` (relative to the fleet file) keeps them out
 of the file; either way a key must be at least :data:`MIN_KEY_BYTES` long.
@@ -98,7 +102,12 @@ class Keyed(_Strict):
 
 
 class Body(_Strict):
-    """A SonPI's drive: wheel radius and axle [m], wheel limits [rad/s, rad/s²], encoder, body radius [m]."""
+    """A SonPI's drive: wheel radius and axle [m], wheel limits [rad/s, rad/s²], encoder, body radius [m].
+
+    ``slip`` is the simulated ground's wheel-slip noise (the standard
+    deviation of each wheel's travel, as a fraction of it);
+    ``encoder_drift`` the encoders' scale error per metre rolled.
+    """
 
     wheel_radius: Positive = 0.0325
     axle: Positive = 0.12
@@ -106,18 +115,16 @@ class Body(_Strict):
     max_wheel_accel: Positive = 40.0
     ticks_per_rev: Annotated[int, Field(ge=1, le=1_000_000)] = 80
     body_radius: Positive = 0.08
-
-
-class RobotEntry(Keyed):
-    """One robot: id, key, body."""
-
-    body: Body = Body()
+    slip: Annotated[float, Field(ge=0.0, le=0.5)] = 0.02
+    encoder_drift: Annotated[float, Field(ge=0.0, le=0.1)] = 0.002
 
 
 class Camera(Keyed):
-    """The overhead camera's sender id and key, and its frame rate [Hz]."""
+    """The overhead camera: sender id and key, frame rate [Hz], pose noise (sd) [m, rad]."""
 
-    rate: Positive = 30.0
+    rate: Annotated[float, Field(gt=0.0, le=200.0)] = 10.0
+    position_noise: Annotated[float, Field(ge=0.0, le=1.0)] = 0.005
+    heading_noise: Annotated[float, Field(ge=0.0, le=1.0)] = 0.02
 
 
 class Network(_Strict):
@@ -146,6 +153,13 @@ class Faults(_Strict):
     jitter: Delay = 0.0
 
 
+class RobotEntry(Keyed):
+    """One robot: id, key, body, and faults of its own links (None: the fleet's)."""
+
+    body: Body = Body()
+    faults: Faults | None = None
+
+
 class FleetFile(_Strict):
     """A validated fleet file (module docstring)."""
 
@@ -155,21 +169,37 @@ class FleetFile(_Strict):
     network: Network = Network()
     central: Keyed
     camera: Camera | None = None
+    world: Keyed | None = None
     robots: Annotated[list[RobotEntry], Field(min_length=1, max_length=MAX_ROBOTS)]
     faults: Faults = Faults()
 
     @model_validator(mode="after")
     def _distinct_ids(self):
-        ids = [self.central.id] + ([self.camera.id] if self.camera else []) + [r.id for r in self.robots]
+        ids = [s.id for s in self.senders()]
         dup = sorted({i for i in ids if ids.count(i) > 1})
         if dup:
-            raise ValueError(f"ids must be distinct across central, camera and robots: {dup} repeated")
+            raise ValueError(f"ids must be distinct across central, camera, world and robots: {dup} repeated")
         return self
+
+    def senders(self) -> list[Keyed]:
+        """Central, camera, world and robots: everyone who signs messages."""
+        return [self.central] + [s for s in (self.camera, self.world) if s is not None] + list(self.robots)
+
+    def robot(self, rid: int) -> RobotEntry:
+        """The robot with id ``rid`` (KeyError if the file has none)."""
+        for r in self.robots:
+            if r.id == rid:
+                return r
+        raise KeyError(rid)
+
+    def faults_for(self, rid: int) -> Faults:
+        """The faults on robot ``rid``'s links: its own, or the fleet's."""
+        own = self.robot(rid).faults
+        return own if own is not None else self.faults
 
     def keys(self, base: Path | None = None) -> dict[int, bytes]:
         """Every sender's key by id (key files read relative to ``base``)."""
-        senders = [self.central] + ([self.camera] if self.camera else []) + list(self.robots)
-        return {s.id: _key_bytes(s, base) for s in senders}
+        return {s.id: _key_bytes(s, base) for s in self.senders()}
 
 
 def _key_bytes(sender: Keyed, base: Path | None) -> bytes:

@@ -39,6 +39,9 @@ __all__ = [
     "Command",
     "Heartbeat",
     "CameraPoses",
+    "Wheels",
+    "Echoes",
+    "WorldTruth",
     "MessageRefused",
     "ReplayWindow",
     "encode",
@@ -168,11 +171,7 @@ class Command(_Message):
     @classmethod
     def from_body(cls, body):
         common, f = cls.common(body), cls.named(body)
-        wheels = _items("wheels", f["wheels"])
-        if len(wheels) != 2:
-            raise MessageRefused("malformed", "wheels must be [left, right]")
-        return cls(**common, robot=_integer("robot", f["robot"], 0, MAX_SENDER),
-                   wheels=(_finite("wheels[0]", wheels[0]), _finite("wheels[1]", wheels[1])))
+        return cls(**common, robot=_integer("robot", f["robot"], 0, MAX_SENDER), wheels=_pair("wheels", f["wheels"]))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -202,18 +201,109 @@ class CameraPoses(_Message):
     @classmethod
     def from_body(cls, body):
         common, f = cls.common(body), cls.named(body)
-        poses = []
-        for k, p in enumerate(_items("poses", f["poses"])):
-            p = _items(f"poses[{k}]", p)
-            if len(p) != 4:
-                raise MessageRefused("malformed", f"poses[{k}] must be [robot, x, y, heading]")
-            poses.append((_integer(f"poses[{k}][0]", p[0], 0, MAX_SENDER),
-                          *(_finite(f"poses[{k}][{q}]", p[q]) for q in (1, 2, 3))))
-        return cls(**common, t_frame=_finite("t_frame", f["t_frame"]), poses=tuple(poses))
+        return cls(**common, t_frame=_finite("t_frame", f["t_frame"]), poses=_poses(f["poses"]))
+
+
+def _poses(f: Any) -> tuple[tuple[int, float, float, float], ...]:
+    """``[[robot, x, y, heading], ...]`` checked item by item."""
+    poses = []
+    for k, p in enumerate(_items("poses", f)):
+        p = _items(f"poses[{k}]", p)
+        if len(p) != 4:
+            raise MessageRefused("malformed", f"poses[{k}] must be [robot, x, y, heading]")
+        poses.append((_integer(f"poses[{k}][0]", p[0], 0, MAX_SENDER),
+                      *(_finite(f"poses[{k}][{q}]", p[q]) for q in (1, 2, 3))))
+    return tuple(poses)
+
+
+def _pair(name: str, v: Any) -> tuple[float, float]:
+    v = _items(name, v)
+    if len(v) != 2:
+        raise MessageRefused("malformed", f"{name} must be [left, right]")
+    return _finite(f"{name}[0]", v[0]), _finite(f"{name}[1]", v[1])
+
+
+@dataclasses.dataclass(frozen=True)
+class Wheels(_Message):
+    """A simulated robot's motors: the wheel speeds (left, right) it drives now [rad/s] (robot → world).
+
+    On hardware the motors turn the wheels; a simulated robot tells the
+    world process instead, which moves its body accordingly.
+    """
+
+    wheels: tuple[float, float] = (0.0, 0.0)
+
+    kind: ClassVar[int] = 5
+    fields: ClassVar[tuple[str, ...]] = ("wheels",)
+
+    def body(self):
+        return [*super().body(), [float(w) for w in self.wheels]]
+
+    @classmethod
+    def from_body(cls, body):
+        return cls(**cls.common(body), wheels=_pair("wheels", cls.named(body)["wheels"]))
+
+
+@dataclasses.dataclass(frozen=True)
+class Echoes(_Message):
+    """The world's answer to robot ``robot``'s sonars: the nearest echo in each beam [m] (``inf``: none).
+
+    Distances are the physics (measured from the robot's rim, no noise, no
+    range limit); the robot's HC-SR04 model turns them into readings.
+    """
+
+    robot: int = 0
+    distances: tuple[float, ...] = ()
+    t_world: float = 0.0
+
+    kind: ClassVar[int] = 6
+    fields: ClassVar[tuple[str, ...]] = ("robot", "distances", "t_world")
+
+    def body(self):
+        return [*super().body(), self.robot, [None if math.isinf(r) else float(r) for r in self.distances],
+                self.t_world]
+
+    @classmethod
+    def from_body(cls, body):
+        common, f = cls.common(body), cls.named(body)
+        dist = tuple(_reading(f"distances[{k}]", v) for k, v in enumerate(_items("distances", f["distances"])))
+        return cls(**common, robot=_integer("robot", f["robot"], 0, MAX_SENDER), distances=dist,
+                   t_world=_finite("t_world", f["t_world"]))
+
+
+@dataclasses.dataclass(frozen=True)
+class WorldTruth(_Message):
+    """The world process's true poses ``(robot, x, y, heading)`` [m, m, rad] at ``t_world`` (world → monitors).
+
+    Only the central controller's monitors read it (paths, contacts,
+    arrival), never its strategy; ``stopped`` lists robots whose motors
+    nobody drives any more (their process is gone); ``contacts`` counts
+    the robot-steps so far with a body overlapping an obstacle.
+    """
+
+    t_world: float = 0.0
+    poses: tuple[tuple[int, float, float, float], ...] = ()
+    stopped: tuple[int, ...] = ()
+    contacts: int = 0
+
+    kind: ClassVar[int] = 7
+    fields: ClassVar[tuple[str, ...]] = ("t_world", "poses", "stopped", "contacts")
+
+    def body(self):
+        return [*super().body(), self.t_world, [[int(r), float(x), float(y), float(h)] for r, x, y, h in self.poses],
+                [int(r) for r in self.stopped], int(self.contacts)]
+
+    @classmethod
+    def from_body(cls, body):
+        common, f = cls.common(body), cls.named(body)
+        stopped = tuple(_integer(f"stopped[{k}]", v, 0, MAX_SENDER) for k, v in enumerate(_items("stopped", f["stopped"])))
+        return cls(**common, t_world=_finite("t_world", f["t_world"]), poses=_poses(f["poses"]), stopped=stopped,
+                   contacts=_integer("contacts", f["contacts"], 0, MAX_SEQ))
 
 
 #: Message classes by their kind byte.
-KINDS: dict[int, type[_Message]] = {m.kind: m for m in (Sensing, Command, Heartbeat, CameraPoses)}
+KINDS: dict[int, type[_Message]] = {m.kind: m for m in (Sensing, Command, Heartbeat, CameraPoses, Wheels, Echoes,
+                                                         WorldTruth)}
 
 
 def _tag(key: bytes, signed: bytes) -> bytes:

@@ -6,9 +6,11 @@ are seen by an overhead camera whose positions correct the encoders' drift
 robot and estimate its pose the way the central controller will:
 
 * :func:`sonar_ranges` — each sonar's reading: the nearest echo inside its
-  beam cone (obstacles and other robots' bodies alike), none beyond the
-  range, quantised to the sensor's resolution; :func:`ping_due` spaces a
-  sensor's pings.
+  beam cone (obstacles and other robots' bodies alike, :func:`sonar_echoes`),
+  none beyond the range, quantised to the sensor's resolution
+  (:func:`hcsr04_readings`); :func:`ping_due` spaces a sensor's pings.
+* :func:`diff_drive_step` — a differential-drive body's motion for its
+  ground wheel speeds.
 * :func:`encoder_ticks` — the ticks each wheel's quadrature encoder counts
   for the wheel's rotation, with a slow multiplicative drift (tyre wear,
   wheel-radius error).
@@ -33,7 +35,8 @@ import numpy as np
 from ..registry import Parameters
 from ..world.sensing import cast_rays
 
-__all__ = ["HCSR04", "Encoder", "SONAR_MOUNTS", "sonar_ranges", "ray_disc_ranges", "ping_due",
+__all__ = ["HCSR04", "Encoder", "SONAR_MOUNTS", "sonar_echoes", "hcsr04_readings", "sonar_ranges",
+           "diff_drive_step", "ray_disc_ranges", "ping_due",
            "encoder_ticks", "odometry_step", "fuse_pose", "limit_wheels", "WheelGuard"]
 
 #: SonPI's five sonars, 45° apart across the front half-plane [rad from the heading].
@@ -133,16 +136,14 @@ def ray_disc_ranges(origins: np.ndarray, angles: np.ndarray, centres: np.ndarray
     return np.where(hit, t, np.inf).min(axis=2, initial=np.inf)
 
 
-def sonar_ranges(world, positions: np.ndarray, headings: np.ndarray, sonar: HCSR04,
-                 body_radius: float, mounts: np.ndarray = SONAR_MOUNTS,
-                 rng: np.random.Generator | None = None) -> np.ndarray:
-    """Readings ``(N, S)`` [m] of each robot's sonars (``inf``: no echo).
+def sonar_echoes(world, positions: np.ndarray, headings: np.ndarray, sonar: HCSR04, body_radius: float,
+                 mounts: np.ndarray = SONAR_MOUNTS, reach: float | None = None) -> np.ndarray:
+    """Distances ``(N, S)`` from each robot's rim to the nearest echo in each sonar's cone (``inf``: none).
 
-    Each sonar's cone is sampled by ``cone_rays`` rays from the robot's
-    centre; the reading is the nearest echo among them from the world's
-    obstacles and every other robot's body (a disc of ``body_radius``),
-    measured from the robot's rim, then noise, the resolution and the range
-    limits.
+    The physics of the sonars, before the sensor: each cone is sampled by
+    ``cone_rays`` rays from the robot's centre, and the world's obstacles and
+    every other robot's body (a disc of ``body_radius``) reflect. ``reach``
+    bounds the rays (default: the sensor's ``range_max``).
     """
     x = np.asarray(positions, dtype=float)
     n, s = len(x), len(mounts)
@@ -150,16 +151,57 @@ def sonar_ranges(world, positions: np.ndarray, headings: np.ndarray, sonar: HCSR
     spread = np.linspace(-half, half, sonar.cone_rays) if sonar.cone_rays > 1 else np.zeros(1)
     ang = (np.asarray(headings, dtype=float)[:, None, None] + np.asarray(mounts)[None, :, None]
            + spread[None, None, :]).reshape(n, s * len(spread))
-    reach = sonar.range_max + body_radius
+    reach = (sonar.range_max if reach is None else reach) + body_radius
     walls, _ = cast_rays(world, x, ang, reach, with_ids=False)
     bodies = ray_disc_ranges(x, ang, x, body_radius, owner=np.arange(n))
-    r = np.minimum(walls, bodies).reshape(n, s, len(spread)).min(axis=2) - body_radius
+    return np.minimum(walls, bodies).reshape(n, s, len(spread)).min(axis=2) - body_radius
+
+
+def hcsr04_readings(echoes: np.ndarray, sonar: HCSR04, rng: np.random.Generator | None = None) -> np.ndarray:
+    """What HC-SR04s read ``(…, S)`` [m] for echo distances ``echoes``: noise, resolution, range limits.
+
+    No echo within ``range_max`` reads ``inf``; one nearer than ``range_min``
+    reads ``range_min``.
+    """
+    r = np.asarray(echoes, dtype=float)
     if rng is not None and sonar.noise_std > 0:
         r = r + sonar.noise_std * rng.standard_normal(r.shape)
     if sonar.resolution > 0:
         r = np.round(r / sonar.resolution) * sonar.resolution
     r = np.maximum(r, sonar.range_min)
     return np.where(r <= sonar.range_max, r, np.inf)
+
+
+def sonar_ranges(world, positions: np.ndarray, headings: np.ndarray, sonar: HCSR04,
+                 body_radius: float, mounts: np.ndarray = SONAR_MOUNTS,
+                 rng: np.random.Generator | None = None) -> np.ndarray:
+    """Readings ``(N, S)`` [m] of each robot's sonars (``inf``: no echo).
+
+    :func:`sonar_echoes` (the nearest echo in each cone, from the robot's
+    rim) read by :func:`hcsr04_readings` (noise, resolution, range limits).
+    """
+    return hcsr04_readings(sonar_echoes(world, positions, headings, sonar, body_radius, mounts), sonar, rng)
+
+
+def diff_drive_step(poses: np.ndarray, wheel_speeds: np.ndarray, axle: float, dt: float) -> np.ndarray:
+    """Poses ``(N, 3)`` after driving ground wheel speeds ``(N, 2)`` (left, right) [length/s] for ``dt``.
+
+    Exact integration of a constant ``(v, ω)`` arc: ``v = (v_l + v_r) / 2``,
+    ``ω = (v_r - v_l) / axle``.
+    """
+    p = np.asarray(poses, dtype=float)
+    w = np.asarray(wheel_speeds, dtype=float)
+    v = 0.5 * (w[:, 0] + w[:, 1])
+    om = (w[:, 1] - w[:, 0]) / axle
+    th0 = p[:, 2]
+    th1 = th0 + om * dt
+    small = np.abs(om) < 1e-9
+    safe = np.where(small, 1.0, om)
+    out = p.copy()
+    out[:, 0] += np.where(small, v * np.cos(th0) * dt, v / safe * (np.sin(th1) - np.sin(th0)))
+    out[:, 1] += np.where(small, v * np.sin(th0) * dt, -v / safe * (np.cos(th1) - np.cos(th0)))
+    out[:, 2] = np.angle(np.exp(1j * th1))
+    return out
 
 
 def ping_due(last_ping: np.ndarray, t: float, sonar: HCSR04) -> np.ndarray:
@@ -250,14 +292,29 @@ class WheelGuard:
         self.target_ = np.zeros(2)
         self.wheels_ = np.zeros(2)
         self.heard_ = -math.inf
+        self.tripped_ = True
 
     def command(self, wheels, t: float) -> None:
         """A valid command arrived at ``t`` [s] (it was authenticated and in sequence)."""
         self.target_ = np.asarray(wheels, dtype=float).reshape(2)
         self.heard_ = float(t)
 
+    @property
+    def tripped(self) -> bool:
+        """Whether the watchdog held the wheels at the last :meth:`step`."""
+        return self.tripped_
+
     def step(self, t: float, dt: float) -> np.ndarray:
-        """The wheel speeds to drive for the next ``dt``: toward the command, or to a stop when it is stale."""
-        target = self.target_ if float(t) - self.heard_ <= self.watchdog else np.zeros(2)
-        self.wheels_ = limit_wheels(target, self.wheels_, self.max_speed, self.max_accel, dt)
+        """The wheel speeds to drive for the next ``dt``: toward the command within the limits, or 0.
+
+        A stale command (none valid for longer than ``watchdog``) stops the
+        wheels at once — the motors are switched off and brake — rather
+        than ramping down at ``max_accel``: a robot whose controller is gone
+        must not coast on.
+        """
+        self.tripped_ = float(t) - self.heard_ > self.watchdog
+        if self.tripped_:
+            self.wheels_ = np.zeros(2)
+        else:
+            self.wheels_ = limit_wheels(self.target_, self.wheels_, self.max_speed, self.max_accel, dt)
         return self.wheels_

@@ -1,0 +1,271 @@
+"""The fleet's commands: ``fleet world``, ``robot --simulated``, ``fleet run`` and ``fleet up``.
+
+Each is a function of parsed arguments returning an exit status; the
+command line (:mod:`swarmshape.cli`) wires them to its parser and turns
+:class:`~swarmshape.errors.ScenarioError` into one line per problem, exit 2.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ScenarioError
+from ..limits import read_yaml_file
+from ..record import RunResult
+from ..runtime import Mission, MissionContext
+from .clock import MAX_TIME_SCALE, FleetClock, parent_alive
+from .config import FleetFile, load_fleet, parse_fleet
+from .launch import Launcher, open_link, simulated_fleet, write_fleet_file
+from .plant import FleetMonitor, FleetPlant
+
+__all__ = ["fleet_scenario", "run_central", "cmd_fleet_world", "cmd_robot", "cmd_fleet_run", "cmd_fleet_up",
+           "parse_kill"]
+
+#: Most robots ``fleet up`` starts on one machine (each is a process).
+MAX_LOCAL_ROBOTS = 64
+
+
+def fleet_scenario(scenario, fleet: FleetFile):
+    """The scenario with one agent per robot of the fleet (start region rescaled as ``--agents`` does)."""
+    from ..start import with_agent_count
+
+    n = len(fleet.robots)
+    return scenario if scenario.swarm.count == n else with_agent_count(scenario, n)
+
+
+def _check_scale(value: float) -> None:
+    if not (0 < value <= MAX_TIME_SCALE):
+        raise ScenarioError(f"--time-scale: must be in (0, {MAX_TIME_SCALE:g}], got {value}")
+
+
+def _load(args):
+    from ..scenarios import load_scenario
+
+    _check_scale(args.time_scale)
+    fleet, keys = load_fleet(args.fleet)
+    scenario = fleet_scenario(load_scenario(args.scenario, list(args.set or [])), fleet)
+    return scenario, fleet, keys
+
+
+# ----------------------------------------------------------------------------- world and robots
+
+
+def cmd_fleet_world(args) -> int:
+    """``swarmshape fleet world SCENARIO --fleet F``: the simulated fleet's true state, until stopped."""
+    from .world import FleetWorld
+
+    scenario, fleet, keys = _load(args)
+    clock = FleetClock(args.time_scale)
+    link = open_link(fleet, keys, "world", clock=clock)
+    try:
+        world = FleetWorld(scenario, fleet, keys, link=link, clock=clock, seed=args.seed)
+        world.run(lambda: parent_alive(args.parent) and (args.duration is None or clock.now() < args.duration))
+    finally:
+        link.close()
+    return 0
+
+
+def cmd_robot(args) -> int:
+    """``swarmshape robot --id K --fleet F --simulated``: one simulated SonPI's node, until stopped."""
+    from .robot import RobotNode, SimulatedBody
+
+    _check_scale(args.time_scale)
+    fleet, keys = load_fleet(args.fleet)
+    try:
+        entry = fleet.robot(args.id)
+    except KeyError:
+        raise ScenarioError(f"--id: robot {args.id} is not in {args.fleet}") from None
+    if fleet.world is None:
+        raise ScenarioError(f"world: {args.fleet} has no world entry; a simulated robot needs one")
+    clock = FleetClock(args.time_scale)
+    link = open_link(fleet, keys, "robot", robot=args.id, clock=clock, seed=[args.seed, args.id])
+    try:
+        body = SimulatedBody(args.id, world=fleet.world.id)
+        node = RobotNode(entry, fleet, body=body, link=link, clock=clock,
+                         rng=np.random.default_rng([args.seed, args.id, 1]))
+        node.run(lambda: parent_alive(args.parent) and (args.duration is None or clock.now() < args.duration))
+    finally:
+        link.close()
+    return 0
+
+
+# ----------------------------------------------------------------------------- the central controller
+
+
+def run_central(scenario, fleet: FleetFile, keys: dict[int, bytes], strategy, *, seed: int, clock: FleetClock,
+                on_step: Callable[[Mission], None] | None = None, start_timeout: float | None = None) -> RunResult:
+    """One mission of ``strategy`` over the fleet (the central controller); its :class:`~swarmshape.record.RunResult`."""
+    link = open_link(fleet, keys, "central", clock=clock, seed=seed)
+    try:
+        kw = {} if start_timeout is None else {"start_timeout": start_timeout}
+        plant = FleetPlant(scenario, fleet, link=link, clock=clock, **kw)
+        context = MissionContext.from_scenario(scenario, strategy.command_kind)
+        mission = Mission(strategy, plant, context, max_time=scenario.run.max_time,
+                          record_every=scenario.run.record_every, monitors=[FleetMonitor(plant)], scenario=scenario,
+                          n_obstacles=plant.world.n_obstacles)
+        mission.reset(seed)
+        while not mission.done:
+            mission.step()
+            if on_step is not None:
+                on_step(mission)
+        return mission.result()
+    finally:
+        link.close()
+
+
+def _save(result: RunResult, args, default_name: str) -> Path:
+    from ..cli import print_summary
+    from ..rundir import RunDirWriter
+
+    out = Path(args.out) if args.out else Path("runs") / default_name
+    writer = RunDirWriter(out, where="--out")
+    writer.open()
+    try:
+        result.save(out, plot=not args.no_plot, writer=writer)
+    except BaseException:
+        writer.abort()
+        raise
+    print_summary(result.summary, out)
+    s = result.summary
+    print(f"  link: {s.get('link_messages')} messages, {s.get('link_lost')} lost, {s.get('link_dropped')} dropped, "
+          f"latency p50/p99 {_ms(s.get('link_latency_p50_ms'))}/{_ms(s.get('link_latency_p99_ms'))} ms; "
+          f"cycle work p50/p99 {_ms(s.get('cycle_work_p50_ms'))}/{_ms(s.get('cycle_work_p99_ms'))} ms, "
+          f"{s.get('cycle_overruns')} overruns")
+    return out
+
+
+def _ms(v) -> str:
+    return "-" if v is None else f"{v:.1f}"
+
+
+def _open_out(args) -> None:
+    """Refuse a bad ``--out`` before anything starts."""
+    from ..rundir import RunDirWriter
+
+    if args.out:
+        w = RunDirWriter(Path(args.out), where="--out")
+        w.open()
+        w.abort()
+
+
+def cmd_fleet_run(args) -> int:
+    """``swarmshape fleet run SCENARIO --fleet F``: the central controller of a mission over a running fleet."""
+    from ..sim import make_strategy
+
+    scenario, fleet, keys = _load(args)
+    strategy = make_strategy(scenario, args.strategy)
+    seed = scenario.seed if args.seed is None else args.seed
+    _open_out(args)
+    clock = FleetClock(args.time_scale)
+    result = run_central(scenario, fleet, keys, strategy, seed=seed, clock=clock, start_timeout=args.start_timeout)
+    _save(result, args, f"{scenario.name}-{strategy.name}-{seed}-fleet")
+    return 0
+
+
+# ----------------------------------------------------------------------------- fleet up
+
+_KILL = re.compile(r"^(\d{1,5})@(\d+(\.\d+)?)$")
+
+
+def parse_kill(specs: list[str] | None, ids: list[int]) -> list[tuple[int, float]]:
+    """``ROBOT@T`` specs: kill robot ``ROBOT``'s process at fleet time ``T`` [s]."""
+    out = []
+    for spec in specs or []:
+        m = _KILL.match(spec)
+        if m is None:
+            raise ScenarioError(f"--kill: expected ROBOT@SECONDS, got {spec!r}")
+        rid, t = int(m.group(1)), float(m.group(2))
+        if rid not in ids:
+            raise ScenarioError(f"--kill: robot {rid} is not in the fleet")
+        out.append((rid, t))
+    return out
+
+
+def _fleet_data(args, robots: int) -> dict:
+    """The fleet file ``fleet up`` runs: ``--fleet``'s (keys resolved inline) or a generated one; faults applied."""
+    if args.fleet:
+        data = read_yaml_file(args.fleet)
+        fleet, keys = load_fleet(args.fleet)
+        data = fleet.model_dump(exclude_none=True)
+        for sender in [data["central"], *(data[k] for k in ("camera", "world") if k in data), *data["robots"]]:
+            sender.pop("key_file", None)
+            sender["key"] = keys[sender["id"]].hex()
+        if "world" not in data or "camera" not in data:
+            generated = simulated_fleet(1)
+            for k in ("world", "camera"):
+                data.setdefault(k, generated[k])
+    else:
+        data = simulated_fleet(robots)
+    faults = dict(data.get("faults", {}))
+    for name in ("loss", "latency", "jitter"):
+        v = getattr(args, name)
+        if v is not None:
+            faults[name] = v
+    data["faults"] = faults
+    parse_fleet(data, "--fleet")
+    return data
+
+
+def cmd_fleet_up(args) -> int:
+    """``swarmshape fleet up SCENARIO --simulated``: world, robots and central controller on this machine."""
+    from ..scenarios import load_scenario
+    from ..sim import make_strategy
+
+    _check_scale(args.time_scale)
+    if not args.simulated:
+        raise ScenarioError("--simulated: fleet up starts simulated robots only; on real robots run "
+                            "'swarmshape fleet run' beside the robots' own nodes")
+    if args.robots is not None and not 1 <= args.robots <= MAX_LOCAL_ROBOTS:
+        raise ScenarioError(f"--robots: must be in 1..{MAX_LOCAL_ROBOTS}, got {args.robots}")
+    base = load_scenario(args.scenario, list(args.set or []))
+    robots = args.robots or (len(parse_fleet(read_yaml_file(args.fleet)).robots) if args.fleet else base.swarm.count)
+    data = _fleet_data(args, robots)
+    fleet = parse_fleet(data)
+    keys = fleet.keys()
+    scenario = fleet_scenario(base, fleet)
+    strategy = make_strategy(scenario, args.strategy)
+    seed = scenario.seed if args.seed is None else args.seed
+    kills = parse_kill(args.kill, [r.id for r in fleet.robots])
+    _open_out(args)
+    work = Path(tempfile.mkdtemp(prefix="swarmshape-fleet-"))
+    try:
+        path = write_fleet_file(data, work / "fleet.yaml")
+        launcher = Launcher(path, args.scenario, overrides=list(args.set or []), robots=[r.id for r in fleet.robots],
+                            seed=seed, time_scale=args.time_scale)
+        clock = FleetClock(args.time_scale)
+        launcher.start()
+        try:
+            result = run_central(scenario, fleet, keys, strategy, seed=seed, clock=clock,
+                                 on_step=_killer(launcher, kills), start_timeout=args.start_timeout)
+        except BaseException:
+            for line in launcher.failed():
+                print(f"fleet up: {line}")
+            raise
+        finally:
+            launcher.stop()
+        if not args.quiet:
+            print(f"swarmshape fleet up: {scenario.name} with {strategy.name}, {len(fleet.robots)} simulated robots, "
+                  f"time scale {args.time_scale:g}")
+        _save(result, args, f"{scenario.name}-{strategy.name}-{seed}-fleet")
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return 0
+
+
+def _killer(launcher: Launcher, kills: list[tuple[int, float]]) -> Callable[[Mission], None] | None:
+    if not kills:
+        return None
+    pending = sorted(kills, key=lambda k: k[1])
+
+    def on_step(mission: Mission) -> None:
+        while pending and mission.plant.t >= pending[0][1]:
+            rid, _ = pending.pop(0)
+            launcher.kill(f"robot {rid}")
+
+    return on_step
