@@ -14,11 +14,14 @@ from swarmshape.fleet import (  # noqa: E402
     MAX_MESSAGE_BYTES,
     CameraPoses,
     Command,
+    Echoes,
     Heartbeat,
     MessageRefused,
     Receiver,
     ReplayWindow,
     Sensing,
+    Wheels,
+    WorldTruth,
     decode,
     encode,
 )
@@ -36,6 +39,9 @@ def _sensing(seq=0, sender=3):
     Command(sender=0, seq=5, t_sent=2.0, robot=7, wheels=(3.5, -1.0)),
     Heartbeat(sender=7, seq=9, t_sent=3.0),
     CameraPoses(sender=900, seq=1, t_sent=4.0, t_frame=3.98, poses=((3, 1.2, 0.8, 0.5), (7, 2.0, 1.1, -3.0))),
+    Wheels(sender=3, seq=4, t_sent=5.0, wheels=(2.5, -2.5)),
+    Echoes(sender=900, seq=2, t_sent=6.0, robot=3, distances=(0.4, math.inf, 1.25, 3.9, 0.05), t_world=5.95),
+    WorldTruth(sender=900, seq=3, t_sent=7.0, t_world=6.9, poses=((3, 1.0, 2.0, 0.1),), stopped=(7,), contacts=4),
 ])
 def test_every_kind_survives_the_wire(message):
     keys = {**KEYS, 0: b"central-key"}

@@ -133,3 +133,38 @@ def test_the_watchdog_stops_a_robot_that_hears_nothing():
     assert guard.step(0.6, 0.05).tolist() == [0.0, 0.0]  # 0.6 s since the last command
     guard.command([-3.0, 3.0], t=0.7)
     assert guard.step(0.75, 0.05).tolist() == [-3.0, 3.0]
+
+
+def test_hcsr04_readings_quantise_and_limit_the_echoes():
+    from swarmshape.fleet.sonpi import HCSR04, hcsr04_readings
+
+    sonar = HCSR04(range_min=0.02, range_max=4.0, resolution=0.003)
+    r = hcsr04_readings(np.array([0.0101, 1.0004, 3.9999, 4.2, np.inf]), sonar)
+    assert r[0] == 0.02 and abs(r[1] - 0.999) < 1e-12 and abs(r[2] - 3.999) < 1e-9
+    assert np.isinf(r[3]) and np.isinf(r[4])
+
+
+def test_diff_drive_step_drives_straight_turns_in_place_and_arcs():
+    from swarmshape.fleet.sonpi import diff_drive_step
+
+    p = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 0.0]])
+    w = np.array([[0.2, 0.2], [-0.06, 0.06], [0.1, 0.3]])
+    out = diff_drive_step(p, w, axle=0.12, dt=1.0)
+    assert np.allclose(out[0], [0.2, 0.0, 0.0])
+    assert np.allclose(out[1, :2], [1.0, 1.0]) and np.isclose(out[1, 2], 1.0)
+    # an arc of radius v / omega = 0.2 / (0.2 / 0.12) = 0.12 through 1/0.6 rad... ends on the circle
+    v, om = 0.2, 0.2 / 0.12
+    centre = np.array([0.0, v / om])
+    assert np.isclose(np.linalg.norm(out[2, :2] - centre), v / om)
+    assert np.isclose(out[2, 2], np.angle(np.exp(1j * om)))
+
+
+def test_the_watchdog_stops_the_wheels_at_once():
+    from swarmshape.fleet.sonpi import WheelGuard
+
+    guard = WheelGuard(max_speed=10.0, max_accel=20.0, watchdog=0.5)
+    guard.command([8.0, 8.0], t=0.0)
+    for k in range(9):
+        guard.step(0.05 * k, 0.05)
+    assert guard.wheels_.tolist() == [8.0, 8.0] and not guard.tripped
+    assert guard.step(0.55, 0.05).tolist() == [0.0, 0.0] and guard.tripped  # no ramp down at max_accel

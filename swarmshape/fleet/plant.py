@@ -252,7 +252,7 @@ class FleetPlant(Plant):
         self.pacer_.wait()
         self.pacer_.tick()
         self.step_ += 1
-        self.t_ = self.step_ * self.dt
+        self.t_ = self.clock.now() - self.t0_  # fleet time: a step that overran took longer than run.dt
         self._take(self.link.poll())
         self._update_truth()
 
