@@ -1,7 +1,9 @@
 """Chapter 7's cases in the pure simulator and on a simulated fleet (``swarmshape fleet up``), side by side.
 
-    python experiments/fleet_cases.py [--seeds 5] [--time-scale 2] [--cases ch7-case1-open,...]
-                                      [--loss 0.1 --latency 0.1] [--out experiments/fleet-cases.json]
+    python experiments/fleet_cases.py [--seeds 5] [--time-scale 1] [--cases ch7-case1-open,...]
+                                      [--side both|sim|fleet] [--loss 0.1 --latency 0.1]
+                                      [--out experiments/fleet-cases.json]
+    python experiments/fleet_cases.py --table A.json [B.json ...]   # one table from runs made apart
 
 For each case and seed: one ``swarmshape run`` and one ``swarmshape fleet up
 --simulated`` of the same scenario, strategy and seed; the figures of
@@ -55,19 +57,39 @@ def _run(cmd: list[str]) -> None:
 
 
 def run_case(scenario: str, extra: list[str], seed: int, work: Path, args) -> dict:
-    sim, fleet = work / f"{scenario}-{seed}-sim", work / f"{scenario}-{seed}-fleet"
+    tag = f"{scenario}{''.join(extra)}-{seed}"
+    sim, fleet = work / f"{tag}-sim", work / f"{tag}-fleet"
     base = [sys.executable, "-m", "swarmshape"]
-    _run([*base, "run", scenario, "--seed", str(seed), "--out", str(sim), "--no-plot", "--quiet", *extra])
-    robots = ["--robots", extra[1]] if extra[:1] == ["--agents"] else []
-    faults = [a for k in ("loss", "latency") if getattr(args, k) for a in (f"--{k}", str(getattr(args, k)))]
-    _run([*base, "fleet", "up", scenario, "--simulated", "--seed", str(seed), "--out", str(fleet), "--no-plot",
-          "--quiet", "--time-scale", str(args.time_scale), *robots, *faults])
-    return {"sim": _figures(sim), "fleet": _figures(fleet)}
+    out = {}
+    if args.side in ("both", "sim"):
+        _run([*base, "run", scenario, "--seed", str(seed), "--out", str(sim), "--no-plot", "--quiet", *extra])
+        out["sim"] = _figures(sim)
+    if args.side in ("both", "fleet"):
+        robots = ["--robots", extra[1]] if extra[:1] == ["--agents"] else []
+        faults = [a for k in ("loss", "latency") if getattr(args, k) for a in (f"--{k}", str(getattr(args, k)))]
+        _run([*base, "fleet", "up", scenario, "--simulated", "--seed", str(seed), "--out", str(fleet), "--no-plot",
+              "--quiet", "--time-scale", str(args.time_scale), *robots, *faults])
+        out["fleet"] = _figures(fleet)
+    return out
 
 
 def _mean(rows: list[dict], side: str, key: str):
-    v = [r[side][key] for r in rows if r[side][key] is not None]
+    v = [r[side][key] for r in rows if side in r and r[side][key] is not None]
     return float(np.mean(v)) if v else None
+
+
+def merge(files: list[str]) -> dict:
+    """Runs of several result files joined by case and seed (a sim-only file beside a fleet-only one)."""
+    results: dict[str, list] = {}
+    for f in files:
+        for label, rows in json.loads(Path(f).read_text()).items():
+            have = results.setdefault(label, [])
+            for k, row in enumerate(rows):
+                if k < len(have):
+                    have[k].update(row)
+                else:
+                    have.append(dict(row))
+    return results
 
 
 def _fmt(v, nd=1):
@@ -75,14 +97,16 @@ def _fmt(v, nd=1):
 
 
 def table(results: dict) -> str:
-    lines = ["| case | runs | success S / F | time [s] S / F | formation error S (mean ± sd) | "
+    lines = ["| case | success S / F | time [s] S / F | formation error S (mean ± sd) | "
              "formation error F | path [cm] S / F | fleet lost / dropped | cycle p99 [ms] | overruns |",
-             "|---|---:|---|---|---|---|---|---|---:|---:|"]
+             "|---|---|---|---|---|---|---|---:|---:|"]
     for label, rows in results.items():
-        ok_s = sum(bool(r["sim"]["success"]) for r in rows)
-        ok_f = sum(bool(r["fleet"]["success"]) for r in rows)
+        ok_s = sum(bool(r["sim"]["success"]) for r in rows if "sim" in r)
+        ok_f = sum(bool(r["fleet"]["success"]) for r in rows if "fleet" in r)
+        n_s = sum("sim" in r for r in rows)
+        n_f = sum("fleet" in r for r in rows)
         lines.append(
-            f"| {label} | {len(rows)} | {ok_s} / {ok_f} | {_fmt(_mean(rows, 'sim', 'mission_time'))} / "
+            f"| {label} | {ok_s}/{n_s} / {ok_f}/{n_f} | {_fmt(_mean(rows, 'sim', 'mission_time'))} / "
             f"{_fmt(_mean(rows, 'fleet', 'mission_time'))} | {_fmt(_mean(rows, 'sim', 'formation_error_mean'), 2)} ± "
             f"{_fmt(_mean(rows, 'sim', 'formation_error_sd'), 2)} | {_fmt(_mean(rows, 'fleet', 'formation_error_mean'), 2)}"
             f" ± {_fmt(_mean(rows, 'fleet', 'formation_error_sd'), 2)} | {_fmt(_mean(rows, 'sim', 'path_length_mean'))}"
@@ -95,19 +119,28 @@ def table(results: dict) -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, default=5)
-    p.add_argument("--time-scale", type=float, default=2.0)
-    p.add_argument("--cases", help="comma-separated labels' scenarios (default: all)")
+    p.add_argument("--time-scale", type=float, default=1.0)
+    p.add_argument("--side", choices=("both", "sim", "fleet"), default="both")
+    p.add_argument("--table", nargs="+", metavar="JSON", help="print the table of result files and stop")
+    p.add_argument("--cases", help="comma-separated scenarios (default: every case)")
+    p.add_argument("--max-seeds-case4", type=int, help="fewer seeds for case 4 (its missions are the longest)")
     p.add_argument("--loss", type=float)
     p.add_argument("--latency", type=float)
     p.add_argument("--out", default="experiments/fleet-cases.json")
     args = p.parse_args(argv)
+    if args.table:
+        print(table(merge(args.table)))
+        return 0
     wanted = set(args.cases.split(",")) if args.cases else None
     results: dict[str, list] = {}
     with tempfile.TemporaryDirectory(prefix="swarmshape-cases-") as tmp:
         for label, (scenario, extra) in CASES.items():
             if wanted and scenario not in wanted:
                 continue
-            results[label] = [run_case(scenario, extra, s, Path(tmp), args) for s in range(args.seeds)]
+            seeds = args.seeds
+            if scenario == "ch7-case4-complex" and args.max_seeds_case4 is not None:
+                seeds = min(seeds, args.max_seeds_case4)
+            results[label] = [run_case(scenario, extra, s, Path(tmp), args) for s in range(seeds)]
             print(label, "done", file=sys.stderr, flush=True)
     Path(args.out).write_text(json.dumps(results, indent=1))
     print(table(results))

@@ -46,17 +46,25 @@ SCENARIO = "ch7-case1-open"
 
 
 def _attacker(fleet, total: int, stop: threading.Event, counts: dict) -> None:
-    """Publish ``total`` hostile messages spread over the mission (about 100 per second)."""
+    """Publish ``total`` hostile messages early in the mission (about 250 per second)."""
     import zenoh
 
     session = zenoh.open(zenoh_config(listen=["tcp/127.0.0.1:0"], connect=list(fleet.network.listen)))
     captured: list[bytes] = []
-    sub = session.declare_subscriber(key_expr(fleet.fleet, "sensing", 1), lambda s: captured.append(s.payload.to_bytes()))
+    mine: set[bytes] = set()  # what this session published itself (it hears its own puts)
+
+    def heard(sample) -> None:
+        data = sample.payload.to_bytes()
+        if data not in mine:
+            captured.append(data)
+
+    sub = session.declare_subscriber(key_expr(fleet.fleet, "sensing", 1), heard)
     robots = [r.id for r in fleet.robots]
     wrong = secrets.token_bytes(32)
     rng = np.random.default_rng(0)
     kinds = ("forged", "altered", "replayed", "unknown_robot")
     sent = 0
+    started = time.monotonic()
     time.sleep(2.0)  # the mission is under way and real sensing has been captured
     while sent < total and not stop.is_set():
         kind = kinds[sent % len(kinds)]
@@ -84,10 +92,12 @@ def _attacker(fleet, total: int, stop: threading.Event, counts: dict) -> None:
             data = encode(msg, wrong)
             ke = key_expr(fleet.fleet, "camera") if isinstance(msg, CameraPoses) else \
                 key_expr(fleet.fleet, "heartbeat", stranger)
+        mine.add(data)
         session.put(ke, data)
         counts[kind] = counts.get(kind, 0) + 1
         sent += 1
-        time.sleep(0.008)
+        time.sleep(0.002)
+    counts["last_injected_s"] = round(time.monotonic() - started, 2)
     sub.undeclare()
     session.close()
 
@@ -110,9 +120,11 @@ def attack(args) -> int:
             print(done.stderr, file=sys.stderr)
             return 1
         s = json.loads((out / "summary.json").read_text())
+    last = counts.pop("last_injected_s", None)
     injected = sum(counts.values())
     dropped = {k: v for k, v in s.items() if k.startswith("link_dropped_")}
-    print(json.dumps({"injected": counts, "injected_total": injected, "success": s["success"],
+    print(json.dumps({"injected": counts, "injected_total": injected, "last_injected_s": last,
+                      "success": s["success"],
                       "mission_time": s["mission_time"], "central_dropped": dropped,
                       "central_dropped_total": s["link_dropped"],
                       "accepted": {k: v for k, v in s.items() if k.startswith("link_accepted_")}}, indent=1))

@@ -453,7 +453,7 @@ def _fleet_parsers(sub, fl_sub) -> None:
         sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario field")
         sp.add_argument("--no-plot", action="store_true", help="skip the figures")
         sp.add_argument("--quiet", action="store_true")
-        sp.add_argument("--start-timeout", type=float, help="seconds to wait for every robot (default 20)")
+        sp.add_argument("--start-timeout", type=float, help="seconds to wait for every robot (default 20, or 3 per robot when more)")
 
     w = fl_sub.add_parser("world", help="a simulated fleet's world process: true state, echoes, camera")
     w.add_argument("scenario")

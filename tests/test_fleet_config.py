@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+import yaml
 
 from swarmshape.cli import main
 from swarmshape.errors import ScenarioError
@@ -78,3 +79,27 @@ def test_the_command_prints_one_line_per_problem_and_exits_2(tmp_path, capsys):
     assert f"{bad}: cycle: must be > 0, got -1" in err
     assert f"{bad}: robots.0.colour: unknown key" in err
     assert any(line.startswith(f"{tmp_path / 'missing.yaml'}: ") for line in err)
+
+
+@pytest.mark.parametrize("argv, line", [
+    (["fleet", "up", "ch7-case1-open"], "--simulated: fleet up starts simulated robots only"),
+    (["fleet", "up", "ch7-case1-open", "--simulated", "--robots", "0"], "--robots: must be in 1..64"),
+    (["fleet", "up", "ch7-case1-open", "--simulated", "--kill", "two@3"], "--kill: expected ROBOT@SECONDS"),
+    (["fleet", "up", "ch7-case1-open", "--simulated", "--kill", "9@3"], "--kill: robot 9 is not in the fleet"),
+    (["fleet", "up", "ch7-case1-open", "--simulated", "--loss", "1.5"], "faults.loss"),
+    (["fleet", "up", "ch7-case1-open", "--simulated", "--time-scale", "0"], "--time-scale: must be in (0, 20]"),
+    (["fleet", "up", "no-such-scenario", "--simulated"], "no-such-scenario"),
+    (["fleet", "up", "ch7-case1-open", "--simulated", "--start-timeout", "-1"], "--start-timeout: must be in"),
+])
+def test_fleet_up_refuses_bad_options_in_one_line(argv, line, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and line in err[0]
+
+
+def test_a_robot_not_in_the_fleet_file_is_refused(tmp_path, capsys):
+    path = tmp_path / "fleet.yaml"
+    path.write_text(yaml.safe_dump({"fleet": "lab", "central": {"id": 0, "key": KEY},
+                                    "world": {"id": 5, "key": KEY}, "robots": [{"id": 1, "key": KEY}]}))
+    assert main(["robot", "--id", "7", "--fleet", str(path), "--simulated"]) == 2
+    assert "--id: robot 7 is not in" in capsys.readouterr().err

@@ -109,3 +109,45 @@ def test_the_fleet_plant_drops_echoes_of_other_robots():
     assert robot_echo(hits, positions, 16.0).tolist() == [[True, False], [True, False]]
     hits[0, 0] = np.nan
     assert not robot_echo(hits, positions, 16.0)[0, 0]
+
+
+def _children_of(pid: int) -> list[int]:
+    """Processes whose command line names ``--parent PID`` (the fleet's children), from /proc."""
+    import os
+
+    out = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                cmd = open(f"/proc/{entry}/cmdline", "rb").read().split(b"\0")
+            except OSError:
+                continue
+            if b"--parent" in cmd and cmd[cmd.index(b"--parent") + 1: cmd.index(b"--parent") + 2] == [str(pid).encode()]:
+                out.append(int(entry))
+    return out
+
+
+@pytest.mark.skipif(not __import__("sys").platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_fleet_up_stopped_midway_leaves_no_process_and_no_output(tmp_path, sig):
+    import signal
+    import subprocess
+    import sys
+
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "swarmshape", "fleet", "up", "ch7-case1-open", "--simulated",
+                             "--out", str(out), "--no-plot", "--quiet"], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, start_new_session=True)
+    t_end = time.monotonic() + 30.0
+    while len(_children_of(proc.pid)) < 4 and time.monotonic() < t_end:  # world + 3 robots
+        time.sleep(0.1)
+    assert len(_children_of(proc.pid)) == 4
+    time.sleep(1.0)
+    proc.send_signal(getattr(signal, sig))
+    proc.wait(timeout=15)
+    assert proc.returncode != 0
+    t_end = time.monotonic() + 5.0
+    while _children_of(proc.pid) and time.monotonic() < t_end:
+        time.sleep(0.1)
+    assert _children_of(proc.pid) == []
+    assert not out.exists()

@@ -164,7 +164,7 @@ def test_the_watchdog_stops_the_wheels_at_once():
 
     guard = WheelGuard(max_speed=10.0, max_accel=20.0, watchdog=0.5)
     guard.command([8.0, 8.0], t=0.0)
-    for k in range(9):
+    for k in range(10):
         guard.step(0.05 * k, 0.05)
-    assert guard.wheels_.tolist() == [8.0, 8.0] and not guard.tripped
-    assert guard.step(0.55, 0.05).tolist() == [0.0, 0.0] and guard.tripped  # no ramp down at max_accel
+    assert guard.wheels_.tolist() == [8.0, 8.0] and not guard.tripped  # the step 0.45-0.5 s is driven
+    assert guard.step(0.5, 0.05).tolist() == [0.0, 0.0] and guard.tripped  # none past 0.5 s; no ramp down

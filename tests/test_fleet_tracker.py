@@ -55,3 +55,45 @@ def test_a_silent_robot_is_declared_failed_and_readmitted_when_heard_again():
     assert tr.update(1.9) == ([], [2])
     tr.on_message(Heartbeat(sender=7, seq=0, t_sent=2.0), 2.0)  # not in the fleet: ignored
     assert tr.update(2.0) == ([], [])
+
+
+def test_a_plant_declared_failure_shrinks_the_ellipse_region_and_a_readmission_grows_it():
+    """Eq. 4.47 follows a robot the fleet lost, and the area comes back when it is re-admitted."""
+    import dataclasses
+
+    from swarmshape.runtime import Mission
+    from swarmshape.scenarios import load_scenario
+    from swarmshape.sim import make_strategy
+
+    sc = load_scenario("ch4-six", ["run.max_time=2"])
+    strategy = make_strategy(sc, "ellipse")
+    mission = Mission.from_scenario(sc, strategy)
+    obs = mission.reset(0)
+    strategy.plan(obs)
+    full = strategy.area
+    alive = obs.alive.copy()
+    alive[[1, 4]] = False
+    strategy.notice_failures(np.array([1, 4]))
+    strategy.plan(dataclasses.replace(obs, alive=alive))
+    assert strategy.area == pytest.approx(full * 4 / 6)
+    strategy.notice_recoveries(np.array([1, 4]))
+    strategy.plan(obs)
+    assert strategy.area == pytest.approx(full)
+
+
+def test_an_ellipse_region_with_every_member_lost_keeps_planning():
+    """Eq. 4.47 with no member left keeps one agent's area (a region of zero area has no axes)."""
+    import dataclasses
+
+    from swarmshape.runtime import Mission
+    from swarmshape.scenarios import load_scenario
+    from swarmshape.sim import make_strategy
+
+    sc = load_scenario("ch4-six", ["run.max_time=2"])
+    strategy = make_strategy(sc, "ellipse")
+    obs = Mission.from_scenario(sc, strategy).reset(0)
+    strategy.plan(obs)
+    full = strategy.area
+    strategy.notice_failures(np.arange(6))
+    strategy.plan(dataclasses.replace(obs, alive=np.zeros(6, dtype=bool)))
+    assert strategy.area == pytest.approx(full / 6)

@@ -39,15 +39,22 @@ def fleet_scenario(scenario, fleet: FleetFile):
     return scenario if scenario.swarm.count == n else with_agent_count(scenario, n)
 
 
-def _check_scale(value: float) -> None:
+#: Longest wait for the robots a command accepts [s].
+MAX_START_TIMEOUT = 3600.0
+
+
+def _check_scale(value: float, start_timeout: float | None = None) -> None:
+    """``--time-scale`` and ``--start-timeout`` in range, or one line naming the option."""
     if not (0 < value <= MAX_TIME_SCALE):
         raise ScenarioError(f"--time-scale: must be in (0, {MAX_TIME_SCALE:g}], got {value}")
+    if start_timeout is not None and not (0 < start_timeout <= MAX_START_TIMEOUT):
+        raise ScenarioError(f"--start-timeout: must be in (0, {MAX_START_TIMEOUT:g}] seconds, got {start_timeout}")
 
 
 def _load(args):
     from ..scenarios import load_scenario
 
-    _check_scale(args.time_scale)
+    _check_scale(args.time_scale, getattr(args, "start_timeout", None))
     fleet, keys = load_fleet(args.fleet)
     scenario = fleet_scenario(load_scenario(args.scenario, list(args.set or [])), fleet)
     return scenario, fleet, keys
@@ -103,8 +110,7 @@ def run_central(scenario, fleet: FleetFile, keys: dict[int, bytes], strategy, *,
     """One mission of ``strategy`` over the fleet (the central controller); its :class:`~swarmshape.record.RunResult`."""
     link = open_link(fleet, keys, "central", clock=clock, seed=seed)
     try:
-        kw = {} if start_timeout is None else {"start_timeout": start_timeout}
-        plant = FleetPlant(scenario, fleet, link=link, clock=clock, **kw)
+        plant = FleetPlant(scenario, fleet, link=link, clock=clock, start_timeout=start_timeout)
         context = MissionContext.from_scenario(scenario, strategy.command_kind)
         mission = Mission(strategy, plant, context, max_time=scenario.run.max_time,
                           record_every=scenario.run.record_every, monitors=[FleetMonitor(plant)], scenario=scenario,
@@ -190,8 +196,9 @@ def parse_kill(specs: list[str] | None, ids: list[int]) -> list[tuple[int, float
 def _fleet_data(args, robots: int) -> dict:
     """The fleet file ``fleet up`` runs: ``--fleet``'s (keys resolved inline) or a generated one; faults applied."""
     if args.fleet:
-        data = read_yaml_file(args.fleet)
         fleet, keys = load_fleet(args.fleet)
+        if args.robots is not None and args.robots != len(fleet.robots):
+            raise ScenarioError(f"--robots: {args.robots} given, but {args.fleet} has {len(fleet.robots)} robots")
         data = fleet.model_dump(exclude_none=True)
         for sender in [data["central"], *(data[k] for k in ("camera", "world") if k in data), *data["robots"]]:
             sender.pop("key_file", None)
@@ -217,7 +224,7 @@ def cmd_fleet_up(args) -> int:
     from ..scenarios import load_scenario
     from ..sim import make_strategy
 
-    _check_scale(args.time_scale)
+    _check_scale(args.time_scale, args.start_timeout)
     if not args.simulated:
         raise ScenarioError("--simulated: fleet up starts simulated robots only; on real robots run "
                             "'swarmshape fleet run' beside the robots' own nodes")

@@ -42,8 +42,10 @@ from .world import unit_scale
 
 __all__ = ["FleetPlant", "FleetMonitor", "FleetError", "START_TIMEOUT"]
 
-#: Fleet seconds the central controller waits for every robot to be heard and seen by the camera.
+#: Fleet seconds the central controller waits for every robot to be heard and seen by the camera ...
 START_TIMEOUT = 20.0
+#: ... or this many per robot when more (a simulated fleet's processes start on the same cores).
+START_PER_ROBOT = 3.0
 #: Turn gain of the velocity-to-wheels mapping [1/s] (the simulator's unicycle default).
 TURN_GAIN = 4.0
 
@@ -90,11 +92,12 @@ class FleetPlant(Plant):
     gain
         The vision loop's gain per camera frame (:func:`~swarmshape.fleet.sonpi.fuse_pose`).
     start_timeout
-        Fleet seconds to wait for every robot at :meth:`reset`.
+        Fleet seconds to wait for every robot at :meth:`reset`; default
+        :data:`START_TIMEOUT`, or :data:`START_PER_ROBOT` per robot when more.
     """
 
     def __init__(self, scenario, fleet, *, link, clock: FleetClock, gain: float = 0.3,
-                 start_timeout: float = START_TIMEOUT):
+                 start_timeout: float | None = None):
         if scenario.swarm.count != len(fleet.robots):
             raise FleetError(f"robots: the fleet has {len(fleet.robots)} robots, the scenario "
                              f"{scenario.name!r} {scenario.swarm.count} agents")
@@ -103,7 +106,8 @@ class FleetPlant(Plant):
         self.link = link
         self.clock = clock
         self.gain = gain
-        self.start_timeout = start_timeout
+        self.start_timeout = (start_timeout if start_timeout is not None
+                              else max(START_TIMEOUT, START_PER_ROBOT * len(fleet.robots)))
         self.unit_ = unit_scale(scenario)
         self.ids_ = [r.id for r in fleet.robots]
         self.row_ = {r: k for k, r in enumerate(self.ids_)}
@@ -258,7 +262,7 @@ class FleetPlant(Plant):
 
     # ------------------------------------------------------------------ truth
     def _update_truth(self) -> None:
-        n = len(self.ids_)
+        """The monitors' state after a step: the world process's latest poses, or the estimates."""
         working = self.tracker_.alive.copy()
         m = self.truth_msg_
         if m is not None:
@@ -276,7 +280,7 @@ class FleetPlant(Plant):
         prev = self.true_prev_ if self.true_prev_ is not None else pos
         self.displacement_ = pos - prev
         self.true_prev_ = pos.copy()
-        self.truth_state_ = (pos, self.displacement_ / self.dt, head, working if n else working)
+        self.truth_state_ = (pos, self.displacement_ / self.dt, head, working)
 
     def truth(self) -> Truth:
         pos, vel, head, working = self.truth_state_

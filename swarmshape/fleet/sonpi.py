@@ -307,12 +307,14 @@ class WheelGuard:
     def step(self, t: float, dt: float) -> np.ndarray:
         """The wheel speeds to drive for the next ``dt``: toward the command within the limits, or 0.
 
-        A stale command (none valid for longer than ``watchdog``) stops the
-        wheels at once — the motors are switched off and brake — rather
+        A stale command (the step would end more than ``watchdog`` after the
+        last valid one) stops the wheels at once — the motors are switched off and brake — rather
         than ramping down at ``max_accel``: a robot whose controller is gone
         must not coast on.
         """
-        self.tripped_ = float(t) - self.heard_ > self.watchdog
+        # the wheels never turn past ``watchdog`` seconds after the last valid command:
+        # a step that would end beyond it is not driven
+        self.tripped_ = float(t) + float(dt) - self.heard_ > self.watchdog + 1e-9
         if self.tripped_:
             self.wheels_ = np.zeros(2)
         else:
