@@ -33,6 +33,7 @@ def test_fleet_up_runs_a_three_robot_mission_end_to_end(tmp_path, capsys):
     assert s["obstacle_collisions"] == 0
     assert s["link_accepted_sensing"] > 0 and s["link_accepted_cameraposes"] > 0
     assert s["link_dropped"] == 0 and s["link_lost"] == 0
+    assert 0 < s["link_latency_sensing_p50_ms"] <= s["link_latency_sensing_p99_ms"]
     assert s["cycle_steps"] == s["steps"]
     assert (out / "trajectory.npz").exists() and (out / "timeseries.parquet").exists()
     printed = capsys.readouterr().out

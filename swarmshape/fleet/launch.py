@@ -89,7 +89,9 @@ def open_link(fleet: FleetFile, keys: dict[int, bytes], role: str, *, robot: int
     if role == "world":
         if fleet.world is None:
             raise ValueError("world: the fleet file has no world entry (id and key)")
-        link = FleetLink(fleet.fleet, fleet.world.id, keys[fleet.world.id], robots, cfg)
+        # the world plays the camera: its poses cross the fleet network and get the fleet's faults
+        link = FleetLink(fleet.fleet, fleet.world.id, keys[fleet.world.id], robots, cfg,
+                         faults=_faults(fleet.faults, rng, clock))
         link.subscribe("wheels")
         return link
     raise ValueError(f"unknown role {role!r}")

@@ -28,6 +28,8 @@ class LinkStats:
         self.dropped: Counter[str] = Counter()
         self._latency = np.full(latency_samples, np.nan)
         self._n_latency = 0
+        self._latency_samples = latency_samples
+        self._by_kind: dict[str, list] = {}  # kind -> [samples array, count]
         self._first: dict[int, int] = {}
         self._last: dict[int, int] = {}
         self._count: Counter[int] = Counter()
@@ -37,6 +39,11 @@ class LinkStats:
         self.accepted[kind] += 1
         self._latency[self._n_latency % len(self._latency)] = latency
         self._n_latency += 1
+        own = self._by_kind.get(kind)
+        if own is None:
+            own = self._by_kind[kind] = [np.full(self._latency_samples, np.nan), 0]
+        own[0][own[1] % self._latency_samples] = latency
+        own[1] += 1
         self._first[sender] = min(self._first.get(sender, seq), seq)
         self._last[sender] = max(self._last.get(sender, seq), seq)
         self._count[sender] += 1
@@ -49,9 +56,10 @@ class LinkStats:
         """Messages never received: the gaps in each sender's sequence numbers seen so far."""
         return sum(self._last[s] - self._first[s] + 1 - self._count[s] for s in self._count)
 
-    def latency_percentiles(self, q=(50, 99)) -> tuple[float, ...]:
-        """Latency percentiles [s] over the recent samples (``nan`` before the first message)."""
-        lat = self._latency[np.isfinite(self._latency)]
+    def latency_percentiles(self, q=(50, 99), kind: str | None = None) -> tuple[float, ...]:
+        """Latency percentiles [s] over the recent samples of every kind, or of ``kind`` (``nan``: none yet)."""
+        samples = self._latency if kind is None else self._by_kind.get(kind, [np.full(1, np.nan)])[0]
+        lat = samples[np.isfinite(samples)]
         if not len(lat):
             return tuple(float("nan") for _ in q)
         return tuple(float(v) for v in np.percentile(lat, q))

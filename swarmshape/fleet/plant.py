@@ -297,6 +297,9 @@ class FleetPlant(Plant):
                "link_dropped": int(sum(link["dropped"].values())), "commands_sent": self.commands_sent_}
         for kind, n in sorted(link["accepted"].items()):
             out[f"link_accepted_{kind}"] = n
+            p50, p99 = self.link.stats.latency_percentiles(kind=kind)
+            out[f"link_latency_{kind}_p50_ms"] = _finite(1e3 * p50)
+            out[f"link_latency_{kind}_p99_ms"] = _finite(1e3 * p99)
         for reason, n in sorted(link["dropped"].items()):
             out[f"link_dropped_{reason}"] = n
         if self.truth_msg_ is not None:
