@@ -145,7 +145,6 @@ class FleetPlant(Plant):
         self.step_ = 0
         self.seq_ = 0
         n = len(self.ids_)
-        self.tracker_.update(self.clock.now())
         self.wheels_ = np.zeros((n, 2))
         pos, head = self._estimated()
         self.state_ = AgentState(pos, np.zeros((n, 2)), head)

@@ -115,6 +115,9 @@ class FleetWorld:
         self.world_ = World(scenario, reach=max(self.sonar.range_max * u, step_travel + self.body_radius_))
         self.poses_ = start_poses(scenario, self.world_, seed)
         self.mounts_ = sonar_mounts(scenario)
+        sn = self.sonar  # its cone in the scenario's units, for the echoes
+        self.cone_ = HCSR04(range_min=sn.range_min * u, range_max=sn.range_max * u, cone_deg=sn.cone_deg,
+                            cone_rays=sn.cone_rays)
         n = len(self.ids_)
         self.wheels_ = np.zeros((n, 2))
         self.heard_ = np.full(n, -math.inf)
@@ -155,12 +158,9 @@ class FleetWorld:
 
     def echoes(self) -> np.ndarray:
         """``(N, S)`` nearest echo in each sonar cone from each robot's rim [m] (``inf``: none)."""
-        u = self.unit_
-        sonar = self.sonar
-        cone = HCSR04(range_min=sonar.range_min * u, range_max=sonar.range_max * u, cone_deg=sonar.cone_deg,
-                      cone_rays=sonar.cone_rays)
-        d = sonar_echoes(self.world_, self.poses_[:, :2], self.poses_[:, 2], cone, self.body_radius_, self.mounts_)
-        return d / u
+        d = sonar_echoes(self.world_, self.poses_[:, :2], self.poses_[:, 2], self.cone_, self.body_radius_,
+                         self.mounts_)
+        return d / self.unit_
 
     def camera_poses(self) -> tuple[tuple[int, float, float, float], ...]:
         """Every robot's pose as the camera sees it [m, m, rad]: the truth plus Gaussian noise."""
