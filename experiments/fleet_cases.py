@@ -33,6 +33,9 @@ CASES = {
     "case 2, 4 robots": ("ch7-case2-static", ["--agents", "4"]),
     "case 3, 4 robots": ("ch7-case3-dynamic", []),
     "case 4, 4 robots": ("ch7-case4-complex", []),
+    "Fig. 7.8 ellipse, 3 robots": ("ch7-arena-350x175", ["--strategy", "ellipse"]),
+    "Fig. 7.10 ellipse, 6 robots": ("ch7-arena-390x170", ["--strategy", "ellipse"]),
+    "Fig. 7.13 split-merge, 6 robots": ("ch7-arena-390x170", ["--strategy", "split_merge"]),
 }
 
 KEYS = ("success", "mission_time", "sim_time", "path_length_mean", "obstacle_collisions", "agent_collisions",
@@ -65,7 +68,7 @@ def run_case(scenario: str, extra: list[str], seed: int, work: Path, args) -> di
         _run([*base, "run", scenario, "--seed", str(seed), "--out", str(sim), "--no-plot", "--quiet", *extra])
         out["sim"] = _figures(sim)
     if args.side in ("both", "fleet"):
-        robots = ["--robots", extra[1]] if extra[:1] == ["--agents"] else []
+        robots = [a.replace("--agents", "--robots") for a in extra]
         faults = [a for k in ("loss", "latency") if getattr(args, k) for a in (f"--{k}", str(getattr(args, k)))]
         _run([*base, "fleet", "up", scenario, "--simulated", "--seed", str(seed), "--out", str(fleet), "--no-plot",
               "--quiet", "--time-scale", str(args.time_scale), *robots, *faults])
@@ -131,16 +134,19 @@ def main(argv=None) -> int:
     if args.table:
         print(table(merge(args.table)))
         return 0
-    wanted = set(args.cases.split(",")) if args.cases else None
+    wanted = set(args.cases.split(",")) if args.cases else None  # scenarios or labels
     results: dict[str, list] = {}
     with tempfile.TemporaryDirectory(prefix="swarmshape-cases-") as tmp:
         for label, (scenario, extra) in CASES.items():
-            if wanted and scenario not in wanted:
+            if wanted and scenario not in wanted and label not in wanted:
                 continue
             seeds = args.seeds
             if scenario == "ch7-case4-complex" and args.max_seeds_case4 is not None:
                 seeds = min(seeds, args.max_seeds_case4)
-            results[label] = [run_case(scenario, extra, s, Path(tmp), args) for s in range(seeds)]
+            results[label] = []
+            for s in range(seeds):
+                results[label].append(run_case(scenario, extra, s, Path(tmp), args))
+                Path(args.out).write_text(json.dumps(results, indent=1))  # what ran so far, if it is stopped
             print(label, "done", file=sys.stderr, flush=True)
     Path(args.out).write_text(json.dumps(results, indent=1))
     print(table(results))

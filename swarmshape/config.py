@@ -345,6 +345,11 @@ class Scenario(_Model):
         return data
 
     @property
+    def units_per_metre(self) -> float:
+        """Scenario length units per metre (100 for ``units: cm``, else 1)."""
+        return 100.0 if self.units == "cm" else 1.0
+
+    @property
     def targets_rule(self) -> str:
         """``any`` or ``all``: ``mission.targets``, or its default for the number of targets."""
         if self.mission.targets is not None:

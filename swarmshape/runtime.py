@@ -89,6 +89,8 @@ class MissionContext:
     range_max: float
     command_kind: str = "velocity"
     targets_rule: str = "any"  # mission.targets: any | all
+    dynamics: str = "single_integrator"  # the robots' drive model (swarm.dynamics)
+    units_per_metre: float = 1.0  # 100 for a scenario in centimetres
 
     @classmethod
     def from_scenario(cls, scenario, command_kind: str = "velocity") -> MissionContext:
@@ -112,6 +114,8 @@ class MissionContext:
             range_max=float(se.range_max),
             command_kind=command_kind,
             targets_rule=scenario.targets_rule,
+            dynamics=str(sw.dynamics),
+            units_per_metre=scenario.units_per_metre,
         )
 
 

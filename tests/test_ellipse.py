@@ -277,3 +277,52 @@ def test_gap_memory_validated():
 
     with pytest.raises(ParameterError, match="controller.params.gap_memory: must be >= 0, got -1"):
         strategies.make("ellipse", {"gap_memory": -1}, "controller.params")
+
+
+def _unicycle_obs(positions, headings, t):
+    from swarmshape.control import Observation
+
+    n = len(positions)
+    return Observation(t, positions, np.zeros_like(positions), headings, np.ones(n, bool),
+                       np.full((n, 1), np.inf), np.full((n, 1, 2), np.nan), np.array([[10.0, 30.0]]))
+
+
+@pytest.mark.parametrize("facing", [False, True], ids=["turning-away", "facing-its-command"])
+def test_a_differential_drive_turning_in_place_is_not_a_failure(facing):
+    """Eq. 4.46 compares motion with the travel the drive could deliver: along the heading, never backwards."""
+    sc = load_scenario("ch4-six", ["swarm.start={disc: {center: [10, 10], radius: 2}}", "targets=[[10, 30]]",
+                                   "swarm.dynamics=unicycle"])
+    st = EllipseStrategy(initial_radius=1.2)
+    ctx = MissionContext.from_scenario(sc)
+    assert ctx.dynamics == "unicycle"
+    st.reset(ctx, np.random.default_rng(0))
+    x = np.array([[9.0, 9.5], [10.0, 9.5], [11.0, 9.5], [9.5, 10.5], [10.5, 10.5], [10.0, 11.2]])
+    headings = np.zeros(6)
+    headings[0] = math.pi if facing else 0.0  # agent 0 is told to go -x and does not move
+    u = np.zeros((6, 2))
+    u[0] = [-1.0, 0.0]
+    flagged = []
+    for k in range(12):
+        obs = _unicycle_obs(x, headings, 0.25 * k)
+        plan = st.plan(obs)
+        flagged += [a for e in plan.events if e.kind == "failure_detected" for a in e.agents]
+        for _ in range(5):
+            st.note_command(obs, u)
+    assert flagged == ([0] if facing else [])
+
+
+def test_drivable_velocity_keeps_the_forward_part_of_a_unicycle_command():
+    from swarmshape.control.ellipse import drivable_velocity
+
+    u = np.array([[1.0, 0.0], [0.0, 2.0], [-1.0, 0.0]])
+    h = np.zeros(3)
+    np.testing.assert_allclose(drivable_velocity(u, h, "unicycle"), [[1.0, 0.0], [0.0, 0.0], [0.0, 0.0]], atol=1e-12)
+    np.testing.assert_array_equal(drivable_velocity(u, h, "single_integrator"), u)
+
+
+def test_chapter_7_arena_robots_are_not_taken_for_failed_ones():
+    # 20 cm/s differential-drive robots in centimetres: none declared failed, a rate over seeds
+    runs = [Simulation(load_scenario("ch7-arena-390x170", ["run.max_time=40"]), "ellipse", seed=s).run()
+            for s in (0, 1)]
+    assert all(r.summary["failures_detected"] == 0 for r in runs)
+    assert all(r.summary["obstacle_collisions"] == 0 for r in runs)

@@ -97,3 +97,26 @@ def test_an_ellipse_region_with_every_member_lost_keeps_planning():
     strategy.notice_failures(np.arange(6))
     strategy.plan(dataclasses.replace(obs, alive=np.zeros(6, dtype=bool)))
     assert strategy.area == pytest.approx(full / 6)
+
+
+def test_between_measurements_the_pose_is_driven_on_by_the_commands_sent():
+    tr = RobotTracker([1], wheel_radius=R, axle=AXLE, ticks_per_rev=TICKS, gain=0.5)
+    tr.on_message(_camera(1.0, (1, 0.0, 0.0, 0.0)), 1.0)
+    spin = 1.0 / R  # rad/s of a wheel rolling 1 m/s
+    tr.command_sent(np.array([[spin, spin]]), 1.0)  # 1 m/s straight ahead for 0.5 s ...
+    tr.command_sent(np.array([[-spin * 0.5 * AXLE, spin * 0.5 * AXLE]]), 1.5)  # ... then turning 1 rad/s in place
+    assert tr.predicted(1.5)[0] == pytest.approx([0.5, 0.0, 0.0])
+    assert tr.predicted(2.0)[0] == pytest.approx([0.5, 0.0, 0.5])
+    assert tr.poses[0] == pytest.approx([0.0, 0.0, 0.0])  # the measured pose itself is unchanged
+    # a camera frame of t = 1.5 is compared with the pose predicted for 1.5, not with the frame-1.0 pose:
+    # 10 cm farther than predicted, so half of that (gain 0.5) corrects the measured pose
+    tr.on_message(_camera(1.5, (1, 0.6, 0.0, 0.0)), 1.6)
+    assert tr.poses[0] == pytest.approx([0.05, 0.0, 0.0])
+    assert tr.predicted(2.0)[0] == pytest.approx([0.55, 0.0, 0.5])
+
+
+def test_a_faster_fleet_clock_drives_the_prediction_faster():
+    tr = RobotTracker([1], wheel_radius=R, axle=AXLE, ticks_per_rev=TICKS, time_scale=2.0)
+    tr.on_message(_camera(0.0, (1, 0.0, 0.0, 0.0)), 0.0)
+    tr.command_sent(np.array([[1.0 / R, 1.0 / R]]), 0.0)
+    assert tr.predicted(0.25)[0] == pytest.approx([0.5, 0.0, 0.0])

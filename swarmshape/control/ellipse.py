@@ -58,17 +58,29 @@ __all__ = ["EllipseStrategy", "region_metric", "ellipse_local_control"]
 
 #: An agent beyond this normalised radius of the region that has not moved is stuck.
 STUCK_RADIUS = 1.2
-#: "Has not moved": less than this over the failure window [m].
+#: "Has not moved": less than this over the failure window [m] (scaled to the scenario's units) ...
 STUCK_TRAVEL = 0.2
+#: ... and less than this fraction of what max_speed covers in the window (slow robots: a
+#: 20 cm/s differential drive turning toward its command covers little and is not stuck).
+STUCK_TRAVEL_FRACTION = 0.15
+#: Eq. 4.46 judges an agent only when it was commanded at least this net travel over the
+#: failure window [m] (scaled to the scenario's units): a shorter command says nothing.
+FAILURE_MIN_TRAVEL = 0.2
 #: The region advances at full speed once ``follow`` of the members are inside
 #: it grown by this factor (members trail a moving region by about a body).
 FOLLOW_GROWTH = 1.3
 #: A region whose minor axis is at least this fraction of r_c counts as a circle (Algorithm 1 idles).
 CIRCLE_MINOR = 0.98
+#: An agent is at a local minimum only with a reading within this many body radii (2.5 times the
+#: safety filter's standoff): one that is merely slow in free space (a differential drive turning,
+#: a robot that has only just started) is left to its region's pull.
+STUCK_NEAR_BODIES = 4.0
 #: Headings a stuck agent's detour scores (a small vector-field histogram).
 DETOUR_HEADINGS = 16
-#: How far ahead a detour heading is scored, and what half of it must run free [m].
+#: How far ahead a detour heading is scored, and what half of it must run free [m] (scaled to the scenario's units) ...
 DETOUR_LOOK = 2.0
+#: ... and at most this fraction of the sensing range (a detour follows what the sonars could see).
+DETOUR_LOOK_RANGE = 0.4
 #: Other agents a detour considers as blockers.
 DETOUR_NEIGHBOURS = 24
 #: Speed of a detour, as a fraction of max_speed.
@@ -227,6 +239,24 @@ def ellipse_local_control(
             u += pair_sum(n, i, j, (k_f * np.exp(-d / R_s))[:, None] * diff)  # Eq. 4.41
     u[~members] = 0.0
     return u
+
+
+def drivable_velocity(u: np.ndarray, headings: np.ndarray, dynamics: str) -> np.ndarray:
+    """``(N, 2)`` part of the velocity commands ``u`` the drive turns into travel [units/s].
+
+    A holonomic agent (``single_integrator``, ``double_integrator``) can
+    travel along its whole command. A differential drive (``unicycle``)
+    only drives along its heading and never backwards: the component
+    ``max(u . h, 0) h`` moves it, the rest turns it
+    (:class:`~swarmshape.world.dynamics.Unicycle`). Eq. 4.46 compares an
+    agent's motion with this part, so a robot turning in place toward its
+    command is not taken for a broken one.
+    """
+    if dynamics != "unicycle":
+        return u
+    h = np.stack([np.cos(headings), np.sin(headings)], axis=1)
+    forward = np.maximum(np.einsum("ij,ij->i", u, h), 0.0)
+    return forward[:, None] * h
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:
@@ -401,6 +431,11 @@ class EllipseStrategy(Strategy):
         self.center_: np.ndarray | None = None
         self.a_ = self.b_ = r_c
         self.theta_ = 0.0
+        self.metre_ = float(context.units_per_metre)  # scenario length units per metre
+        self.drive_ = str(context.dynamics)
+        window_travel = self.vmax_ * self.failure_window * self.period_
+        self.stuck_travel_ = min(STUCK_TRAVEL * self.metre_, STUCK_TRAVEL_FRACTION * window_travel)
+        self.detour_look_ = min(DETOUR_LOOK * self.metre_, DETOUR_LOOK_RANGE * self.range_[1])
         self.history_: list[tuple[np.ndarray, np.ndarray, np.ndarray, float]] = []
         self.cmd_travel_ = np.zeros((self.n_, 2))
         self.contact_t_ = np.full(self.n_, -np.inf)  # last time each agent touched an obstacle
@@ -560,7 +595,10 @@ class EllipseStrategy(Strategy):
         did not move. To tell a broken actuator from an agent that was simply
         told to stay, it must also have been commanded to travel a fair
         net distance (at least a quarter of what the region travelled, and
-        0.2 m) while covering less than a tenth of it.
+        :data:`FAILURE_MIN_TRAVEL`) while covering less than a tenth of it.
+        The commanded travel is what the drive could deliver
+        (:func:`drivable_velocity`): a differential-drive robot turning in
+        place was not told to travel.
         """
         self.history_.append((obs.positions.copy(), self.center_.copy(), self.cmd_travel_.copy(), obs.t))
         w = self.failure_window
@@ -573,7 +611,7 @@ class EllipseStrategy(Strategy):
         commanded = np.linalg.norm(c1 - c0, axis=1)  # net commanded displacement
         de = (x1 - o1) - (x0 - o0)  # change of the error margin (Eq. 4.46)
         moved = np.linalg.norm(de + (o1 - o0), axis=1)
-        need = max(0.2, 0.25 * region_move)
+        need = max(FAILURE_MIN_TRAVEL * self.metre_, 0.25 * region_move)
         stuck = (commanded >= need) & (moved < 0.1 * commanded)
         # an agent held in contact (a moving obstacle pinning it) is blocked, not broken
         stuck &= self.contact_t_ < t0
@@ -599,7 +637,8 @@ class EllipseStrategy(Strategy):
         a_new, b_new, th_new = self._relaxed_shape(*target_shape)
         step = self._region_speed(x, members, oe, dist) * self.period_
         self._move_region(pts_all, x, members, steer, step, (a_new, b_new, th_new))
-        info = {"b_fs": b_fs, "obstacle_points": float(len(pts_all)), "region_waiting": float(self.waiting_)}
+        info = {"b_fs": b_fs, "obstacle_points": float(len(pts_all)), "region_waiting": float(self.waiting_),
+                "stuck_agents": float(self.stuck_.sum())}
         if self.formation_ is not None:
             events += self._update_formation(obs.t)
             from ..metrics import formation_error_4_22
@@ -664,7 +703,8 @@ class EllipseStrategy(Strategy):
 
         Outside means beyond :data:`STUCK_RADIUS` in normalised radius; not
         moved means less than :data:`STUCK_TRAVEL` over the failure window,
-        or an obstacle kept running into it (pushed ahead of a moving
+        (``stuck_travel_``, see :data:`STUCK_TRAVEL_FRACTION`) with something
+        sensed within :data:`STUCK_NEAR_BODIES` body radii, or an obstacle kept running into it (pushed ahead of a moving
         obstacle). ``act`` walks them around it; a detour heading, once
         chosen, is followed for a few seconds.
         """
@@ -675,7 +715,8 @@ class EllipseStrategy(Strategy):
         moved = np.linalg.norm(x - self.history_[0][0], axis=1)
         q = normalized_radius(x, self.center_, self.a_, self.b_, self.theta_)
         pushed = self.contact_t_ >= self.history_[0][3]
-        stuck = members & (q > STUCK_RADIUS) & ((moved < STUCK_TRAVEL) | pushed)
+        blocked = readings_within(obs.ranges, STUCK_NEAR_BODIES * self.body_)
+        stuck = members & (q > STUCK_RADIUS) & (((moved < self.stuck_travel_) & blocked) | pushed)
         detouring = self.detour_until_ > obs.t
         self.detour_dir_[~stuck & ~detouring] = -1
         self.stuck_ = stuck | (detouring & members)
@@ -846,7 +887,8 @@ class EllipseStrategy(Strategy):
         """Velocities of stuck agents from a small vector-field histogram.
 
         For each stuck agent, 16 headings are scored by how far they run free
-        of other bodies and sensed obstacle points (up to ``look`` = 2 m) and
+        of other bodies and sensed obstacle points (up to ``look`` =
+        ``detour_look_``, :data:`DETOUR_LOOK`) and
         by how much they point toward the region; the agent takes the best
         heading with a free run of at least half the look-ahead (else the
         longest free run) and follows it for ``2 look / v_max`` seconds, so it
@@ -854,12 +896,12 @@ class EllipseStrategy(Strategy):
         region" is toward :meth:`detour_aims`.
         """
         idx = np.flatnonzero(stuck)
-        look = DETOUR_LOOK
+        look = self.detour_look_
         ang = np.linspace(0, 2 * np.pi, DETOUR_HEADINGS, endpoint=False)
         dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)  # (D, 2)
         # blockers: other agents within reach, and the agent's sensed points
         k = min(len(x), DETOUR_NEIGHBOURS)
-        dist, nb = cKDTree(x).query(x[idx], k=k, distance_upper_bound=look + 1.0)
+        dist, nb = cKDTree(x).query(x[idx], k=k, distance_upper_bound=look + self.metre_)
         valid = np.isfinite(dist) & (nb != idx[:, None]) & (nb < len(x))
         pts = np.where(valid[..., None], x[np.minimum(nb, len(x) - 1)], np.nan)  # (S, K, 2)
         pts = np.concatenate([pts, hits[idx]], axis=1)
@@ -956,7 +998,7 @@ class EllipseStrategy(Strategy):
         drives into an agent gets that close). ``touching`` ``(N,)`` may be
         passed in when several planners share one observation.
         """
-        self.cmd_travel_ += u * self.dt_
+        self.cmd_travel_ += drivable_velocity(u, obs.headings, self.drive_) * self.dt_
         if touching is None:
             touching = self.touching(obs)
         self.contact_t_[touching] = obs.t

@@ -21,7 +21,7 @@ from ..record import RunResult
 from ..runtime import Mission, MissionContext
 from .clock import MAX_TIME_SCALE, FleetClock, parent_alive
 from .config import FleetFile, load_fleet, parse_fleet
-from .launch import Launcher, open_link, simulated_fleet, write_fleet_file
+from .launch import Launcher, open_link, scenario_body, simulated_fleet, write_fleet_file
 from .plant import FleetMonitor, FleetPlant
 
 __all__ = ["fleet_scenario", "run_central", "cmd_fleet_world", "cmd_robot", "cmd_fleet_run", "cmd_fleet_up",
@@ -193,8 +193,9 @@ def parse_kill(specs: list[str] | None, ids: list[int]) -> list[tuple[int, float
     return out
 
 
-def _fleet_data(args, robots: int) -> dict:
-    """The fleet file ``fleet up`` runs: ``--fleet``'s (keys resolved inline) or a generated one; faults applied."""
+def _fleet_data(args, robots: int, scenario) -> dict:
+    """The fleet file ``fleet up`` runs: ``--fleet``'s (keys resolved inline) or one generated with the scenario's
+    robot bodies; faults applied."""
     if args.fleet:
         fleet, keys = load_fleet(args.fleet)
         if args.robots is not None and args.robots != len(fleet.robots):
@@ -208,7 +209,7 @@ def _fleet_data(args, robots: int) -> dict:
             for k in ("world", "camera"):
                 data.setdefault(k, generated[k])
     else:
-        data = simulated_fleet(robots)
+        data = simulated_fleet(robots, body=scenario_body(scenario))
     faults = dict(data.get("faults", {}))
     for name in ("loss", "latency", "jitter"):
         v = getattr(args, name)
@@ -232,7 +233,7 @@ def cmd_fleet_up(args) -> int:
         raise ScenarioError(f"--robots: must be in 1..{MAX_LOCAL_ROBOTS}, got {args.robots}")
     base = load_scenario(args.scenario, list(args.set or []))
     robots = args.robots or (len(parse_fleet(read_yaml_file(args.fleet)).robots) if args.fleet else base.swarm.count)
-    data = _fleet_data(args, robots)
+    data = _fleet_data(args, robots, base)
     fleet = parse_fleet(data)
     keys = fleet.keys()
     scenario = fleet_scenario(base, fleet)

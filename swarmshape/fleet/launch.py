@@ -112,10 +112,16 @@ def free_port() -> int:
 
 
 def simulated_fleet(robots: int, *, name: str = "sim", port: int | None = None, loss: float = 0.0,
-                    latency: float = 0.0, jitter: float = 0.0) -> dict:
-    """A fleet file (a mapping) for ``robots`` simulated SonPIs on localhost, with fresh random keys."""
+                    latency: float = 0.0, jitter: float = 0.0, body: dict | None = None) -> dict:
+    """A fleet file (a mapping) for ``robots`` simulated SonPIs on localhost, with fresh random keys.
+
+    ``body`` (fleet-file ``body`` fields, e.g. :func:`scenario_body`) is every robot's; None: the defaults.
+    """
     def keyed(i: int) -> dict:
         return {"id": i, "key": secrets.token_hex(32)}
+
+    def robot(i: int) -> dict:
+        return {**keyed(i), "body": dict(body)} if body else keyed(i)
 
     return {
         "fleet": name,
@@ -123,9 +129,15 @@ def simulated_fleet(robots: int, *, name: str = "sim", port: int | None = None, 
         "central": keyed(CENTRAL_ID),
         "camera": keyed(CAMERA_ID),
         "world": keyed(WORLD_ID),
-        "robots": [keyed(i) for i in range(1, robots + 1)],
+        "robots": [robot(i) for i in range(1, robots + 1)],
         "faults": {"loss": loss, "latency": latency, "jitter": jitter},
     }
+
+
+def scenario_body(scenario) -> dict:
+    """The fleet-file ``body`` of the scenario's robots: its axle (``swarm.wheel_base``) and body radius, in metres."""
+    u = scenario.units_per_metre
+    return {"axle": float(scenario.swarm.wheel_base) / u, "body_radius": float(scenario.swarm.body_radius) / u}
 
 
 def write_fleet_file(data: dict, path: Path) -> Path:

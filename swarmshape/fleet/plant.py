@@ -38,7 +38,6 @@ from .clock import FleetClock, Pacer
 from .messages import Command, WorldTruth
 from .sonpi import limit_wheels
 from .tracker import RobotTracker
-from .world import unit_scale
 
 __all__ = ["FleetPlant", "FleetMonitor", "FleetError", "START_TIMEOUT"]
 
@@ -108,7 +107,7 @@ class FleetPlant(Plant):
         self.gain = gain
         self.start_timeout = (start_timeout if start_timeout is not None
                               else max(START_TIMEOUT, START_PER_ROBOT * len(fleet.robots)))
-        self.unit_ = unit_scale(scenario)
+        self.unit_ = scenario.units_per_metre
         self.ids_ = [r.id for r in fleet.robots]
         self.row_ = {r: k for k, r in enumerate(self.ids_)}
         b0 = fleet.robots[0].body
@@ -136,7 +135,7 @@ class FleetPlant(Plant):
         b = self.fleet.robots[0].body
         self.tracker_ = RobotTracker(self.ids_, sonars=self.sensor_[0], wheel_radius=b.wheel_radius, axle=b.axle,
                                      ticks_per_rev=b.ticks_per_rev, timeout=self.fleet.timeouts.failure,
-                                     gain=self.gain)
+                                     gain=self.gain, time_scale=self.clock.time_scale)
         self.truth_msg_: WorldTruth | None = None
         self.wait_for_robots()
         self.pacer_ = Pacer(self.clock, self.dt)
@@ -180,7 +179,7 @@ class FleetPlant(Plant):
 
     def _estimated(self) -> tuple[np.ndarray, np.ndarray]:
         """Estimated positions (scenario units) and headings; a robot never seen keeps the last ones."""
-        p = self.tracker_.poses
+        p = self.tracker_.predicted(time.time())
         return p[:, :2] * self.unit_, p[:, 2]
 
     # ------------------------------------------------------------------ sense
@@ -197,19 +196,33 @@ class FleetPlant(Plant):
         pos = np.where(known[:, None], pos, self.state_.positions)
         head = np.where(known, head, self.state_.headings)
         self.state_ = AgentState(pos, self.commanded_velocity(head), head)
-        return self.reading(pos, head, self.tracker_.ranges), events
+        measured = self.tracker_.poses  # the poses the latest readings were taken from
+        seen = np.all(np.isfinite(measured), axis=1)
+        at = (np.where(seen[:, None], measured[:, :2] * self.unit_, pos), np.where(seen, measured[:, 2], head))
+        return self.reading(pos, head, self.tracker_.ranges, at=at), events
 
-    def reading(self, positions: np.ndarray, headings: np.ndarray, ranges_m: np.ndarray) -> Reading:
-        """The scenario's :class:`~swarmshape.world.Reading` from sonar ranges [m from the rim]."""
+    def reading(self, positions: np.ndarray, headings: np.ndarray, ranges_m: np.ndarray,
+                at: tuple[np.ndarray, np.ndarray] | None = None) -> Reading:
+        """The scenario's :class:`~swarmshape.world.Reading` from sonar ranges [m from the rim].
+
+        ``at`` (positions, headings) is where the robots were when the
+        ranges were measured (default: ``positions``, ``headings``): each echo
+        is placed from that pose, and its range is then taken from the
+        current position — a robot that turned since its last sensing
+        cycle would otherwise see its old echoes along its new heading.
+        """
         count, spacing, offset, rmin, rmax = self.sensor_
+        src, src_head = at if at is not None else (positions, headings)
         r = ranges_m[:, :count] * self.unit_ + self.body_radius
         r = np.where((r <= rmax) & np.isfinite(r), np.maximum(r, rmin), np.inf)
-        angles = ray_angles(headings, count, spacing, offset)
-        hx = positions[:, 0, None] + r * np.cos(angles)
-        hy = positions[:, 1, None] + r * np.sin(angles)
-        r = np.where(robot_echo(np.stack([hx, hy], axis=-1), positions, self.body_radius * ROBOT_ECHO_BODIES), np.inf, r)
+        angles = ray_angles(src_head, count, spacing, offset)
+        hx = src[:, 0, None] + r * np.cos(angles)
+        hy = src[:, 1, None] + r * np.sin(angles)
+        pts = np.stack([hx, hy], axis=-1)
+        r = np.where(robot_echo(pts, positions, self.body_radius * ROBOT_ECHO_BODIES), np.inf, r)
         fin = np.isfinite(r)
-        hits = np.stack([np.where(fin, hx, np.nan), np.where(fin, hy, np.nan)], axis=-1)
+        hits = np.where(fin[..., None], pts, np.nan)
+        r = np.where(fin, np.linalg.norm(pts - positions[:, None, :], axis=-1), np.inf)
         return Reading(ranges=r, hit_points=hits, hit_ids=None, angles=angles)
 
     def state(self) -> AgentState:
@@ -246,6 +259,7 @@ class FleetPlant(Plant):
         b = self.fleet.robots[0].body
         self.wheels_ = limit_wheels(wheels, self.wheels_, b.max_wheel_speed, b.max_wheel_accel, self.dt)
         now = time.time()
+        self.tracker_.command_sent(self.wheels_, now)
         central = self.fleet.central.id
         for k, rid in enumerate(self.ids_):
             self.seq_ += 1

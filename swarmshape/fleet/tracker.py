@@ -7,6 +7,12 @@ the arrays an Observation needs:
   (:func:`~swarmshape.fleet.sonpi.odometry_step`) and pulled toward every
   camera pose of it (:func:`~swarmshape.fleet.sonpi.fuse_pose`, the vision
   loop); it is unknown (``nan``) until the camera has seen the robot once;
+* between measurements the pose is predicted with the wheel speeds the
+  controller commanded since the measurement (:meth:`RobotTracker.predicted`):
+  a robot turning at 3 rad/s turns 0.75 rad in one 250 ms sensing cycle, so
+  a controller steering from the last measured heading would steer late;
+  a camera frame is compared with the pose predicted for the frame's own
+  time, and the fused correction moves the measured pose;
 * its latest sonar ranges are kept with their measurement time;
 * a robot silent (no accepted message) for longer than ``timeout`` is
   declared failed, and one heard again is re-admitted: :meth:`RobotTracker.update`
@@ -20,9 +26,12 @@ import math
 import numpy as np
 
 from .messages import CameraPoses, Sensing
-from .sonpi import fuse_pose, odometry_step
+from .sonpi import diff_drive_step, fuse_pose, odometry_step
 
 __all__ = ["RobotTracker"]
+
+#: Commands kept for the prediction (6.4 s at the 20 Hz control step): older than any measurement in use.
+COMMAND_HISTORY = 128
 
 
 class RobotTracker:
@@ -40,10 +49,18 @@ class RobotTracker:
         A robot silent this long is failed [s] (fleet file ``timeouts.failure``).
     gain
         The vision loop's gain per camera frame (0: encoders only, 1: camera only).
+    time_scale
+        Fleet seconds per second of the messages' timestamps (the fleet clock's).
+
+    Notes
+    -----
+    Timestamps (``t_measured``, ``t_frame``, :meth:`command_sent`'s and
+    :meth:`predicted`'s) are the senders' wall clocks, which must agree (one
+    machine, or robots synchronised by NTP/PTP).
     """
 
     def __init__(self, robots, *, sonars: int = 5, wheel_radius: float = 0.0325, axle: float = 0.12,
-                 ticks_per_rev: int = 80, timeout: float = 1.0, gain: float = 0.3):
+                 ticks_per_rev: int = 80, timeout: float = 1.0, gain: float = 0.3, time_scale: float = 1.0):
         self.robots = [int(r) for r in robots]
         self.sonars = sonars
         self.wheel_radius = wheel_radius
@@ -51,11 +68,16 @@ class RobotTracker:
         self.ticks_per_rev = ticks_per_rev
         self.timeout = timeout
         self.gain = gain
+        self.time_scale = time_scale
         n = len(self.robots)
         self.row_ = {r: k for k, r in enumerate(self.robots)}
         self.pose_ = np.full((n, 3), np.nan)
         self.ranges_ = np.full((n, sonars), np.inf)
         self.measured_ = np.full(n, -math.inf)
+        self.t_pose_ = np.full(n, -math.inf)  # the time pose_ is of
+        self.cmd_t_ = np.full(COMMAND_HISTORY, -math.inf)  # ring buffer of commands: send times ...
+        self.cmd_w_ = np.zeros((COMMAND_HISTORY, n, 2))  # ... and ground wheel speeds [m/s]
+        self.cmd_k_ = 0
         self.ticks_ = np.zeros((n, 2), dtype=np.int64)
         self.has_ticks_ = np.zeros(n, dtype=bool)
         self.heard_ = np.full(n, -math.inf)
@@ -84,6 +106,7 @@ class RobotTracker:
             d = (ticks - self.ticks_[k])[None]
             self.pose_[k] = odometry_step(self.pose_[k][None], d, self.wheel_radius, self.axle,
                                           self.ticks_per_rev)[0]
+            self.t_pose_[k] = m.t_measured
         self.ticks_[k], self.has_ticks_[k] = ticks, True
 
     def _camera(self, m: CameraPoses) -> None:
@@ -95,8 +118,48 @@ class RobotTracker:
         first = ~np.all(np.isfinite(self.pose_[rows]), axis=1)
         self.pose_[rows[first]] = cam[first]  # first sight: the camera's pose as it is
         again = rows[~first]
+        self.t_pose_[rows[first]] = m.t_frame
         if len(again):
-            self.pose_[again] = fuse_pose(self.pose_[again], cam[~first], np.ones(len(again), bool), self.gain)
+            # the vision loop's correction, judged at the frame's time, moves the measured pose
+            at_frame = self._advance(again, np.full(len(again), m.t_frame))
+            fused = fuse_pose(at_frame, cam[~first], np.ones(len(again), bool), self.gain)
+            delta = fused - at_frame
+            delta[:, 2] = np.angle(np.exp(1j * delta[:, 2]))
+            corrected = self.pose_[again] + delta
+            corrected[:, 2] = np.angle(np.exp(1j * corrected[:, 2]))
+            self.pose_[again] = corrected
+
+    def command_sent(self, wheels: np.ndarray, t: float) -> None:
+        """The wheel speeds ``(N, 2)`` [rad/s] commanded to every robot at ``t``, for :meth:`predicted`."""
+        k = self.cmd_k_ % COMMAND_HISTORY
+        self.cmd_t_[k] = float(t)
+        self.cmd_w_[k] = np.asarray(wheels, dtype=float) * self.wheel_radius
+        self.cmd_k_ += 1
+
+    def _advance(self, rows: np.ndarray, t_to: np.ndarray) -> np.ndarray:
+        """Poses of ``rows`` driven from their ``t_pose_`` to ``t_to`` by the commands in force meanwhile.
+
+        Each command holds from its send time to the next one's; a loop
+        over the kept commands (not over robots), vectorised over robots.
+        """
+        order = np.argsort(self.cmd_t_)
+        starts = self.cmd_t_[order]
+        ends = np.append(starts[1:], np.inf)
+        pose = self.pose_[rows].copy()
+        t_from = self.t_pose_[rows]
+        for h in np.flatnonzero(np.isfinite(starts) & (ends > t_from.min()) & (starts < t_to.max())):
+            span = np.minimum(ends[h], t_to) - np.maximum(starts[h], t_from)
+            dt = np.maximum(span, 0.0) * self.time_scale
+            pose = diff_drive_step(pose, self.cmd_w_[order[h]][rows], self.axle, dt)
+        return pose
+
+    def predicted(self, t: float) -> np.ndarray:
+        """``(N, 3)`` pose estimates at ``t``: the measured ones driven on by the commands since (``nan``: unseen)."""
+        rows = np.flatnonzero(np.all(np.isfinite(self.pose_), axis=1) & np.isfinite(self.t_pose_))
+        out = self.pose_.copy()
+        if len(rows):
+            out[rows] = self._advance(rows, np.full(len(rows), float(t)))
+        return out
 
     def update(self, t: float) -> tuple[list[int], list[int]]:
         """Liveness at ``t`` [s]: the robots newly declared failed and the ones re-admitted (ids)."""

@@ -38,12 +38,7 @@ from .clock import FleetClock, Pacer
 from .messages import CameraPoses, Echoes, Wheels, WorldTruth
 from .sonpi import HCSR04, diff_drive_step, sonar_echoes
 
-__all__ = ["FleetWorld", "unit_scale", "start_poses", "sonar_mounts"]
-
-
-def unit_scale(scenario) -> float:
-    """Scenario length units per metre (100 for ``units: cm``)."""
-    return 100.0 if scenario.units == "cm" else 1.0
+__all__ = ["FleetWorld", "start_poses", "sonar_mounts"]
 
 
 def sonar_mounts(scenario) -> np.ndarray:
@@ -101,7 +96,7 @@ class FleetWorld:
         self.clock = clock
         self.seed = seed
         self.sonar = sonar if sonar is not None else HCSR04()
-        u = unit_scale(scenario)
+        u = scenario.units_per_metre
         self.unit_ = u
         self.ids_ = [r.id for r in fleet.robots]
         self.row_ = {r: k for k, r in enumerate(self.ids_)}

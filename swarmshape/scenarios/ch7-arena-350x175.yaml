@@ -24,12 +24,13 @@ swarm:
   count: 3
   start:
     disc: {center: [35, 60], radius: 28}
-  body_radius: 8
-  repulsion_radius: 20
+  # a robot about 10 cm across: the thesis's repulsion range of 11.3 cm (Sec. 7.4.2) packs it
+  body_radius: 5
+  repulsion_radius: 11.3
   dynamics: unicycle
   max_speed: 20
   max_accel: 40
-  wheel_base: 12
+  wheel_base: 9
   max_turn_rate: 3.0
 sensors:
   count: 5

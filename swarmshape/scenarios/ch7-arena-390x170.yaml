@@ -10,18 +10,20 @@ obstacles:
   - rectangle: {min: [290, 140], max: [305, 170]}
   - circle: {center: [320, 60], radius: 15}
 targets:
-  - [365, 90]
+  # the goal keeps the gathered swarm (radius ~34 cm) clear of the walls
+  - [345, 115]
 goal_tolerance: 35
 swarm:
   count: 6
   start:
     disc: {center: [40, 90], radius: 35}
-  body_radius: 8
-  repulsion_radius: 20
+  # a robot about 10 cm across: the thesis's repulsion range of 11.3 cm (Sec. 7.4.2) packs it
+  body_radius: 5
+  repulsion_radius: 11.3
   dynamics: unicycle
   max_speed: 20
   max_accel: 40
-  wheel_base: 12
+  wheel_base: 9
   max_turn_rate: 3.0
 sensors:
   count: 5
