@@ -125,7 +125,8 @@ def main(argv=None) -> int:
     p.add_argument("--time-scale", type=float, default=1.0)
     p.add_argument("--side", choices=("both", "sim", "fleet"), default="both")
     p.add_argument("--table", nargs="+", metavar="JSON", help="print the table of result files and stop")
-    p.add_argument("--cases", help="comma-separated scenarios (default: every case)")
+    p.add_argument("--cases", help="scenarios or case labels, separated by ';' (or by ',' when no ';' is given; "
+                                   "default: every case)")
     p.add_argument("--max-seeds-case4", type=int, help="fewer seeds for case 4 (its missions are the longest)")
     p.add_argument("--loss", type=float)
     p.add_argument("--latency", type=float)
@@ -134,7 +135,7 @@ def main(argv=None) -> int:
     if args.table:
         print(table(merge(args.table)))
         return 0
-    wanted = set(args.cases.split(",")) if args.cases else None  # scenarios or labels
+    wanted = set(args.cases.split(";" if ";" in args.cases else ",")) if args.cases else None
     results: dict[str, list] = {}
     with tempfile.TemporaryDirectory(prefix="swarmshape-cases-") as tmp:
         for label, (scenario, extra) in CASES.items():

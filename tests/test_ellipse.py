@@ -1,3 +1,4 @@
+import dataclasses
 import math
 
 import numpy as np
@@ -326,3 +327,30 @@ def test_chapter_7_arena_robots_are_not_taken_for_failed_ones():
             for s in (0, 1)]
     assert all(r.summary["failures_detected"] == 0 for r in runs)
     assert all(r.summary["obstacle_collisions"] == 0 for r in runs)
+
+
+def test_an_agent_against_a_corner_another_agent_sensed_is_not_a_failure():
+    """Blocked, not broken: a point any agent sensed in the window within 2 body radii holds it (Eq. 4.46)."""
+    from swarmshape.control import Observation
+
+    sc = load_scenario("ch4-six", ["swarm.start={disc: {center: [10, 10], radius: 2}}", "targets=[[10, 30]]"])
+    st = EllipseStrategy(initial_radius=1.2)
+    st.reset(MissionContext.from_scenario(sc), np.random.default_rng(0))
+    x = np.array([[9.0, 9.5], [10.0, 9.5], [11.0, 9.5], [9.5, 10.5], [10.5, 10.5], [10.0, 11.2]])
+    body = sc.swarm.body_radius
+    corner = np.array([9.0 - 1.05 * body, 9.5 - 1.05 * body])  # beside agent 0, between its rays
+    hits = np.full((6, 1, 2), np.nan)
+    hits[3, 0] = corner  # agent 3 saw it
+    ranges = np.where(np.isfinite(hits[..., 0]), np.linalg.norm(hits[:, :, :] - x[:, None, :], axis=-1), np.inf)
+    obs_with = Observation(0.0, x, np.zeros_like(x), np.zeros(6), np.ones(6, bool), ranges, hits,
+                           np.array([[10.0, 30.0]]))
+    u = np.zeros((6, 2))
+    u[0] = [-1.0, -1.0]  # agent 0 is told to move into the corner and does not
+    flagged = []
+    for k in range(12):
+        obs = dataclasses.replace(obs_with, t=0.25 * k)
+        plan = st.plan(obs)
+        flagged += [a for e in plan.events if e.kind == "failure_detected" for a in e.agents]
+        for _ in range(5):
+            st.note_command(obs, u)
+    assert flagged == []

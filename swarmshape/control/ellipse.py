@@ -75,6 +75,9 @@ CIRCLE_MINOR = 0.98
 #: safety filter's standoff): one that is merely slow in free space (a differential drive turning,
 #: a robot that has only just started) is left to its region's pull.
 STUCK_NEAR_BODIES = 4.0
+#: Eq. 4.46 does not judge an agent with a point any agent sensed in the failure window within this
+#: many body radii: the safety filter keeps agents 1.6 radii off what they see, so it is against it.
+BLOCKED_BODIES = 2.0
 #: Headings a stuck agent's detour scores (a small vector-field histogram).
 DETOUR_HEADINGS = 16
 #: How far ahead a detour heading is scored, and what half of it must run free [m] (scaled to the scenario's units) ...
@@ -437,6 +440,7 @@ class EllipseStrategy(Strategy):
         self.stuck_travel_ = min(STUCK_TRAVEL * self.metre_, STUCK_TRAVEL_FRACTION * window_travel)
         self.detour_look_ = min(DETOUR_LOOK * self.metre_, DETOUR_LOOK_RANGE * self.range_[1])
         self.history_: list[tuple[np.ndarray, np.ndarray, np.ndarray, float]] = []
+        self.sensed_: list[np.ndarray] = []  # every agent's hit points of the last failure_window replans
         self.cmd_travel_ = np.zeros((self.n_, 2))
         self.contact_t_ = np.full(self.n_, -np.inf)  # last time each agent touched an obstacle
         self.failed_ = np.zeros(self.n_, dtype=bool)
@@ -601,6 +605,7 @@ class EllipseStrategy(Strategy):
         place was not told to travel.
         """
         self.history_.append((obs.positions.copy(), self.center_.copy(), self.cmd_travel_.copy(), obs.t))
+        self._sensed_in_window(obs)
         w = self.failure_window
         if len(self.history_) > w:
             self.history_.pop(0)
@@ -616,7 +621,29 @@ class EllipseStrategy(Strategy):
         # an agent held in contact (a moving obstacle pinning it) is blocked, not broken
         stuck &= self.contact_t_ < t0
         new = np.flatnonzero(stuck & members & ~self.failed_)
-        return new.tolist()
+        return self._not_against_sensed(new, x1).tolist()
+
+    def _sensed_in_window(self, obs: Observation) -> None:
+        """Keep every agent's hit points of the last ``failure_window`` replans (for :meth:`_not_against_sensed`)."""
+        fin = np.isfinite(obs.ranges).ravel()
+        self.sensed_.append(obs.hit_points.reshape(-1, 2)[fin])
+        if len(self.sensed_) > self.failure_window:
+            self.sensed_.pop(0)
+
+    def _not_against_sensed(self, agents: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """The ``agents`` with no point any agent sensed in the window within :data:`BLOCKED_BODIES` body radii.
+
+        An agent pressed against a corner between its own rays is blocked,
+        not broken, and the swarm may have seen that corner: a failed agent
+        is never commanded again, so a wrong verdict would leave it there.
+        """
+        if len(agents) == 0 or not self.sensed_:
+            return agents
+        pts = np.vstack(self.sensed_)
+        if len(pts) == 0:
+            return agents
+        d, _ = cKDTree(pts).query(x[agents], distance_upper_bound=BLOCKED_BODIES * self.body_)
+        return agents[~np.isfinite(d)]
 
     def plan(self, obs: Observation) -> Plan:
         """One replan of the Chapter 4 region: failures, stuck agents, gap, shape, speed, move."""
