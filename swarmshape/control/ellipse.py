@@ -729,10 +729,10 @@ class EllipseStrategy(Strategy):
         """Members outside the region that have not moved for a while are at a local minimum.
 
         Outside means beyond :data:`STUCK_RADIUS` in normalised radius; not
-        moved means less than :data:`STUCK_TRAVEL` over the failure window,
-        (``stuck_travel_``, see :data:`STUCK_TRAVEL_FRACTION`) with something
-        sensed within :data:`STUCK_NEAR_BODIES` body radii, or an obstacle kept running into it (pushed ahead of a moving
-        obstacle). ``act`` walks them around it; a detour heading, once
+        moved means less than ``stuck_travel_`` over the failure window
+        (:data:`STUCK_TRAVEL`, :data:`STUCK_TRAVEL_FRACTION`) with something
+        sensed within :data:`STUCK_NEAR_BODIES` body radii, or an obstacle
+        kept running into it (pushed ahead of a moving obstacle). ``act`` walks them around it; a detour heading, once
         chosen, is followed for a few seconds.
         """
         self.stuck_ = np.zeros(self.n_, dtype=bool)
