@@ -232,6 +232,18 @@ def test_thousand_agents_through_a_corridor():
     assert s["success"] and s["obstacle_collisions"] == 0 and s["agent_collisions"] == 0
 
 
+def _failures_over_windows(st, observe, u, replans: int = 12) -> list[int]:
+    """Agents ``st`` declares failed over ``replans`` replans of ``observe(t)``, commanded ``u`` 5 steps each."""
+    flagged = []
+    for k in range(replans):
+        obs = observe(0.25 * k)
+        plan = st.plan(obs)
+        flagged += [a for e in plan.events if e.kind == "failure_detected" for a in e.agents]
+        for _ in range(5):
+            st.note_command(obs, u)
+    return flagged
+
+
 @pytest.mark.parametrize("held", [False, True], ids=["free", "held-in-contact"])
 def test_an_agent_held_against_an_obstacle_is_not_a_failure(held):
     """Eq. 4.46 flags an agent that does not move as commanded, unless an obstacle holds it."""
@@ -243,14 +255,7 @@ def test_an_agent_held_against_an_obstacle_is_not_a_failure(held):
     pts = np.array([[9.0 - 1.1 * body, 9.5]]) if held else np.zeros((0, 2))
     u = np.zeros((6, 2))
     u[0] = [-1.0, 0.0]  # agent 0 is told to move and does not
-    flagged = []
-    for k in range(12):
-        obs = _obs(x, pts, 0.25 * k)
-        plan = st.plan(obs)
-        flagged += [a for e in plan.events if e.kind == "failure_detected" for a in e.agents]
-        for _ in range(5):
-            st.note_command(obs, u)
-    assert flagged == ([] if held else [0])
+    assert _failures_over_windows(st, lambda t: _obs(x, pts, t), u) == ([] if held else [0])
 
 
 @pytest.mark.parametrize("memory", [0.0, 5.0], ids=["no-memory", "memory"])
@@ -302,14 +307,7 @@ def test_a_differential_drive_turning_in_place_is_not_a_failure(facing):
     headings[0] = math.pi if facing else 0.0  # agent 0 is told to go -x and does not move
     u = np.zeros((6, 2))
     u[0] = [-1.0, 0.0]
-    flagged = []
-    for k in range(12):
-        obs = _unicycle_obs(x, headings, 0.25 * k)
-        plan = st.plan(obs)
-        flagged += [a for e in plan.events if e.kind == "failure_detected" for a in e.agents]
-        for _ in range(5):
-            st.note_command(obs, u)
-    assert flagged == ([0] if facing else [])
+    assert _failures_over_windows(st, lambda t: _unicycle_obs(x, headings, t), u) == ([0] if facing else [])
 
 
 def test_drivable_velocity_keeps_the_forward_part_of_a_unicycle_command():
@@ -346,11 +344,4 @@ def test_an_agent_against_a_corner_another_agent_sensed_is_not_a_failure():
                            np.array([[10.0, 30.0]]))
     u = np.zeros((6, 2))
     u[0] = [-1.0, -1.0]  # agent 0 is told to move into the corner and does not
-    flagged = []
-    for k in range(12):
-        obs = dataclasses.replace(obs_with, t=0.25 * k)
-        plan = st.plan(obs)
-        flagged += [a for e in plan.events if e.kind == "failure_detected" for a in e.agents]
-        for _ in range(5):
-            st.note_command(obs, u)
-    assert flagged == []
+    assert _failures_over_windows(st, lambda t: dataclasses.replace(obs_with, t=t), u) == []
