@@ -91,10 +91,19 @@ class MissionContext:
     targets_rule: str = "any"  # mission.targets: any | all
     dynamics: str = "single_integrator"  # the robots' drive model (swarm.dynamics)
     units_per_metre: float = 1.0  # 100 for a scenario in centimetres
+    #: seconds a command takes to act beyond the plant step (a fleet's network and robot loop)
+    command_delay: float = 0.0
+    #: standard deviation of each observed position's error, scenario units (estimated poses)
+    position_error: float = 0.0
 
     @classmethod
-    def from_scenario(cls, scenario, command_kind: str = "velocity") -> MissionContext:
-        """The context of a validated scenario for a strategy issuing ``command_kind`` commands."""
+    def from_scenario(cls, scenario, command_kind: str = "velocity", *, command_delay: float = 0.0,
+                      position_error: float = 0.0) -> MissionContext:
+        """The context of a validated scenario for a strategy issuing ``command_kind`` commands.
+
+        ``command_delay`` and ``position_error`` come from the plant
+        (:meth:`Plant.estimate_errors`); the simulator's are 0.
+        """
         sw, se = scenario.swarm, scenario.sensors
         return cls(
             count=sw.count,
@@ -116,6 +125,8 @@ class MissionContext:
             targets_rule=scenario.targets_rule,
             dynamics=str(sw.dynamics),
             units_per_metre=scenario.units_per_metre,
+            command_delay=float(command_delay),
+            position_error=float(position_error),
         )
 
 
@@ -178,6 +189,15 @@ class Plant(ABC):
     @abstractmethod
     def truth(self) -> Truth:
         """The true state after the last step."""
+
+    def estimate_errors(self) -> dict[str, float]:
+        """What the controllers should allow for: ``command_delay`` [s] and ``position_error`` [units].
+
+        The keyword arguments of :meth:`MissionContext.from_scenario`. A plant
+        whose commands act within the step on positions it knows exactly (the
+        simulator) returns zeros.
+        """
+        return {"command_delay": 0.0, "position_error": 0.0}
 
 
 class SimulatedPlant(Plant):
@@ -526,7 +546,7 @@ class Mission:
                       monitors: list[Monitor] | None = None) -> Mission:
         """A simulated mission of ``scenario`` (``run.max_time``, ``run.record_every``)."""
         plant = SimulatedPlant(scenario, world=world, sensors=sensors, dynamics=dynamics)
-        context = MissionContext.from_scenario(scenario, strategy.command_kind)
+        context = MissionContext.from_scenario(scenario, strategy.command_kind, **plant.estimate_errors())
         return cls(strategy, plant, context, max_time=scenario.run.max_time, record_every=scenario.run.record_every,
                    max_frames=max_frames, monitors=monitors, scenario=scenario,
                    n_obstacles=plant.world.n_obstacles)

@@ -27,7 +27,7 @@ from ..accel import backend
 from ..nav import make_route, route_problems
 from ..neighbors import NeighborList, pair_sum, scatter_add
 from .base import Observation, Plan, Strategy, integers, positive
-from .safety import SafetyFilter, min_separation
+from .safety import SafetyFilter, min_separation, plant_errors
 
 __all__ = ["APFStrategy", "apf_control", "apf_terms", "combine_terms", "GAIN_NAMES"]
 
@@ -382,7 +382,7 @@ class APFStrategy(Strategy):
         self.tol_ = float(context.goal_tolerance)
         self.min_dist_ = min_separation(float(context.body_radius))
         self.safety_ = (SafetyFilter(body_radius=float(context.body_radius), max_speed=self.vmax_, dt=self.dt_,
-                                     max_accel=self.amax_)
+                                     max_accel=self.amax_, **plant_errors(context))
                         if self.safety else None)
         self.still_ = np.zeros(n)
         self.steps_ = 0

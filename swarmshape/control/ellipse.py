@@ -51,7 +51,7 @@ from ..regions.ellipse import (
 )
 from .base import Observation, Plan, Strategy, VirtualRegion, positive
 from .pooling import pooled_points
-from .safety import TOUCHING_BODIES, SafetyFilter
+from .safety import TOUCHING_BODIES, SafetyFilter, plant_errors
 
 __all__ = ["EllipseStrategy", "region_metric", "ellipse_local_control"]
 
@@ -454,7 +454,7 @@ class EllipseStrategy(Strategy):
         self.stuck_ = np.zeros(self.n_, dtype=bool)
         self.detour_dir_ = np.full(self.n_, -1, dtype=np.int64)
         self.detour_until_ = np.full(self.n_, -np.inf)
-        self.safety_ = SafetyFilter(body_radius=self.body_, max_speed=self.vmax_, dt=self.dt_)
+        self.safety_ = SafetyFilter(body_radius=self.body_, max_speed=self.vmax_, dt=self.dt_, **plant_errors(context))
         self.min_sep_ = self.safety_.min_separation
         self.cohesion_nl_ = NeighborList(3.0 * self.r_s_ * 2.0)
         self.formation_ = None

@@ -31,7 +31,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .base import Observation, Plan, Strategy, integers, positive
-from .safety import SafetyFilter
+from .safety import SafetyFilter, plant_errors
 
 __all__ = ["GatheringStrategy", "enclosing_circles", "enclosing_circles_reference", "visibility_limit"]
 
@@ -164,7 +164,8 @@ class GatheringStrategy(Strategy):
         self.target_ = np.asarray(context.targets[0], dtype=float)
         self.tol_ = float(context.goal_tolerance)
         self.packed_ = self.r_s_ * math.sqrt(self.n_ / 0.9069)
-        self.safety_ = SafetyFilter(body_radius=float(sw.body_radius), max_speed=self.vmax_, dt=float(context.dt))
+        self.safety_ = SafetyFilter(body_radius=float(sw.body_radius), max_speed=self.vmax_, dt=float(context.dt),
+                                    **plant_errors(context))
         self.migrating_ = np.zeros(self.n_, dtype=bool)
         self.dt_ = float(context.dt)
 

@@ -38,7 +38,7 @@ from ..regions.ellipse import free_space_gap
 from ..regions.packing import assign_circles, pack_circles
 from .base import Observation, Plan, Strategy, VirtualRegion, integers, positive
 from .pooling import pooled_points
-from .safety import SafetyFilter
+from .safety import SafetyFilter, plant_errors
 
 __all__ = ["PolygonStrategy"]
 
@@ -171,7 +171,7 @@ class PolygonStrategy(Strategy):
         self.memory_: list[np.ndarray] = []
         self.plan_: Plan | None = None
         self.planned_at_ = -math.inf
-        self.safety_ = SafetyFilter(body_radius=self.body_, max_speed=self.vmax_, dt=self.dt_)
+        self.safety_ = SafetyFilter(body_radius=self.body_, max_speed=self.vmax_, dt=self.dt_, **plant_errors(context))
         self.rep_nl_ = NeighborList(4.0 * self.r_s_)
         from .ellipse import EllipseStrategy
 

@@ -14,13 +14,16 @@ all close pairs.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..accel import have_numba, njit
 from ..arrays import rowdot, rows, where_rows
 from ..neighbors import NeighborList, scatter_add
 
-__all__ = ["SafetyFilter", "separate_agents", "keep_off_obstacles"]
+__all__ = ["SafetyFilter", "separate_agents", "keep_off_obstacles", "min_separation", "delayed_barrier_rate",
+           "plant_errors"]
 
 
 def separate_agents(
@@ -288,9 +291,48 @@ BARRIER_RATE = 0.5
 NEIGHBOR_STEPS = 8
 
 
-def min_separation(body_radius: float) -> float:
-    """The centre-to-centre distance agents are kept apart: ``2 body_radius SEPARATION_SLACK``."""
-    return 2.0 * body_radius * SEPARATION_SLACK
+#: Standard deviations of position error the filters keep clear of: a pair's
+#: relative error has sd ``sqrt(2) sigma``; two of them leave about 2 % of the
+#: steps at which an estimate places two agents wrongly by the whole margin.
+ERROR_SDS = 2.0
+
+
+def min_separation(body_radius: float, position_error: float = 0.0) -> float:
+    """The centre-to-centre distance agents are kept apart.
+
+    ``2 body_radius SEPARATION_SLACK`` plus, when positions are estimates
+    with error sd ``position_error`` (each agent's, scenario units), the
+    margin ``ERROR_SDS sqrt(2) position_error`` for the pair's relative error.
+    """
+    return 2.0 * body_radius * SEPARATION_SLACK + ERROR_SDS * math.sqrt(2.0) * position_error
+
+
+def delayed_barrier_rate(delay_steps: float, rate: float = BARRIER_RATE) -> float:
+    """The barrier rate per step that keeps a gap from overshooting when commands act late.
+
+    A gap held at the barrier's limit by commands that act ``d`` steps late
+    follows ``g[k+1] = g[k] - a g[k-d]`` (``a = gamma dt``). It decays without
+    ever crossing zero when ``a <= d^d / (d+1)^(d+1)`` (the characteristic
+    polynomial ``z^(d+1) - z^d + a`` keeps a positive real root that
+    dominates); a larger rate makes the gap oscillate through contact. The
+    bound is 1 for ``d = 0`` (so ``rate``, 0.5, applies), 1/4 for one step,
+    4/27 for two, about 0.1 for three.
+
+    Parameters
+    ----------
+    delay_steps
+        The command delay in plant steps (``MissionContext.command_delay / dt``),
+        not necessarily whole.
+    rate
+        The rate without delay.
+    """
+    d = max(float(delay_steps), 0.0)
+    return min(rate, d**d / (d + 1.0) ** (d + 1.0))
+
+
+def plant_errors(context) -> dict[str, float]:
+    """The :class:`SafetyFilter` arguments from a mission context's ``command_delay`` and ``position_error``."""
+    return {"command_delay": float(context.command_delay), "position_error": float(context.position_error)}
 
 
 class SafetyFilter:
@@ -310,25 +352,36 @@ class SafetyFilter:
         For agents that change velocity at most ``max_accel`` [m/s²] (the
         double integrator of Eq. 3.1): the barrier rate becomes at most
         ``max_accel / max_speed``, so the braking the barrier asks for,
-        ``gamma · closing speed``, never exceeds what the agent can do, and the
-        neighbour list reaches the distance at which a full-speed approach
-        must start braking. ``None``: the agents reach any commanded
-        velocity within a step.
+        ``gamma · closing speed``, never exceeds what the agent can do.
+        ``None``: the agents reach any commanded velocity within a step.
+    command_delay
+        Seconds a command takes to act beyond the plant step
+        (``MissionContext.command_delay``; a robot fleet's network and robot
+        loop): the barrier rate is lowered to :func:`delayed_barrier_rate`.
+    position_error
+        Standard deviation of each observed position's error, scenario units
+        (``MissionContext.position_error``): agents are kept
+        :func:`min_separation` apart with its margin, and obstacles
+        ``ERROR_SDS position_error`` further off.
+
+    The neighbour list reaches the distance at which two agents approaching
+    each other at full speed must start braking, and at least
+    ``NEIGHBOR_STEPS`` steps of travel beyond the separation.
     """
 
-    def __init__(self, *, body_radius: float, max_speed: float, dt: float, max_accel: float | None = None):
+    def __init__(self, *, body_radius: float, max_speed: float, dt: float, max_accel: float | None = None,
+                 command_delay: float = 0.0, position_error: float = 0.0):
         from ..world.dynamics import clip_norm
 
         self._clip = clip_norm
         self.max_speed = max_speed
-        self.min_separation = min_separation(body_radius)
-        self.obstacle_distance = OBSTACLE_BODIES * body_radius
-        self.gamma = BARRIER_RATE / dt
-        reach = self.min_separation + NEIGHBOR_STEPS * max_speed * dt
+        self.min_separation = min_separation(body_radius, position_error)
+        self.obstacle_distance = OBSTACLE_BODIES * body_radius + ERROR_SDS * position_error
+        self.gamma = delayed_barrier_rate(command_delay / dt) / dt
         if max_accel is not None:
             self.gamma = min(self.gamma, max_accel / max_speed)
-            # two agents approaching each other at full speed
-            reach = max(reach, self.min_separation + 2.0 * max_speed / self.gamma)
+        reach = max(self.min_separation + NEIGHBOR_STEPS * max_speed * dt,
+                    self.min_separation + 2.0 * max_speed / self.gamma)
         # a wide skin: the list is short, and rebuilding it is the dearer part
         self.neighbors = NeighborList(reach, skin=0.5 * reach)
 

@@ -64,7 +64,7 @@ from ..regions.subregions import (
 from .base import Observation, Plan, Strategy, VirtualRegion, integers, positive
 from .ellipse import EllipseStrategy
 from .pooling import pooled_points, usable_readings
-from .safety import SafetyFilter
+from .safety import SafetyFilter, plant_errors
 
 __all__ = ["SplitMergeStrategy"]
 
@@ -221,7 +221,8 @@ class SplitMergeStrategy(Strategy):
         self.plan_: Plan | None = None
         self.local_: EllipseStrategy | None = None  # local controller for a Plan another instance made
         self.cohesion_nl_ = NeighborList(6.0 * self.r_s_)
-        self.safety_ = SafetyFilter(body_radius=self.body_, max_speed=self.vmax_, dt=self.dt_)
+        self.safety_ = SafetyFilter(body_radius=self.body_, max_speed=self.vmax_, dt=self.dt_,
+                                    **plant_errors(context))
 
     def navigator(self):
         return self.route_

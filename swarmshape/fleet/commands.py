@@ -111,7 +111,7 @@ def run_central(scenario, fleet: FleetFile, keys: dict[int, bytes], strategy, *,
     link = open_link(fleet, keys, "central", clock=clock, seed=seed)
     try:
         plant = FleetPlant(scenario, fleet, link=link, clock=clock, start_timeout=start_timeout)
-        context = MissionContext.from_scenario(scenario, strategy.command_kind)
+        context = MissionContext.from_scenario(scenario, strategy.command_kind, **plant.estimate_errors())
         mission = Mission(strategy, plant, context, max_time=scenario.run.max_time,
                           record_every=scenario.run.record_every, monitors=[FleetMonitor(plant)], scenario=scenario,
                           n_obstacles=plant.world.n_obstacles)

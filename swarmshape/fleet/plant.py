@@ -36,6 +36,7 @@ from ..world import AgentState, Reading, World, ray_angles
 from ..world.dynamics import Unicycle
 from .clock import FleetClock, Pacer
 from .messages import Command, WorldTruth
+from .robot import BODY_STEP
 from .sonpi import limit_wheels
 from .tracker import RobotTracker
 
@@ -124,6 +125,22 @@ class FleetPlant(Plant):
     @property
     def t(self) -> float:
         return self.t_
+
+    def estimate_errors(self) -> dict[str, float]:
+        """The delay and the position error the controllers should allow for over this fleet.
+
+        ``command_delay``: a command reaches its robot after the link's
+        latency and jitter (the fleet file's faults, the worst robot's) and
+        acts at the robot's next loop tick, up to ``BODY_STEP`` later.
+        ``position_error``: the camera's position noise (sd, in scenario
+        units), which the vision loop's estimate does not exceed; 0 without
+        a camera.
+        """
+        faults = [self.fleet.faults_for(r) for r in self.ids_]
+        link = max(f.latency + f.jitter for f in faults)
+        cam = self.fleet.camera
+        noise = cam.position_noise * self.unit_ if cam is not None else 0.0
+        return {"command_delay": link + BODY_STEP, "position_error": float(noise)}
 
     @property
     def steps(self) -> int:
