@@ -64,13 +64,14 @@ def run_case(scenario: str, extra: list[str], seed: int, work: Path, args) -> di
     sim, fleet = work / f"{tag}-sim", work / f"{tag}-fleet"
     base = [sys.executable, "-m", "swarmshape"]
     out = {}
+    plot = [] if args.keep else ["--no-plot"]  # kept run directories get their figures
     if args.side in ("both", "sim"):
-        _run([*base, "run", scenario, "--seed", str(seed), "--out", str(sim), "--no-plot", "--quiet", *extra])
+        _run([*base, "run", scenario, "--seed", str(seed), "--out", str(sim), *plot, "--quiet", *extra])
         out["sim"] = _figures(sim)
     if args.side in ("both", "fleet"):
         robots = [a.replace("--agents", "--robots") for a in extra]
         faults = [a for k in ("loss", "latency") if getattr(args, k) for a in (f"--{k}", str(getattr(args, k)))]
-        _run([*base, "fleet", "up", scenario, "--simulated", "--seed", str(seed), "--out", str(fleet), "--no-plot",
+        _run([*base, "fleet", "up", scenario, "--simulated", "--seed", str(seed), "--out", str(fleet), *plot,
               "--quiet", "--time-scale", str(args.time_scale), *robots, *faults])
         out["fleet"] = _figures(fleet)
     return out
@@ -99,10 +100,21 @@ def _fmt(v, nd=1):
     return "–" if v is None else f"{v:.{nd}f}"
 
 
+def _contacts(rows: list[dict]) -> str:
+    """Contact steps summed over each side's runs: ``agents; obstacles``."""
+    def side(name):
+        got = [r[name] for r in rows if name in r]
+        if not got:
+            return "–"
+        return f"{sum(g['agent_collisions'] or 0 for g in got)}; {sum(g['obstacle_collisions'] or 0 for g in got)}"
+    return f"{side('sim')} / {side('fleet')}"
+
+
 def table(results: dict) -> str:
     lines = ["| case | success S / F | time [s] S / F | formation error S (mean ± sd) | "
-             "formation error F | path [cm] S / F | fleet lost / dropped | cycle p99 [ms] | overruns |",
-             "|---|---|---|---|---|---|---|---:|---:|"]
+             "formation error F | path [cm] S / F | contact steps S / F (agents; obstacles) | fleet lost / dropped | "
+             "cycle p99 [ms] | overruns |",
+             "|---|---|---|---|---|---|---|---|---:|---:|"]
     for label, rows in results.items():
         ok_s = sum(bool(r["sim"]["success"]) for r in rows if "sim" in r)
         ok_f = sum(bool(r["fleet"]["success"]) for r in rows if "fleet" in r)
@@ -113,7 +125,8 @@ def table(results: dict) -> str:
             f"{_fmt(_mean(rows, 'fleet', 'mission_time'))} | {_fmt(_mean(rows, 'sim', 'formation_error_mean'), 2)} ± "
             f"{_fmt(_mean(rows, 'sim', 'formation_error_sd'), 2)} | {_fmt(_mean(rows, 'fleet', 'formation_error_mean'), 2)}"
             f" ± {_fmt(_mean(rows, 'fleet', 'formation_error_sd'), 2)} | {_fmt(_mean(rows, 'sim', 'path_length_mean'))}"
-            f" / {_fmt(_mean(rows, 'fleet', 'path_length_mean'))} | {_fmt(_mean(rows, 'fleet', 'link_lost'), 0)} / "
+            f" / {_fmt(_mean(rows, 'fleet', 'path_length_mean'))} | {_contacts(rows)} | "
+            f"{_fmt(_mean(rows, 'fleet', 'link_lost'), 0)} / "
             f"{_fmt(_mean(rows, 'fleet', 'link_dropped'), 0)} | {_fmt(_mean(rows, 'fleet', 'cycle_work_p99_ms'))} | "
             f"{_fmt(_mean(rows, 'fleet', 'cycle_overruns'), 0)} |")
     return "\n".join(lines)
@@ -131,13 +144,16 @@ def main(argv=None) -> int:
     p.add_argument("--loss", type=float)
     p.add_argument("--latency", type=float)
     p.add_argument("--out", default="experiments/fleet-cases.json")
+    p.add_argument("--keep", metavar="DIR", help="keep every run directory (with its figures) under DIR")
     args = p.parse_args(argv)
     if args.table:
         print(table(merge(args.table)))
         return 0
     wanted = set(args.cases.split(";" if ";" in args.cases else ",")) if args.cases else None
     results: dict[str, list] = {}
-    with tempfile.TemporaryDirectory(prefix="swarmshape-cases-") as tmp:
+    with tempfile.TemporaryDirectory(prefix="swarmshape-cases-") as scratch:
+        tmp = args.keep or scratch
+        Path(tmp).mkdir(parents=True, exist_ok=True)
         for label, (scenario, extra) in CASES.items():
             if wanted and scenario not in wanted and label not in wanted:
                 continue
