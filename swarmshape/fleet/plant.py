@@ -42,7 +42,8 @@ from .tracker import RobotTracker
 
 __all__ = ["FleetPlant", "FleetMonitor", "FleetError", "START_TIMEOUT"]
 
-#: Fleet seconds the central controller waits for every robot to be heard and seen by the camera ...
+#: Wall seconds the central controller waits for every robot to be heard and seen by the camera
+#: (processes start in wall time, whatever the fleet clock's scale) ...
 START_TIMEOUT = 20.0
 #: ... or this many per robot when more (a simulated fleet's processes start on the same cores).
 START_PER_ROBOT = 3.0
@@ -92,7 +93,7 @@ class FleetPlant(Plant):
     gain
         The vision loop's gain per camera frame (:func:`~swarmshape.fleet.sonpi.fuse_pose`).
     start_timeout
-        Fleet seconds to wait for every robot at :meth:`reset`; default
+        Wall seconds to wait for every robot at :meth:`reset`; default
         :data:`START_TIMEOUT`, or :data:`START_PER_ROBOT` per robot when more.
     """
 
@@ -171,7 +172,7 @@ class FleetPlant(Plant):
 
     def wait_for_robots(self) -> None:
         """Poll until every robot is heard and has a pose; :class:`FleetError` naming the silent ones."""
-        deadline = self.clock.now() + self.start_timeout
+        deadline = time.monotonic() + self.start_timeout
         while True:
             self._take(self.link.poll())
             now = self.clock.now()
@@ -179,7 +180,7 @@ class FleetPlant(Plant):
             ready = self.tracker_.alive & np.all(np.isfinite(self.tracker_.poses), axis=1)
             if ready.all():
                 return
-            if now > deadline:
+            if time.monotonic() > deadline:
                 missing = [self.ids_[k] for k in np.flatnonzero(~ready)]
                 raise FleetError(f"robots: {missing} not heard from (or not seen by the camera) within "
                                  f"{self.start_timeout:g} s")
