@@ -134,8 +134,8 @@ class FleetPlant(Plant):
         latency and jitter (the fleet file's faults, the worst robot's) and
         acts at the robot's next loop tick, up to ``BODY_STEP`` later.
         ``position_error``: the camera's position noise (sd, in scenario
-        units), which the vision loop's estimate does not exceed; 0 without
-        a camera.
+        units) stands for the estimate's error (the vision loop pulls the
+        estimate toward the camera's poses); 0 without a camera.
         """
         faults = [self.fleet.faults_for(r) for r in self.ids_]
         link = max(f.latency + f.jitter for f in faults)
