@@ -88,8 +88,7 @@ def run_one(scenario_name: str, strategy: str | None, agents: int | None, seed: 
     (:meth:`LatePlant.estimate_errors`); ``False`` runs it as if the plant
     were exact (the filters' behaviour without the allowance).
     """
-    over = [f"swarm.count={agents}"] if agents else []
-    sc = load_scenario(scenario_name, overrides=over) if over else load_scenario(scenario_name)
+    sc = load_scenario(scenario_name, overrides=[f"swarm.count={agents}"] if agents else None)
     st = make_strategy(sc, strategy)
     plant = LatePlant(sc, delay=delay, noise=noise, rng=np.random.default_rng([seed, 7]))
     errors = plant.estimate_errors() if told else {}
