@@ -11,5 +11,6 @@ set:
   goal_tolerance: 7.0
   controller.params.tuner: bat
   controller.params.neighbour_motion: constant_velocity
-# the thesis's behaviour: straight at the target, no shared map (docs/interpretation.md, "Navigating the unknown")
-params: {route: false}
+# the thesis's behaviour: straight at the target, no shared map (docs/interpretation.md, "Navigating the unknown"),
+# and Θ_i matching v̄_i of Eq. 3.3 also beside arrived neighbours ("Arrived neighbours leave Θ_i's velocity term")
+params: {route: false, arrival_consensus: false}

@@ -8,5 +8,6 @@ set:
   controller.params.tuner: psoabg
   controller.params.tuner_params: {bacteria: 20}
   controller.params.tune_every: 5
-# the thesis's behaviour: straight at the target, no shared map (docs/interpretation.md, "Navigating the unknown")
-params: {route: false}
+# the thesis's behaviour: straight at the target, no shared map (docs/interpretation.md, "Navigating the unknown"),
+# and Θ_i matching v̄_i of Eq. 3.3 also beside arrived neighbours ("Arrived neighbours leave Θ_i's velocity term")
+params: {route: false, arrival_consensus: false}

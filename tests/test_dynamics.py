@@ -131,8 +131,44 @@ def test_moving_obstacle_pushes_a_still_agent_without_overlap():
         pos, _ = resolve_motion(w, pos, pos.copy(), r, dt)
         w.step(dt)
         assert np.all(w.clearance(pos, r) >= r - 1e-6)
-    assert pos[0, 0] > 9.0  # carried along ahead of the obstacle
+    # pushed ahead, then (0.3 off the obstacle's centre line) slid aside off its path and left behind
+    assert 7.5 < pos[0, 0] < 5 + 80 * 1.5 * dt and abs(pos[0, 1] - 10.0) >= 1.0 + r - 0.05
     assert np.allclose(pos[1], [9.0, 12.5])  # the agent off its path never moved
+
+
+def test_moving_obstacle_met_head_on_pushes_at_its_velocity():
+    w = make_world([{"moving": {"circle": {"center": [5, 10], "radius": 1}, "velocity": [1.5, 0]}}])
+    pos = np.array([[6.4, 10.0]])
+    r, dt = 0.3, 0.05
+    for _ in range(20):
+        pos, _ = resolve_motion(w, pos, pos.copy(), r, dt)
+        w.step(dt)
+    assert pos[0, 0] == pytest.approx(5 + 20 * 1.5 * dt + 1.0 + r, abs=0.05)  # ahead of it, touching
+    assert pos[0, 1] == pytest.approx(10.0, abs=1e-6)
+
+
+def test_moving_obstacle_passing_beside_does_not_drag_an_agent():
+    """A frictionless contact: an obstacle sliding past an agent pressing on it pushes only along the normal."""
+    w = make_world([{"moving": {"circle": {"center": [5, 10], "radius": 1}, "velocity": [0.0, 1.0]}}])
+    pos = np.array([[6.31, 10.0]])  # beside it, pressing into its side at 0.5 while it moves along y at 1
+    r, dt = 0.3, 0.05
+    touched = 0
+    for _ in range(20):
+        pos, blocked = resolve_motion(w, pos, pos + [[-0.5 * dt, 0.0]], r, dt)
+        touched += int(blocked[0])
+        w.step(dt)
+        assert w.clearance(pos, r)[0] >= r - 1e-6
+    assert touched >= 5
+    assert abs(pos[0, 1] - 10.0) < 0.2  # the obstacle moved 1.0 along y; carried, the agent would have too
+
+
+def test_agent_moving_into_a_moving_obstacle_keeps_its_sliding_motion():
+    w = make_world([{"moving": {"circle": {"center": [5, 10], "radius": 1}, "velocity": [0.0, 0.0]}}])
+    start = np.array([[6.3, 10.0]])  # touching its right side, moving left and up
+    pos, blocked = resolve_motion(w, start, start + [[-0.1, 0.1]], 0.3, 0.05)
+    assert blocked[0]
+    assert pos[0, 1] > 10.05  # the upward part of the move is kept; the part into the face is not
+    assert w.clearance(pos, 0.3)[0] >= 0.3 - 1e-6
 
 
 def test_agent_overrun_by_a_moving_obstacle_walks_out():

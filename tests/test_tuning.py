@@ -246,3 +246,67 @@ def test_tuned_apf_runs_and_records_gains(name):
     assert np.all(st.gains >= lo) and np.all(st.gains <= hi)
     again = Simulation(sc, strategies.make("apf", {"tuner": name, "tuner_params": small}), seed=0).run()
     assert np.array_equal(res.frames["positions"], again.frames["positions"])
+
+
+def test_arrival_consensus_leaves_arrived_neighbours_out():
+    from swarmshape.tuning.objective import arrival_consensus
+
+    target = np.array([0.0, 0.0])
+    x = np.array([[0.0, 0.2], [0.3, 0.0], [2.0, 0.0], [3.0, 0.0], [5.0, 5.0], [6.0, 5.0]])
+    v = np.array([[0.0, 0.0], [0.0, 0.0], [0.1, 0.0], [0.4, 0.2], [1.0, 0.0], [0.0, 1.0]])
+    vbar = np.arange(12, dtype=float).reshape(6, 2)
+    agents = np.array([0, 2, 3, 4])
+    nb = np.array([[1, 2], [0, 1], [0, 2], [5, -1]])
+    ref, weight = arrival_consensus(x, v, agents, nb, vbar, target, tolerance=0.5)
+    assert np.array_equal(ref[0], vbar[0]) and weight[0] == 1  # arrived itself: Eq. 3.3's v̄_i
+    assert np.array_equal(ref[1], [0.0, 0.0]) and weight[1] == 0  # every neighbour arrived: term dropped
+    assert np.array_equal(ref[2], v[2]) and weight[2] == 1  # one arrived, one on its way: the one on its way
+    assert np.array_equal(ref[3], vbar[4]) and weight[3] == 1  # no neighbour arrived: unchanged
+
+
+def test_velocity_weight_scales_only_the_velocity_term():
+    rng = np.random.default_rng(5)
+    X = rng.uniform(0, 10, (2, 20, 4))
+    rows = np.array([0, 3])
+    full = _random_objective(np.random.default_rng(4), 6, 6, 3, 1.2, "numpy")
+    ref = full(X, rows)
+    noted = _random_objective(np.random.default_rng(4), 6, 6, 3, 1.2, "numpy")
+    noted.wv = np.array([1.0, 1.0, 1.0, 0.0, 1.0, 1.0])
+    dropped = noted(X, rows)
+    assert np.allclose(dropped[0], ref[0])
+    x1, v1 = full.predict(X[1:], rows[1:])
+    velocity = np.linalg.norm(v1[0] - full.vbar[3], axis=-1) * 0.5 / full.vmax  # w_v = 0.5
+    assert np.allclose(dropped[1], ref[1] - velocity)
+
+
+def _straggler(seed: int):
+    """Three robots at the goal of ch7-case4-complex, a fourth at rest 48-75 cm outside its 45 cm disc."""
+    rng = np.random.default_rng(1000 + seed)
+    goal = np.array([300.0, 75.0])
+    pts = []
+    while len(pts) < 3:
+        p = goal + rng.uniform(-28, 28, 2)
+        if all(np.linalg.norm(p - q) >= 22 for q in pts):
+            pts.append(p)
+    while True:
+        p = goal + rng.uniform(48, 75) * np.array([np.cos(a := rng.uniform(0, 2 * np.pi)), np.sin(a)])
+        if 215 < p[0] < 330 and 12 < p[1] < 138 and all(np.linalg.norm(p - q) >= 30 for q in pts):
+            return [*pts, p]
+
+
+def test_tuned_straggler_joins_the_arrived_swarm():
+    """With its neighbours at rest at the goal, a robot outside the disc still arrives (Θ_i's velocity term)."""
+    arrived = 0
+    for seed in range(6):
+        pos = ",".join(f"[{p[0]:.2f},{p[1]:.2f}]" for p in _straggler(seed))
+        sc = load_scenario("ch7-case4-complex", ["run.max_time=20", "swarm.start.disc=null",
+                                                 f"swarm.start.positions=[{pos}]"])
+        res = Simulation(sc, seed=seed).run()
+        arrived += bool(res.summary["success"]) and res.summary["agent_collisions"] == 0
+    assert arrived >= 5
+
+
+def test_arrival_consensus_parameter_validated():
+    with pytest.raises(ParameterError, match="controller.params.arrival_consensus: must be true or false"):
+        strategies.make("apf", {"tuner": "bat", "arrival_consensus": "yes"}, "controller.params")
+    assert strategies.make("apf", {"arrival_consensus": False}).arrival_consensus is False

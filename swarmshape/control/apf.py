@@ -231,6 +231,12 @@ class APFStrategy(Strategy):
         of Eqs. 3.2-3.5 (large swarms started in formation then collapse onto
         their centroid: the attraction grows with the swarm, the repulsion does
         not).
+    arrival_consensus
+        ``true`` (default): for an agent outside the goal disc, neighbours
+        that have arrived are left out of the velocity Θ_i matches
+        (:func:`~swarmshape.tuning.objective.arrival_consensus`), so a
+        tuned straggler does not stop beside a swarm at rest at the target;
+        ``false``: Θ_i matches ``v̄_i`` of Eq. 3.3 always (Chapter 3's tables).
     route
         ``true`` (default): each agent's goal term points along the route
         over the swarm's shared occupancy map (:class:`~swarmshape.nav.Route`)
@@ -272,6 +278,7 @@ class APFStrategy(Strategy):
         kernel: str = "auto",
         neighbour_motion: str = "static",
         safety: bool = True,
+        arrival_consensus: bool = True,
         route=True,
     ):
         self.k_a = k_a
@@ -293,6 +300,7 @@ class APFStrategy(Strategy):
         self.kernel = kernel
         self.neighbour_motion = neighbour_motion
         self.safety = safety
+        self.arrival_consensus = arrival_consensus
         self.route = route
 
     def validate(self) -> list[str]:
@@ -302,8 +310,9 @@ class APFStrategy(Strategy):
         for name in ("goal_slow_radius", "neighbor_radius"):
             if p[name] is not None:
                 problems += positive(p, (name,))
-        if not isinstance(p["safety"], bool):
-            problems.append(f"safety: must be true or false, got {p['safety']!r}")
+        for name in ("safety", "arrival_consensus"):
+            if not isinstance(p[name], bool):
+                problems.append(f"{name}: must be true or false, got {p[name]!r}")
         if not problems and self.goal_speed > 1:
             problems.append(f"goal_speed: must be <= 1 (a fraction of max_speed), got {self.goal_speed}")
         problems += self._tuning_problems()
@@ -479,7 +488,7 @@ class APFStrategy(Strategy):
         """Each working agent's gains minimising Θ_i (Eq. 3.22) on the look-ahead state."""
         import time
 
-        from ..tuning.objective import GainObjective
+        from ..tuning.objective import GainObjective, arrival_consensus
 
         agents = np.flatnonzero(obs.alive)
         if len(agents) == 0:
@@ -494,10 +503,15 @@ class APFStrategy(Strategy):
             nb = np.where(np.isfinite(d), agents[np.minimum(nb, len(agents) - 1)], -1)[:, 1:]
         else:
             nb = np.full((len(agents), 0), -1)
+        reference = weight = None
+        if self.arrival_consensus:
+            reference, weight = arrival_consensus(x, obs.velocities, agents, nb, terms["vbar"], self.target_,
+                                                  self.tol_)
         objective = GainObjective(
             terms, x, obs.velocities, obs.hit_points, agents, nb, self.swarm_goal_, horizon=self.lookahead,
             max_speed=self.vmax_, max_accel=self.amax_, r_s=self.r_s_, n_alive=len(agents), weights=self.weights_,
             min_distance=self.min_dist_, kernel=self.kernel_, neighbour_motion=self.neighbour_motion,
+            velocity_reference=reference, velocity_weight=weight,
         )
         stalled = self.still_[agents] >= 1.0
         best, _ = self.tuner_.minimize(objective, len(agents), self.lo_, self.hi_, self.rng_,

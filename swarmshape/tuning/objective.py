@@ -23,7 +23,9 @@ first term is the change of the swarm centre's distance to the target that
 agent ``i`` causes, scaled so that moving straight at it at full speed scores
 −1: each term is then of order one, and the tuned swarm still heads for the
 target (the thesis's ``‖x̄ − T‖`` alone varies with one agent's gains by only
-``1/N`` of its motion).
+``1/N`` of its motion). For an agent outside the goal disc, neighbours that
+have arrived are left out of ``v̄_i`` in the second term
+(:func:`arrival_consensus`): matching their zero velocity would stop it short.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ import numpy as np
 
 from ..accel import backend, forced_kernel, njit
 
-__all__ = ["GainObjective", "theta_loops"]
+__all__ = ["GainObjective", "arrival_consensus", "theta_loops"]
 
 
 def _planar(a: np.ndarray) -> np.ndarray:
@@ -61,6 +63,10 @@ class GainObjective:
         Look-ahead time (s), the agents' limits, ``r^s`` and the swarm size.
     min_distance
         Centre distance below which two agents count as colliding (barrier).
+    velocity_reference, velocity_weight
+        ``(B, 2)`` velocity each agent's second term matches (default: the
+        ``vbar`` of ``terms``, ``v̄_i`` of Eq. 3.3) and ``(B,)`` factors of that
+        term (default 1); see :func:`arrival_consensus`.
     neighbour_motion
         Where the neighbours are taken to be at the end of the look-ahead:
         ``static`` (where they are now) or ``constant_velocity``
@@ -79,13 +85,16 @@ class GainObjective:
 
     def __init__(self, terms, positions, velocities, hit_points, agents, neighbours, target, *, horizon: float,
                  max_speed: float, max_accel: float, r_s: float, n_alive: int, weights,
-                 min_distance: float = 0.0, kernel: str = "auto", neighbour_motion: str = "static"):
+                 min_distance: float = 0.0, kernel: str = "auto", neighbour_motion: str = "static",
+                 velocity_reference: np.ndarray | None = None, velocity_weight: np.ndarray | None = None):
         a = np.asarray(agents, dtype=np.int64)
         self.x = positions[a]
         self.v = velocities[a]
         self.base = np.stack([-terms["A"][a], -terms["W"][a], terms["R"][a], terms["O"][a]], axis=1)  # (B, 4, 2)
         self.G = terms["G"][a]
-        self.vbar = terms["vbar"][a]
+        self.vbar = terms["vbar"][a] if velocity_reference is None else np.asarray(velocity_reference, dtype=float)
+        self.wv = (np.ones(len(a)) if velocity_weight is None
+                   else np.ascontiguousarray(velocity_weight, dtype=float))
         self.xbar = terms["xbar"]
         nb = np.asarray(neighbours, dtype=np.int64)
         self.nbx = positions[np.maximum(nb, 0)]  # (B, K, 2)
@@ -134,6 +143,7 @@ class GainObjective:
             "x": _planar(self.x[rows])[:, None],
             "v": _planar(self.v[rows])[:, None],
             "vbar": _planar(self.vbar[rows])[:, None],
+            "wv": self.wv[rows][:, None],
             # points on the leading axis: reductions over them run over whole
             # contiguous (B, P) blocks (a strided last-axis min cost 10x more)
             "pts": np.ascontiguousarray(_planar(self.pts[rows]).T)[:, :, None],  # (K + m, B, 1)
@@ -169,7 +179,7 @@ class GainObjective:
             g0 = self.xbar - self.T
             return _theta_compiled(
                 np.ascontiguousarray(X, dtype=float), np.asarray(rows, dtype=np.int64), self.x, self.v, self.base,
-                self.G, self.vbar, self.pts, self.nbw_, self.nbm, self.k, float(g0[0]), float(g0[1]), self.d0,
+                self.G, self.vbar, self.wv, self.pts, self.nbw_, self.nbm, self.k, float(g0[0]), float(g0[1]), self.d0,
                 self.h, self.vmax, self.amax, self.r_s, float(self.n), w_t, w_v, w_r, w_o, self.dmin)
         c = self._rows(np.asarray(rows, dtype=np.int64))
         x1, v1 = self._predict(X, c)
@@ -181,7 +191,7 @@ class GainObjective:
         cost -= self.d0
         cost *= w_t * self.n / (self.vmax * self.h)
         v1 -= c["vbar"]
-        cost += np.abs(v1) * (w_v / self.vmax)
+        cost += np.abs(v1) * (w_v / self.vmax) * c["wv"]
         d = np.abs(x1[None] - c["pts"])  # (K + m, B, P) distances to neighbours and sensed points
         k = self.k
         if k:
@@ -200,7 +210,7 @@ class GainObjective:
         return cost
 
 
-def theta_loops(X, rows, x, v, base, G, vbar, pts, nbw, nbm, k, g0x, g0y, d0, h, vmax, amax, r_s, n,
+def theta_loops(X, rows, x, v, base, G, vbar, wv, pts, nbw, nbm, k, g0x, g0y, d0, h, vmax, amax, r_s, n,
                 w_t, w_v, w_r, w_o, dmin):
     """:meth:`GainObjective.__call__` as plain loops (compiled with numba when installed).
 
@@ -248,7 +258,7 @@ def theta_loops(X, rows, x, v, base, G, vbar, pts, nbw, nbm, k, g0x, g0y, d0, h,
             gy = (qy - yr) * (1.0 / n) + g0y
             ex = vx - vbar[r, 0]
             ey = vy - vbar[r, 1]
-            out[ib, p] = (math.sqrt(gx * gx + gy * gy) - d0) * c_t + math.sqrt(ex * ex + ey * ey) * c_v
+            out[ib, p] = (math.sqrt(gx * gx + gy * gy) - d0) * c_t + math.sqrt(ex * ex + ey * ey) * c_v * wv[r]
             dev[p] = 0.0
             bar[p] = 0.0
             dm[p] = math.inf
@@ -280,3 +290,52 @@ def theta_loops(X, rows, x, v, base, G, vbar, pts, nbw, nbm, k, g0x, g0y, d0, h,
 
 
 _theta_compiled = njit(theta_loops)
+
+
+def arrival_consensus(positions: np.ndarray, velocities: np.ndarray, agents: np.ndarray, neighbours: np.ndarray,
+                      vbar: np.ndarray, target: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
+    """The velocity Θ_i's second term matches, with arrived neighbours left out of it.
+
+    Eq. 3.22's ``‖v_i − v̄_i‖`` keeps an agent moving with its neighbours. An
+    agent that has reached the target (within ``tolerance``) stops; a
+    neighbour still on its way that matched its zero velocity would stop too,
+    outside the target, and never arrive (from rest the look-ahead's progress
+    toward the target is half the speed it costs in this term). So for an
+    agent not yet arrived with an arrived agent among its ``neighbours``,
+    the reference is the mean velocity of the neighbours still on their way,
+    and with none of them the term is dropped (weight 0). Agents that have
+    arrived, and agents none of whose neighbours has, keep ``v̄_i``.
+
+    Parameters
+    ----------
+    positions, velocities
+        ``(N, 2)`` state.
+    agents
+        ``(B,)`` ids of the tuned agents.
+    neighbours
+        ``(B, K)`` their neighbours in Θ_i (``-1``: no neighbour).
+    vbar
+        ``(N, 2)`` ``v̄_i`` of Eq. 3.3.
+    target, tolerance
+        The target ``(2,)`` and the distance within which an agent has reached it.
+
+    Returns
+    -------
+    reference, weight
+        ``(B, 2)`` velocities to match and ``(B,)`` factors (1 or 0) of the term.
+    """
+    a = np.asarray(agents, dtype=np.int64)
+    nb = np.asarray(neighbours, dtype=np.int64).reshape(len(a), -1)
+    arrived = np.linalg.norm(positions - np.asarray(target, dtype=float), axis=1) <= tolerance
+    real = nb >= 0
+    safe = np.maximum(nb, 0)
+    done = real & arrived[safe]
+    going = real & ~arrived[safe]
+    reference = np.array(vbar[a], dtype=float)
+    weight = np.ones(len(a))
+    change = ~arrived[a] & done.any(axis=1)
+    count = going.sum(axis=1)
+    mean = (velocities[safe] * going[..., None]).sum(axis=1) / np.maximum(count, 1)[:, None]
+    reference[change] = mean[change]
+    weight[change & (count == 0)] = 0.0
+    return reference, weight

@@ -252,11 +252,13 @@ def resolve_motion(
 
     Notes
     -----
-    An agent whose first contact in the step is a moving obstacle stays at
-    that contact in the obstacle's frame for the rest of the step: it is
-    pushed along with the obstacle instead of being run over. The push is
-    itself stopped by static obstacles (an agent crushed against a wall is
-    left overlapping, and the simulator counts the contact).
+    An agent whose first contact in the step is a moving obstacle slides on
+    it for the rest of the step (:func:`frictionless_push`): the part of its
+    move into the obstacle's face is replaced by the face's own motion, so it
+    is pushed ahead of the obstacle instead of being run over, and an
+    obstacle passing beside it does not drag it along. The push is itself
+    stopped by static obstacles (an agent crushed against a wall is left
+    overlapping, and the simulator counts the contact).
     """
     delta = end - start
     step = np.sqrt(rowdot(delta, delta))
@@ -269,13 +271,99 @@ def resolve_motion(
     n_static = len(world.static_segments)
     pushed = np.flatnonzero(blocked & (seg >= n_static))
     if len(pushed):
-        push = rows(moving_vel, seg[pushed] - n_static) * (dt * (1.0 - safe[pushed]))[:, None]
+        push = frictionless_push(world, rows(pos, pushed), rows(delta, pushed), seg[pushed],
+                                 rows(moving_vel, seg[pushed] - n_static), safe[pushed], dt)
         p0 = rows(pos, pushed)
         f2, _ = _first_contact(world, p0, push, body_radius, dt, None)
         plen = np.sqrt(rowdot(push, push))
         s2 = np.where(f2 < 1.0, np.maximum(f2 - 1e-6 / np.maximum(plen, 1e-12), 0.0), 1.0)
-        pos[pushed] = p0 + push * s2[:, None]
+        pos[pushed] = clear_of_the_pusher(world, p0 + push * s2[:, None], seg[pushed], body_radius, dt)
     return pos, blocked
+
+
+def frictionless_push(world, contact: np.ndarray, delta: np.ndarray, seg: np.ndarray, seg_vel: np.ndarray,
+                      done: np.ndarray, dt: float) -> np.ndarray:
+    """The rest of a step for agents that touched a moving obstacle: a frictionless contact.
+
+    In the obstacle's frame the agent's remaining motion loses its component
+    into the touched face (along the normal from the face's nearest point to
+    the agent's centre) and keeps the rest: the agent slides. In the world
+    frame the remaining move is ``rem − min(0, (rem − v_o τ) · n) n`` with
+    ``rem = (1 − s) Δ`` the agent's own remaining move, ``v_o`` the obstacle's
+    velocity and ``τ = (1 − s) dt`` the time left in the step. A still agent
+    met head on is pushed at the obstacle's velocity; one the obstacle passes
+    beside (motion along the face) is not carried with it.
+
+    Parameters
+    ----------
+    world
+        The world (its segments at the start of the step).
+    contact
+        ``(P, 2)`` agent centres at the moment of contact.
+    delta
+        ``(P, 2)`` each agent's intended move over the whole step.
+    seg, seg_vel
+        ``(P,)`` the touched segment and ``(P, 2)`` its velocity.
+    done
+        ``(P,)`` fraction of the step already moved (at contact).
+    dt
+        Step length [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(P, 2)`` displacement over the rest of the step.
+    """
+    left = (1.0 - done)[:, None]
+    rem = delta * left
+    segs, _ = world.segments()
+    ends = rows(segs, seg) + (seg_vel * (dt * done[:, None]))[:, None, :]  # the face at the moment of contact
+    e = ends[:, 1] - ends[:, 0]
+    t = np.clip(rowdot(contact - ends[:, 0], e) / np.maximum(rowdot(e, e), 1e-24), 0.0, 1.0)
+    normal = contact - (ends[:, 0] + t[:, None] * e)
+    on_face = rowdot(normal, normal) < 1e-18  # centre on the face: its outward side (the right of the edge)
+    normal[on_face] = np.stack([e[on_face, 1], -e[on_face, 0]], axis=1)
+    normal = normal / np.maximum(np.sqrt(rowdot(normal, normal)), 1e-300)[:, None]
+    into = np.minimum(rowdot(rem - seg_vel * dt * left, normal), 0.0)
+    return rem - into[:, None] * normal
+
+
+#: how far outside a surface a resolved body is left [scenario units], as the first-contact back-off
+CONTACT_GAP = 1e-6
+
+
+def clear_of_the_pusher(world, pos: np.ndarray, seg: np.ndarray, body_radius: float, dt: float) -> np.ndarray:
+    """Move pushed bodies out of the obstacle that pushed them, where it stands at the end of the step.
+
+    A slide (:func:`frictionless_push`) is along the touched face, or at a
+    vertex along the tangent of the circle round it; past the vertex the next
+    face can come within ``body_radius`` by a second-order amount. Each body
+    is moved out along the normal from the nearest point of that obstacle's
+    faces (at the step's end) to ``body_radius`` plus :data:`CONTACT_GAP`.
+    One pass per touched obstacle (the moving obstacles are few), vectorised
+    over the bodies it pushed.
+    """
+    segs, owner = world.segments()
+    ends = segs + np.concatenate([np.zeros((len(world.static_segments), 2)),
+                                  world.moving_velocities()])[:, None, :] * dt
+    out = np.array(pos, dtype=float)
+    touched = owner[seg]
+    for ob in np.unique(touched):
+        who = np.flatnonzero(touched == ob)
+        faces = ends[owner == ob]  # (F, 2, 2)
+        a, e = faces[None, :, 0], faces[None, :, 1] - faces[None, :, 0]
+        p = out[who][:, None, :]
+        t = np.clip(np.einsum("pfk,pfk->pf", p - a, np.broadcast_to(e, (len(who), *e.shape[1:])))
+                    / np.maximum(np.einsum("pfk,pfk->pf", e, e), 1e-24), 0.0, 1.0)
+        away = p - (a + t[..., None] * e)
+        dist = np.sqrt(np.einsum("pfk,pfk->pf", away, away))
+        k = dist.argmin(axis=1)
+        d = dist[np.arange(len(who)), k]
+        short = (d < body_radius) & (d > 0)
+        if np.any(short):
+            n = away[np.arange(len(who)), k][short] / d[short, None]
+            out[who[short]] += n * (body_radius + CONTACT_GAP - d[short])[:, None]
+    return out
 
 
 def _first_contact(world, start, delta, body_radius, dt, moving_vel):
