@@ -8,5 +8,6 @@ workers: 1
 set:
   controller.params.safety: false  # the thesis's pure model of Eqs. 3.2-3.5
   controller.params.kernel: numpy
-# the thesis's behaviour: straight at the target, no shared map (docs/interpretation.md, "Navigating the unknown")
-params: {route: false}
+# the thesis's behaviour: straight at the target, no shared map (docs/interpretation.md, "Navigating the unknown"),
+# and Θ_i matching v̄_i of Eq. 3.3 also beside arrived neighbours ("Arrived neighbours leave Θ_i's velocity term")
+params: {route: false, arrival_consensus: false}

@@ -42,6 +42,7 @@ class BinaryBatStrategy(APFStrategy):
         kernel: str = "auto",
         neighbour_motion: str = "static",
         safety: bool = True,
+        arrival_consensus: bool = True,
         route=True,
     ):
         super().__init__(
@@ -49,5 +50,5 @@ class BinaryBatStrategy(APFStrategy):
             goal_slow_radius=goal_slow_radius, neighbor_radius=neighbor_radius, tuner=tuner,
             tuner_params=tuner_params, tune_every=tune_every, lookahead=lookahead, gain_bounds=gain_bounds,
             theta_weights=theta_weights, neighbours_k=neighbours_k, kernel=kernel,
-            neighbour_motion=neighbour_motion, safety=safety, route=route,
+            neighbour_motion=neighbour_motion, safety=safety, arrival_consensus=arrival_consensus, route=route,
         )
