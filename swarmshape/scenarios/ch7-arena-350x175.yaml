@@ -6,7 +6,7 @@ arena: {width: 350, height: 175, walls: true}
 obstacles:
   - rectangle: {min: [90, 0], max: [110, 60]}
   - rectangle: {min: [160, 115], max: [180, 175]}
-  - circle: {center: [250, 70], radius: 18}
+  - circle: {center: [262, 70], radius: 18}  # 19 cm clear of the second car's path (x <= 225): a robot fits
   - moving:
       rectangle: {min: [125, 80], max: [145, 95]}
       waypoints: [[135, 60], [135, 130]]

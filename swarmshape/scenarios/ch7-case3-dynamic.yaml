@@ -1,3 +1,5 @@
+# The moving obstacle's lowest and highest points leave 20 cm to the blocks' corners (125, 30) and
+# (125, 120): a 16 cm robot fits, so none is crushed there (docs/interpretation.md, "Crushers").
 arena:
   width: 250
   height: 150
@@ -29,13 +31,13 @@ obstacles:
     circle:
       center:
       - 150
-      - 40
+      - 50
       radius: 12
     waypoints:
     - - 150
-      - 40
+      - 50
     - - 150
-      - 110
+      - 100
     speed: 6
     loop: true
 run:
