@@ -343,11 +343,10 @@ def clear_of_the_pusher(world, pos: np.ndarray, seg: np.ndarray, body_radius: fl
     One pass per touched obstacle (the moving obstacles are few), vectorised
     over the bodies it pushed.
     """
-    segs, owner = world.segments()
-    ends = segs + np.concatenate([np.zeros((len(world.static_segments), 2)),
-                                  world.moving_velocities()])[:, None, :] * dt
+    segs, owner = world.moving_segments()
+    ends = segs + world.moving_velocities()[:, None, :] * dt
     out = np.array(pos, dtype=float)
-    touched = owner[seg]
+    touched = owner[seg - len(world.static_segments)]
     for ob in np.unique(touched):
         who = np.flatnonzero(touched == ob)
         faces = ends[owner == ob]  # (F, 2, 2)
