@@ -164,7 +164,7 @@ def test_theta_matches_a_loop_reference():
     assert not np.allclose(ref_moving, ref)
 
 
-def _random_objective(rng, n, m, k, dmin, kernel):
+def _random_objective(rng, n, m, k, dmin, kernel, **kw):
     x = rng.uniform(0, 4, (n, 2))
     v = rng.normal(0, 0.5, (n, 2))
     hits = np.where(rng.random((n, m, 1)) < 0.6, x[:, None] + rng.normal(0, 1, (n, m, 2)), np.nan)
@@ -176,7 +176,7 @@ def _random_objective(rng, n, m, k, dmin, kernel):
         nb[0, -1] = -1  # a missing neighbour slot
     return GainObjective(terms, x, v, hits, agents, nb, np.array([9.0, 9.0]), horizon=0.5, max_speed=1.0,
                          max_accel=4.0, r_s=0.8, n_alive=n, weights=[1, 0.5, 2, 1], min_distance=dmin,
-                         kernel=kernel)
+                         kernel=kernel, **kw)
 
 
 @pytest.mark.parametrize("k, m, dmin", [(4, 6, 1.2), (0, 6, 0.0), (3, 0, 0.0), (0, 0, 1.0)],
@@ -187,8 +187,9 @@ def test_theta_loops_agree_with_the_numpy_expression(k, m, dmin):
     rng = np.random.default_rng(k + m)
     X = rng.uniform(0, 10, (5, 40, 4))
     rows = np.array([4, 0, 2, 2, 1])  # any problems, repeated, in any order
-    ref = _random_objective(np.random.default_rng(1), 6, m, k, dmin, "numpy")(X, rows)
-    obj = _random_objective(np.random.default_rng(1), 6, m, k, dmin, "numpy")
+    weight = np.array([1.0, 0.0, 1.0, 1.0, 0.0, 1.0])  # two problems without the velocity term
+    ref = _random_objective(np.random.default_rng(1), 6, m, k, dmin, "numpy", velocity_weight=weight)(X, rows)
+    obj = _random_objective(np.random.default_rng(1), 6, m, k, dmin, "numpy", velocity_weight=weight)
     obj.force_kernel("numba")  # route through the loop entry point
     import swarmshape.tuning.objective as objective
 
@@ -270,8 +271,8 @@ def test_velocity_weight_scales_only_the_velocity_term():
     rows = np.array([0, 3])
     full = _random_objective(np.random.default_rng(4), 6, 6, 3, 1.2, "numpy")
     ref = full(X, rows)
-    noted = _random_objective(np.random.default_rng(4), 6, 6, 3, 1.2, "numpy")
-    noted.wv = np.array([1.0, 1.0, 1.0, 0.0, 1.0, 1.0])
+    noted = _random_objective(np.random.default_rng(4), 6, 6, 3, 1.2, "numpy",
+                              velocity_weight=np.array([1.0, 1.0, 1.0, 0.0, 1.0, 1.0]))
     dropped = noted(X, rows)
     assert np.allclose(dropped[0], ref[0])
     x1, v1 = full.predict(X[1:], rows[1:])

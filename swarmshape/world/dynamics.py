@@ -227,6 +227,10 @@ def make_dynamics(swarm) -> SingleIntegrator | DoubleIntegrator | Unicycle:
     raise ValueError(f"swarm.dynamics: unknown model {swarm.dynamics!r}")
 
 
+#: how far outside a surface a resolved body is left [scenario units]: clear of it, not touching it
+CONTACT_GAP = 1e-6
+
+
 def resolve_motion(
     world, start: np.ndarray, end: np.ndarray, body_radius: float, dt: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -266,7 +270,7 @@ def resolve_motion(
     frac, seg = _first_contact(world, start, delta, body_radius, dt, moving_vel)
     blocked = frac < 1.0
     # back off a hair so the body rests just outside the surface
-    safe = np.where(blocked, np.maximum(frac - 1e-6 / np.maximum(step, 1e-12), 0.0), 1.0)
+    safe = np.where(blocked, np.maximum(frac - CONTACT_GAP / np.maximum(step, 1e-12), 0.0), 1.0)
     pos = start + delta * safe[:, None]
     n_static = len(world.static_segments)
     pushed = np.flatnonzero(blocked & (seg >= n_static))
@@ -276,7 +280,7 @@ def resolve_motion(
         p0 = rows(pos, pushed)
         f2, _ = _first_contact(world, p0, push, body_radius, dt, None)
         plen = np.sqrt(rowdot(push, push))
-        s2 = np.where(f2 < 1.0, np.maximum(f2 - 1e-6 / np.maximum(plen, 1e-12), 0.0), 1.0)
+        s2 = np.where(f2 < 1.0, np.maximum(f2 - CONTACT_GAP / np.maximum(plen, 1e-12), 0.0), 1.0)
         pos[pushed] = clear_of_the_pusher(world, p0 + push * s2[:, None], seg[pushed], body_radius, dt)
     return pos, blocked
 
@@ -326,10 +330,6 @@ def frictionless_push(world, contact: np.ndarray, delta: np.ndarray, seg: np.nda
     normal = normal / np.maximum(np.sqrt(rowdot(normal, normal)), 1e-300)[:, None]
     into = np.minimum(rowdot(rem - seg_vel * dt * left, normal), 0.0)
     return rem - into[:, None] * normal
-
-
-#: how far outside a surface a resolved body is left [scenario units], as the first-contact back-off
-CONTACT_GAP = 1e-6
 
 
 def clear_of_the_pusher(world, pos: np.ndarray, seg: np.ndarray, body_radius: float, dt: float) -> np.ndarray:
