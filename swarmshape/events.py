@@ -116,7 +116,13 @@ class Readmitted(Event):
 
 @dataclass(frozen=True)
 class Split(Event):
-    """Group ``group`` split ``into`` children with ``sizes``, ``areas`` (Eq. 6.8), ``widths``, ``leaders``, ``targets``."""
+    """Group ``group`` split ``into`` children with ``sizes``, ``areas`` (Eq. 6.8), ``widths``, ``leaders``, ``targets``.
+
+    ``targets`` holds each child's goal when it split; ``serves`` the indices
+    of the scenario's targets each child serves (one for a child bound for
+    one target). ``widths`` are the tracks' openings; empty for a split
+    where the routes to the targets part (no track measured).
+    """
 
     kind: ClassVar[str] = "split"
     counter: ClassVar[str | None] = "splits"
@@ -129,6 +135,7 @@ class Split(Event):
     widths: list[float] = field(default_factory=list)
     leaders: list[int] = field(default_factory=list)
     targets: list[list[float]] = field(default_factory=list)
+    serves: list[list[int]] = field(default_factory=list)
 
 
 @dataclass(frozen=True)

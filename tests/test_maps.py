@@ -161,3 +161,35 @@ def test_a_sweep_names_bad_map_entries(tmp_path):
     text = "\n".join(exc.value.problems)
     assert "maps.funnel.params.width: must be in [0.5, 100], got 0" in text
     assert "unknown map family 'nope'" in text and "maps.y: must be a mapping" in text
+
+
+def test_static_obstacles_nearer_a_movers_sweep_than_a_passable_lane_are_dropped():
+    from swarmshape.maps.families import clear_of_sweeps
+
+    sweeps = [([0.0, 0.0], [10.0, 0.0], 1.0)]  # a circle of radius 1 m shuttling along y = 0
+    on_path = {"circle": {"center": [5.0, 0.5], "radius": 0.5}}
+    too_near = {"polygon": [[4.0, 1.8], [6.0, 1.8], [5.0, 3.0]]}  # 0.8 m beside the sweep
+    beside = {"circle": {"center": [5.0, 3.5], "radius": 0.5}}  # 2.0 m beside it
+    past_the_end = {"circle": {"center": [12.5, 0.0], "radius": 0.4}}  # 1.1 m beyond the last position
+    kept = clear_of_sweeps([on_path, too_near, beside, past_the_end], sweeps, gap=1.2)
+    assert kept == [beside]
+    assert clear_of_sweeps([beside, past_the_end], sweeps, gap=1.0) == [beside, past_the_end]
+
+
+def test_clutter_maps_leave_a_passable_lane_beside_every_moving_obstacle(tmp_path):
+    import shapely
+    import yaml
+
+    for seed in range(3):
+        out = tmp_path / f"clutter-{seed}.yaml"
+        assert main(["generate", "clutter", "--seed", str(seed), "--agents", "20", "--out", str(out)]) == 0
+        data = yaml.safe_load(out.read_text())
+        movers = [o["moving"] for o in data["obstacles"] if "moving" in o]
+        statics = [o for o in data["obstacles"] if "moving" not in o]
+        gap = 2.0 * swarm_clearance(data["swarm"]["body_radius"])
+        for mv in movers:
+            sweep = shapely.LineString(mv["waypoints"]).buffer(mv["circle"]["radius"])
+            for ob in statics:
+                geom = (shapely.Point(ob["circle"]["center"]).buffer(ob["circle"]["radius"]) if "circle" in ob
+                        else shapely.Polygon(ob["polygon"]))
+                assert sweep.distance(geom) >= gap - 0.01  # the buffers' polygons are inscribed

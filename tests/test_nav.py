@@ -282,6 +282,26 @@ def test_a_region_that_fits_nowhere_steps_on_while_its_centre_keeps_clear():
     assert np.allclose(centre_step(np.zeros((0, 2)), np.zeros(2), east, 2.0, 1.0), [2.0, 0.0])
 
 
+def test_a_routed_region_clear_only_where_it_stands_steps_on():
+    # a ring of sensed points 0.1 m beyond the region's margin, open only along the way: every
+    # moving candidate overlaps it, the region fits where it stands, and its centre keeps clear
+    ang = np.linspace(0.0, 2.0 * np.pi, 60, endpoint=False)
+    ang = ang[np.abs(np.cos(ang)) < 0.9]
+    moved = {}
+    for route in (True, False):
+        planner = strategies.make("ellipse", {"route": route})
+        planner.reset(_context(), np.random.default_rng(0))
+        centre = np.array([20.0, 5.0])
+        planner.set_region(center=centre, a=1.0, b=1.0, theta=0.0)
+        ring = 1.0 + 0.5 * planner.clearance_margin + 0.1
+        pts = centre + ring * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+        planner._move_region(pts, np.tile(centre, (4, 1)), np.ones(4, bool), np.array([1.0, 0.0]), 0.3,
+                             (1.0, 1.0, 0.0))
+        moved[route] = planner.center - centre
+    assert np.allclose(moved[True], [0.3, 0.0])  # with a route: one step along it
+    assert np.allclose(moved[False], [0.0, 0.0])  # the thesis's planner stays where it fits
+
+
 def _planner_seeing_wall(route=True):
     planner = strategies.make("ellipse", {"route": route})
     planner.reset(_context(), np.random.default_rng(0))
@@ -319,3 +339,50 @@ def test_a_packed_member_cut_off_from_its_circle_follows_the_route():
     routed = polygon._route_goals(obs, np.ones(1, bool), goals)
     assert abs(routed[0, 1] - 5.0) > 2.0  # along the wall toward its end
     assert np.allclose(polygon._route_goals(obs, np.ones(1, bool), np.array([[6.0, 5.0]])), [[6.0, 5.0]])
+
+
+def _two_targets(obstacles: list) -> dict:
+    return {"name": "two-targets", "arena": {"width": 40, "height": 20}, "obstacles": obstacles,
+            "targets": [[34.0, 4.0], [34.0, 16.0]], "goal_tolerance": 2.5,
+            "swarm": {"count": 12, "start": {"disc": {"center": [4.0, 10.0], "radius": 1.5}}},
+            "controller": {"kind": "split_merge"}, "run": {"max_time": 10.0}}
+
+
+@pytest.mark.parametrize("divider", [True, False])
+def test_routes_to_two_targets_part_round_a_known_divider(divider):
+    from swarmshape.runtime import Mission
+
+    obstacles = [{"rectangle": {"min": [9.0, 9.0], "max": [38.0, 11.0]}}] if divider else []
+    strategy = strategies.make("split_merge", {"cooldown": 100.0})  # no split: the rule is read directly
+    mission = Mission.from_scenario(parse_scenario(_two_targets(obstacles)), strategy)
+    mission.reset(0)
+    parted = None
+    while parted is None and mission.plant.t < 5.0:  # the divider's end is 3.5 m from the swarm's front
+        mission.step()
+        parted = strategy._parted_routes(strategy.groups_[0], mission.plant.t, 12)
+    if not divider:
+        assert parted is None  # nothing known between the two routes: one way
+        return
+    ways, aims, routed = parted
+    assert [w.tolist() for w in ways] == [[0], [1]]
+    assert aims[0, 1] < 9.0 < 11.0 < aims[1, 1]  # each way's aim on its own side of the divider
+    assert routed.all()
+
+
+def test_a_split_round_an_obstacle_drops_the_track_the_route_calls_a_detour():
+    data = {"name": "wall", "arena": {"width": 40, "height": 60}, "targets": [[35.0, 40.0]],
+            "swarm": {"count": 12, "start": {"disc": {"center": [5, 40], "radius": 1.5}}}}
+    strategy = strategies.make("split_merge")
+    strategy.reset(MissionContext.from_scenario(parse_scenario(data)), np.random.default_rng(0))
+    # a wall at x = 10 m from the arena's bottom to y = 50 m, seen along its length: the way is over its top
+    strategy.navigator().observe(_seeing_wall(10.0, 1.0, span=(-1.0, 50.0), ys=np.arange(0.5, 50.0, 2.0)))
+    centre, goal = np.array([8.0, 40.0]), np.array([35.0, 40.0])
+
+    def track(mid):
+        return (None, None, None, 4.0, np.asarray(mid, float), np.asarray(mid, float) + [0.0, 3.0])
+
+    up, down = track([8.0, 47.0]), track([8.0, 10.0])  # toward the wall's open end (cost ratio 1.0), its closed one (1.9)
+    kept, _ = strategy._tracks_on_route(centre, goal, [up, down], None)
+    assert len(kept) == 1 and kept[0] is up
+    kept, lanes = strategy._tracks_on_route(centre, goal, [up, track([7.0, 45.0])], np.array([0, 0]))
+    assert len(kept) == 2 and lanes.tolist() == [0, 0]  # two tracks on the route: both kept

@@ -863,8 +863,10 @@ class EllipseStrategy(Strategy):
         chosen, self.slide_side_ = search_region_move(
             pts_all, oe, steer, step, lateral_step, shapes, self.slide_side_, margin
         )
-        if chosen is None and self.route_ is not None:
-            chosen = self._overlap_move(pts_all, steer, step, new_shape)
+        if self.route_ is not None and step > 0 and (chosen is None or np.array_equal(chosen[0], oe)):
+            # no clear candidate moves: a routed region steps on along the route if its centre
+            # stays clear, whether or not it would still fit where it stands
+            chosen = self._overlap_move(pts_all, steer, step, new_shape) or chosen
         if chosen is None:
             centroid = x[members].mean(axis=0) if np.any(members) else None
             chosen = (back_away(pts_all, oe, self.a_, self.b_, self.theta_, margin, centroid, step), *new_shape)

@@ -58,6 +58,7 @@ from ..regions.subregions import (
     merge_axes,
     promote_leaders,
     regions_intersect,
+    route_classes,
     segment_clear,
     subregion_areas,
 )
@@ -74,6 +75,11 @@ PROFILE_HALF_WIDTH = 1.5
 LANE_TOLERANCE = 0.05
 #: A track nearly as much toward a free target as toward its own (cosines within this) takes it.
 RETARGET_COSINE = 0.1
+#: With a route, a group splitting round an obstacle keeps a track only when going straight to its
+#: entrance and on along the route costs at most this many times the group's own route: the margin
+#: covers the route's slowing near obstacles and its grid, while a track that leads away from the
+#: route (the unsensed end of a wall seen as an opening) is dropped.
+ROUTE_DETOUR = 1.25
 
 #: EllipseStrategy parameters a split_merge strategy passes to its groups' planners
 PLANNER_PARAMS = ("k_c", "k_f", "k_b", "region_speed", "packing", "clearance", "max_aspect")
@@ -85,13 +91,14 @@ class _Group:
 
     gid: int
     planner: EllipseStrategy
-    target: np.ndarray | None  # None: the nearest of the scenario's targets
+    target: np.ndarray | None  # None: the nearest of the targets it serves
     waypoint: np.ndarray | None  # a point inside its track, visited first
     leader: int
     born: float
     from_split: bool = False  # made by a split (splits again only with ``resplit``)
     best: float = math.inf  # the region centre's smallest distance to its goal so far
     progress_t: float = 0.0  # when that distance last shrank by a metre
+    serves: np.ndarray | None = None  # indices of the targets a group with no one target serves (None: all)
 
 
 class SplitMergeStrategy(Strategy):
@@ -249,25 +256,33 @@ class SplitMergeStrategy(Strategy):
         pl.set_count(count)  # Eq. 4.47 shrinks the area by the group's own losses
         return pl
 
-    def _new_group(self, planner, target, waypoint, leader, t) -> _Group:
-        g = _Group(self.next_gid_, planner, target, waypoint, int(leader), float(t), progress_t=float(t))
+    def _new_group(self, planner, target, waypoint, leader, t, serves=None) -> _Group:
+        g = _Group(self.next_gid_, planner, target, waypoint, int(leader), float(t), progress_t=float(t),
+                   serves=serves)
         self.next_gid_ += 1
         self._aim(g)
         return g
 
     def _aim(self, g: _Group) -> None:
-        """Point the group's planner at its waypoint, else its target (else every target)."""
+        """Point the group's planner at its waypoint, else its target (else every target it serves)."""
         if g.waypoint is not None:
             g.planner.set_targets(np.asarray(g.waypoint, dtype=float)[None])
         elif g.target is not None:
             g.planner.set_targets(np.asarray(g.target, dtype=float)[None])
         else:
-            g.planner.set_targets(self.targets_)
+            g.planner.set_targets(self.targets_[self._served(g)])
+
+    def _served(self, g: _Group) -> np.ndarray:
+        """Indices of the targets ``g`` serves: its one target, its share of them, or all."""
+        if g.target is not None:
+            return np.array([int(np.argmin(np.linalg.norm(self.targets_ - g.target, axis=1)))])
+        return np.arange(len(self.targets_)) if g.serves is None else g.serves
 
     def _goal(self, g: _Group, center: np.ndarray) -> np.ndarray:
         if g.target is not None:
             return g.target
-        return self.targets_[int(np.argmin(np.linalg.norm(self.targets_ - center, axis=1)))]
+        served = self.targets_[self._served(g)]
+        return served[int(np.argmin(np.linalg.norm(served - center, axis=1)))]
 
     # -------------------------------------------------------------------- plan
     def plan(self, obs: Observation) -> Plan:
@@ -357,6 +372,9 @@ class SplitMergeStrategy(Strategy):
         n_m = int(members.sum())
         if n_m < 2 * self.min_group or g.waypoint is not None or (g.from_split and not self.resplit) or len(pts) == 0:
             return None
+        parted = self._parted_routes(g, obs.t, n_m)
+        if parted is not None:
+            return self._spawn_route_children(g, obs, members, *parted, events)
         fork = self._fork_ahead(g, pts)
         if fork is None:
             return None
@@ -367,6 +385,10 @@ class SplitMergeStrategy(Strategy):
         several, geo, lane_target = routed
         if not several and self._way_ahead_open(offsets, prof, depth, geo):
             return None
+        if not several and self.route_ is not None:
+            geo, lane_target = self._tracks_on_route(c, goal, geo, lane_target)
+            if len(geo) < 2:
+                return None
         allocated = self._allocate_tracks(geo, lane_target, n_m)
         if allocated is None:
             return None
@@ -432,7 +454,9 @@ class SplitMergeStrategy(Strategy):
         own = None if g.target is None else int(np.argmin(np.linalg.norm(self.targets_ - g.target, axis=1)))
         if own is not None and t - g.progress_t >= self.stall and self._wedged(g, c, geo, lane_target, own, pts):
             return True, geo, lane_target
-        if own is None:  # a free group: it serves every target its tracks lead to, if more than one
+        if own is None:  # a free group: it serves every target of its share its tracks lead to, if more than one
+            served = self._served(g)
+            lane_target = served[np.argmax(cos[:, served], axis=1)]
             several = len(set(lane_target.tolist())) >= 2
             return several, geo, lane_target if several else None
         # a sub-swarm bound for one target splits only over the tracks that
@@ -442,6 +466,20 @@ class SplitMergeStrategy(Strategy):
         if len(geo) < 2:
             return None
         return False, geo, self._retarget(cos, own)
+
+    def _tracks_on_route(self, c: np.ndarray, goal: np.ndarray, geo: list, lane_target):
+        """The tracks of a split round an obstacle that the route does not call a detour (:data:`ROUTE_DETOUR`).
+
+        A track's cost is the straight distance from the region's centre to
+        its entrance plus the route's remaining cost from there; the group's
+        own is the route's remaining cost from its centre.
+        """
+        mids = np.array([mid for *_, mid, _ in geo])
+        _, own, _ = self.route_.toward(c[None], goal[None])
+        _, rest, _ = self.route_.toward(mids, goal[None])
+        keep = np.linalg.norm(mids - c, axis=1) + rest <= ROUTE_DETOUR * float(own[0])
+        geo = [tr for tr, k in zip(geo, keep, strict=True) if k]
+        return geo, (None if lane_target is None else lane_target[keep])
 
     def _wedged(self, g: _Group, c: np.ndarray, geo: list, lane_target: np.ndarray, own: int,
                 pts: np.ndarray) -> bool:
@@ -522,6 +560,80 @@ class SplitMergeStrategy(Strategy):
             widths=[float(v) for v in widths],
             leaders=[ch.leader for ch in children],
             targets=[ch.target.tolist() for ch in children],
+            serves=[self._served(ch).tolist() for ch in children],
+        ))
+        return children
+
+    def _parted_routes(self, g: _Group, t: float, n_m: int):
+        """The targets ``g`` serves, grouped by the way their routes leave its region; None if one way.
+
+        With a route, a fork is where the map's routes to different targets
+        part round a known obstacle (docs/interpretation.md, "Sub-swarms"):
+        the waypoint toward each served target is taken from the region's
+        centre, and two targets go the same way when the segment between
+        their waypoints crosses no known obstacle
+        (:func:`~swarmshape.regions.subregions.route_classes`). Returns the
+        targets' indices per way, each way's aim (the mean of its waypoints)
+        and whether those waypoints come from the route (points in sight
+        round the obstacle, not the targets themselves), when there are two
+        or more ways and each way's share of the ``n_m`` members (by its
+        number of targets, Eq. 6.11) is at least ``min_group``.
+        """
+        served = self._served(g)
+        if self.route_ is None or g.target is not None or len(served) < 2:
+            return None
+        c = np.asarray(g.planner.center, dtype=float)
+        toward = [self.route_.toward(c[None], self.targets_[k][None], t) for k in served]
+        wps = np.array([w[0] for w, _, _ in toward])
+        routed = np.array([bool(r[0]) for _, _, r in toward])
+        i, j = np.triu_indices(len(served), 1)
+        pair_clear = np.eye(len(served), dtype=bool)
+        pair_clear[i, j] = self.route_.line_clear(wps[i], wps[j])
+        labels = route_classes(pair_clear)
+        if labels.max() == 0:
+            return None
+        ways = [served[labels == q] for q in range(int(labels.max()) + 1)]
+        if allocate_counts([len(w) for w in ways], n_m).min() < self.min_group:
+            return None
+        aims = np.array([wps[labels == q].mean(axis=0) for q in range(len(ways))])
+        return ways, aims, np.array([bool(routed[labels == q].all()) for q in range(len(ways))])
+
+    def _spawn_route_children(self, g: _Group, obs: Observation, members: np.ndarray, ways: list[np.ndarray],
+                              aims: np.ndarray, routed: np.ndarray, events: list[Event]) -> list[_Group]:
+        """One child per way of :meth:`_parted_routes`: members and area by its share of the targets
+        (Eqs. 6.8, 6.11), members by the capacity-constrained assignment to the way's aim (6.13), a
+        leader (6.14); a child with one target is bound for it, one with several serves them. A way
+        whose aim is a route's waypoint is the child's waypoint, visited first: the child starts on
+        its side of the obstacle the routes part round."""
+        pl = g.planner
+        parent_area = float(pl.area)
+        weights = np.array([len(w) for w in ways], dtype=float)
+        counts = allocate_counts(weights, int(members.sum()))
+        areas = subregion_areas(weights, parent_area)
+        idx = np.flatnonzero(members)
+        sub = assign_groups(obs.positions[idx], aims, counts)
+        children = []
+        for k, way in enumerate(ways):
+            own = idx[sub == k]
+            child_pl = self._planner(len(own), float(areas[k]))
+            child_pl.set_failed(pl.failed)
+            start = obs.positions[own].mean(axis=0)
+            child_pl.set_region(center=start, theta=math.atan2(*(aims[k] - start)[::-1]))
+            leader = int(own[np.argmin(np.linalg.norm(obs.positions[own] - aims[k], axis=1))])
+            target = np.asarray(self.targets_[way[0]], float) if len(way) == 1 else None
+            wp = aims[k] if routed[k] else None
+            child = self._new_group(child_pl, target, wp, leader, obs.t, serves=None if len(way) == 1 else way)
+            child.from_split = True
+            self.group_[own] = child.gid
+            children.append(child)
+        self.memory_.pop(g.gid, None)
+        events.append(Split(
+            group=g.gid, into=[ch.gid for ch in children],
+            sizes=[int(v) for v in counts], areas=[float(v) for v in areas],
+            parent_size=int(members.sum()), parent_area=parent_area,
+            widths=[], leaders=[ch.leader for ch in children],
+            targets=[self._goal(ch, ch.planner.center).tolist() for ch in children],
+            serves=[self._served(ch).tolist() for ch in children],
         ))
         return children
 

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..limits import is_finite_number, short_repr
 from ..registry import Parameters
+from .passable import swarm_clearance
 
 __all__ = ["Family", "GeometryRejected", "SwarmSize", "Funnel", "Bend", "Field", "Rooms", "Fork", "Crossing", "Clutter"]
 
@@ -625,19 +626,46 @@ class Clutter(Family):
         room = swarm.room
         side = draw(rng, self.side) + 2 * room
         start, target = (room, room), (side - room, side - room)
-        obstacles = scatter_obstacles(rng, side, side, [start, target], room, self.density, self.size, self.gap)
+        statics = scatter_obstacles(rng, side, side, [start, target], room, self.density, self.size, self.gap)
+        movers, sweeps = [], []
         for _ in range(draw_int(rng, self.movers)):
             r = draw(rng, self.mover_size)
             a, b = _wander_ends(rng, side, r, [start, target], room)
-            obstacles.append({"moving": {"circle": {"center": a, "radius": r}, "waypoints": [a, b],
-                                         "speed": draw(rng, self.speed), "loop": True}})
-        return scenario_data(side, side, obstacles, start, [target], swarm)
+            movers.append({"moving": {"circle": {"center": a, "radius": r}, "waypoints": [a, b],
+                                      "speed": draw(rng, self.speed), "loop": True}})
+            sweeps.append((a, b, r))
+        statics = clear_of_sweeps(statics, sweeps, 2.0 * swarm_clearance(swarm.body_radius))
+        return scenario_data(side, side, statics + movers, start, [target], swarm)
 
 
 def _point_segment(q: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     ab = b - a
     s = float(np.clip(np.dot(q - a, ab) / max(float(np.dot(ab, ab)), 1e-12), 0.0, 1.0))
     return float(np.linalg.norm(q - (a + s * ab)))
+
+
+def clear_of_sweeps(statics: list[dict], sweeps: list[tuple], gap: float) -> list[dict]:
+    """The static obstacles that leave ``gap`` beside every moving obstacle's sweep; nearer ones are dropped.
+
+    ``sweeps`` holds ``(a, b, r)``: a circle of radius ``r`` shuttling
+    between ``a`` and ``b``. A moving obstacle that passes a static one
+    closer than a body, or through it, crushes whoever stands between
+    (docs/interpretation.md, "Crushers are a scenario defect"); ``gap`` is
+    the width a passable path needs, so an agent the mover presses aside
+    still has a way out.
+    """
+    import shapely
+
+    lines = [shapely.LineString([a, b]) for a, b, _ in sweeps]
+    keep = []
+    for ob in statics:
+        if "circle" in ob:
+            geom, shrink = shapely.Point(ob["circle"]["center"]), float(ob["circle"]["radius"])
+        else:
+            geom, shrink = shapely.Polygon(ob["polygon"]), 0.0
+        if all(line.distance(geom) - shrink >= r + gap for line, (_, _, r) in zip(lines, sweeps, strict=True)):
+            keep.append(ob)
+    return keep
 
 
 def _wander_ends(rng, side: float, r: float, keep_clear: list, room: float) -> tuple[list, list]:

@@ -301,3 +301,24 @@ def assign_free_target(cos: np.ndarray, own: int, claimed: set[int], tolerance: 
     retarget = np.full(len(cos), own)
     retarget[k_free] = t_free
     return retarget
+
+
+def route_classes(pair_clear: np.ndarray) -> np.ndarray:
+    """Labels ``(K,)`` of targets whose routes pass the same side of every known obstacle.
+
+    ``pair_clear[i, j]`` says whether the straight segment between the
+    waypoints of targets ``i`` and ``j`` (each seen from the region's centre)
+    keeps clear of the known obstacles: then nothing known lies between the
+    two routes' first legs and they count as one way (the same homotopy
+    class locally). Labels are the connected components of that relation,
+    numbered in order of their first target.
+    """
+    from scipy.sparse.csgraph import connected_components
+
+    clear = np.asarray(pair_clear, dtype=bool)
+    _, labels = connected_components(clear | clear.T, directed=False)
+    # renumber in order of first appearance so the labels do not depend on scipy's numbering
+    _, first = np.unique(labels, return_index=True)
+    order = np.argsort(np.argsort(first))
+    return order[labels]
+
