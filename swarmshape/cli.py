@@ -484,8 +484,10 @@ def _fleet_parsers(sub, fl_sub) -> None:
     rb = sub.add_parser("robot", help="a robot node (Chapter 7's SonPI): commands in, sensing out")
     rb.add_argument("--id", type=int, required=True, help="this robot's id in the fleet file")
     rb.add_argument("--fleet", required=True, help="fleet file")
-    rb.add_argument("--simulated", action="store_true", required=True,
-                    help="a body simulated by the fleet's world process")
+    body = rb.add_mutually_exclusive_group(required=True)
+    body.add_argument("--simulated", action="store_true", help="a body simulated by the fleet's world process")
+    body.add_argument("--hardware", action="store_true",
+                      help="this Raspberry Pi's sonars, motors and encoders (the fleet file's hardware entry)")
     rb.add_argument("--seed", type=int, default=0, help="seed of the sonars' noise")
     clock_opts(rb, child=True)
     rb.set_defaults(func=fc_cmd("cmd_robot"))

@@ -386,7 +386,7 @@ class SplitMergeStrategy(Strategy):
         if not several and self._way_ahead_open(offsets, prof, depth, geo):
             return None
         if not several and self.route_ is not None:
-            geo, lane_target = self._tracks_on_route(c, goal, geo, lane_target)
+            geo, lane_target = self._tracks_on_route(g, c, goal, geo, lane_target)
             if len(geo) < 2:
                 return None
         allocated = self._allocate_tracks(geo, lane_target, n_m)
@@ -467,17 +467,24 @@ class SplitMergeStrategy(Strategy):
             return None
         return False, geo, self._retarget(cos, own)
 
-    def _tracks_on_route(self, c: np.ndarray, goal: np.ndarray, geo: list, lane_target):
+    def _tracks_on_route(self, g: _Group, c: np.ndarray, goal: np.ndarray, geo: list, lane_target):
         """The tracks of a split round an obstacle that the route does not call a detour (:data:`ROUTE_DETOUR`).
 
         A track's cost is the straight distance from the region's centre to
         its entrance plus the route's remaining cost from there; the group's
-        own is the route's remaining cost from its centre.
+        own is the route's remaining cost from its centre. The tracks are
+        kept as they are when none of those on the route is as wide as the
+        group's region: there the split is what lets the group through (its
+        children are narrower).
         """
         mids = np.array([mid for *_, mid, _ in geo])
         _, own, _ = self.route_.toward(c[None], goal[None])
         _, rest, _ = self.route_.toward(mids, goal[None])
         keep = np.linalg.norm(mids - c, axis=1) + rest <= ROUTE_DETOUR * float(own[0])
+        widths = np.array([tr[3] for tr in geo])
+        region_width = 2.0 * (g.planner.circle_radius + g.planner.clearance_margin)
+        if not np.any(keep & (widths >= region_width)):
+            return geo, lane_target
         geo = [tr for tr, k in zip(geo, keep, strict=True) if k]
         return geo, (None if lane_target is None else lane_target[keep])
 

@@ -79,7 +79,7 @@ def cmd_fleet_world(args) -> int:
 
 
 def cmd_robot(args) -> int:
-    """``swarmshape robot --id K --fleet F --simulated``: one simulated SonPI's node, until stopped."""
+    """``swarmshape robot --id K --fleet F --simulated|--hardware``: one SonPI's node, until stopped."""
     from .robot import RobotNode, SimulatedBody
 
     _check_scale(args.time_scale)
@@ -88,18 +88,40 @@ def cmd_robot(args) -> int:
         entry = fleet.robot(args.id)
     except KeyError:
         raise ScenarioError(f"--id: robot {args.id} is not in {args.fleet}") from None
-    if fleet.world is None:
+    if args.hardware:
+        body = _hardware_body(entry, args)
+    elif fleet.world is None:
         raise ScenarioError(f"world: {args.fleet} has no world entry; a simulated robot needs one")
-    clock = FleetClock(args.time_scale)
-    link = open_link(fleet, keys, "robot", robot=args.id, clock=clock, seed=[args.seed, args.id])
-    try:
+    else:
         body = SimulatedBody(args.id, world=fleet.world.id)
-        node = RobotNode(entry, fleet, body=body, link=link, clock=clock,
-                         rng=np.random.default_rng([args.seed, args.id, 1]))
-        node.run(lambda: parent_alive(args.parent) and (args.duration is None or clock.now() < args.duration))
+    clock = FleetClock(args.time_scale)
+    try:
+        link = open_link(fleet, keys, "robot", robot=args.id, clock=clock, seed=[args.seed, args.id])
+        try:
+            node = RobotNode(entry, fleet, body=body, link=link, clock=clock,
+                             rng=np.random.default_rng([args.seed, args.id, 1]))
+            node.run(lambda: parent_alive(args.parent) and (args.duration is None or clock.now() < args.duration))
+        finally:
+            link.close()
     finally:
-        link.close()
+        if args.hardware:
+            body.close()
     return 0
+
+
+def _hardware_body(entry, args):
+    """The robot's real body from its fleet-file ``hardware`` entry (one-line errors off a Raspberry Pi)."""
+    import warnings
+
+    from .hardware import open_hardware
+
+    if entry.hardware is None:
+        raise ScenarioError(f"robots[id={entry.id}].hardware: {args.fleet} gives no wiring for robot {entry.id}")
+    if args.time_scale != 1.0:
+        raise ScenarioError("--time-scale: a robot with hardware runs in real time (1)")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # gpiozero warns for every pin factory it tries before failing
+        return open_hardware(entry.hardware, entry.body)
 
 
 # ----------------------------------------------------------------------------- the central controller

@@ -19,6 +19,14 @@ A fleet file is YAML; unknown keys are errors and every problem is one
         key: 1d9a...                 # at least 16 bytes as hex, or key_file
         body: {wheel_radius: 0.0325, axle: 0.12, max_wheel_speed: 10, max_wheel_accel: 40}
         faults: {loss: 0.2}          # this robot's links, over the fleet's
+        hardware:                    # a real SonPI (swarmshape robot --hardware); BCM GPIO numbers
+          sonar_board: {bus: 1, address: 0x08, unit: mm}   # or sonars: [{trigger: 23, echo: 24}, ...] (five)
+          left_motor: {forward: 5, backward: 6, enable: 13, gain: 1.0}   # or {phase: P, enable: E}
+          right_motor: {forward: 19, backward: 26, enable: 12}
+          left_encoder: {a: 17, b: 27}
+          right_encoder: {a: 22, b: 10}
+          dead_band: 0.1             # motor values under this are not driven
+          sonar_offsets: [0, 0, 0, 0, 0]   # calibration added to each reading [m]
     faults: {loss: 0.0, latency: 0.0, jitter: 0.0}
 
 Lengths are metres and angles radians whatever the scenario's ``units``.
@@ -40,7 +48,8 @@ from ..errors import ScenarioError
 from ..limits import read_yaml_file
 from .transport import FLEET_NAME
 
-__all__ = ["FleetFile", "RobotEntry", "load_fleet", "parse_fleet", "MIN_KEY_BYTES", "MAX_ROBOTS"]
+__all__ = ["FleetFile", "RobotEntry", "Hardware", "load_fleet", "parse_fleet", "MIN_KEY_BYTES", "MAX_ROBOTS",
+           "SONPI_SONARS"]
 
 #: Shortest HMAC key accepted [bytes] (HMAC-SHA256's security needs at least 128 bits).
 MIN_KEY_BYTES = 16
@@ -50,6 +59,10 @@ MAX_KEY_FILE_BYTES = 1024
 MAX_ROBOTS = 1000
 #: Largest sender id (the wire format's 16 bits).
 MAX_ID = 65_535
+#: Sonars on a SonPI (the central controller maps them to its five mounts).
+SONPI_SONARS = 5
+#: The I²C pins (BCM 2 and 3: SDA, SCL), taken when a sonar board is used.
+I2C_PINS = (2, 3)
 
 
 def _probability(v: float) -> float:
@@ -153,11 +166,109 @@ class Faults(_Strict):
     jitter: Delay = 0.0
 
 
+#: A BCM GPIO number on the Raspberry Pi's header (0 and 1 are the HAT EEPROM's).
+GpioPin = Annotated[int, Field(ge=2, le=27)]
+
+
+class SonarPins(_Strict):
+    """One HC-SR04 on GPIO: its trigger and echo pins."""
+
+    trigger: GpioPin
+    echo: GpioPin
+
+
+class SonarBoard(_Strict):
+    """An I²C board reporting every sonar (the thesis's Arduino): bus, 7-bit address, the register its block starts at, word unit."""
+
+    bus: Annotated[int, Field(ge=0, le=255)] = 1
+    address: Annotated[int, Field(ge=0x08, le=0x77)] = 0x08
+    block_register: Annotated[int, Field(ge=0, le=255)] = 0
+    unit: Literal["mm", "cm"] = "mm"
+
+
+class MotorPins(_Strict):
+    """One wheel's H-bridge: ``forward``/``backward`` (and an optional PWM ``enable``), or ``phase``/``enable``;
+    ``gain`` calibrates its motor value."""
+
+    forward: GpioPin | None = None
+    backward: GpioPin | None = None
+    phase: GpioPin | None = None
+    enable: GpioPin | None = None
+    gain: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
+
+    @model_validator(mode="after")
+    def _one_wiring(self):
+        dual = self.forward is not None and self.backward is not None and self.phase is None
+        phase = self.phase is not None and self.enable is not None and self.forward is None and self.backward is None
+        if not (dual or phase):
+            raise ValueError("give forward and backward (enable optional), or phase and enable")
+        return self
+
+    def pins(self) -> dict:
+        """The wiring as the motor driver takes it."""
+        if self.phase is not None:
+            return {"phase": self.phase, "enable": self.enable}
+        return {"forward": self.forward, "backward": self.backward, "enable": self.enable}
+
+    def used(self) -> list[int]:
+        return [p for p in (self.forward, self.backward, self.phase, self.enable) if p is not None]
+
+
+class EncoderPins(_Strict):
+    """One wheel's quadrature encoder: its A and B pins."""
+
+    a: GpioPin
+    b: GpioPin
+
+
+class Hardware(_Strict):
+    """A real SonPI's wiring and calibration (``swarmshape robot --hardware``).
+
+    Exactly one of ``sonars`` (five HC-SR04 on GPIO, in the mounts' order:
+    right, front-right, front, front-left, left) and ``sonar_board`` (an
+    I²C board). Every GPIO pin is used once; a sonar board takes the I²C
+    pins 2 and 3. ``sonar_max_distance`` [m] is the farthest echo a GPIO
+    sonar reads; ``sonar_offsets`` [m] are added to the readings;
+    ``dead_band`` is the motor value under which a motor is not driven.
+    """
+
+    sonars: Annotated[list[SonarPins], Field(min_length=SONPI_SONARS, max_length=SONPI_SONARS)] | None = None
+    sonar_board: SonarBoard | None = None
+    sonar_max_distance: Annotated[float, Field(gt=0.02, le=4.0)] = 2.0
+    sonar_offsets: Annotated[list[Annotated[float, Field(ge=-0.5, le=0.5)]],
+                             Field(min_length=SONPI_SONARS, max_length=SONPI_SONARS)] | None = None
+    left_motor: MotorPins
+    right_motor: MotorPins
+    left_encoder: EncoderPins
+    right_encoder: EncoderPins
+    dead_band: Annotated[float, Field(ge=0.0, lt=0.5)] = 0.0
+
+    @model_validator(mode="after")
+    def _wiring(self):
+        if (self.sonars is None) == (self.sonar_board is None):
+            raise ValueError("give exactly one of sonars and sonar_board")
+        pins = [p for s in (self.sonars or []) for p in (s.trigger, s.echo)]
+        pins += self.left_motor.used() + self.right_motor.used()
+        pins += [p for e in (self.left_encoder, self.right_encoder) for p in (e.a, e.b)]
+        if self.sonar_board is not None:
+            pins += list(I2C_PINS)
+        dup = sorted({p for p in pins if pins.count(p) > 1})
+        if dup:
+            raise ValueError(f"pins wired twice: GPIO {dup}" + (" (2 and 3 are the sonar board's I2C)"
+                                                               if set(dup) & set(I2C_PINS) else ""))
+        return self
+
+    @property
+    def sonar_count(self) -> int:
+        return SONPI_SONARS
+
+
 class RobotEntry(Keyed):
-    """One robot: id, key, body, and faults of its own links (None: the fleet's)."""
+    """One robot: id, key, body, faults of its own links (None: the fleet's), and its hardware (real robots)."""
 
     body: Body = Body()
     faults: Faults | None = None
+    hardware: Hardware | None = None
 
 
 class FleetFile(_Strict):

@@ -20,7 +20,11 @@ whatever body it drives:
 The body is passed in. :class:`SimulatedBody` is a SonPI simulated by the
 world process: its motors are :class:`~swarmshape.fleet.messages.Wheels`
 messages to the world, its sonars hear the world's
-:class:`~swarmshape.fleet.messages.Echoes`. A robot process knows only
+:class:`~swarmshape.fleet.messages.Echoes` through the HC-SR04 model and its
+encoders count the guarded wheels' travel.
+:class:`~swarmshape.fleet.hardware.HardwareBody` drives real motors and
+reads real sonars and encoders with the same methods (``sonars``, ``hear``,
+``drive``, ``sonar_readings``, ``wheel_ticks``). A robot process knows only
 what its own sensors report.
 """
 
@@ -72,6 +76,15 @@ class SimulatedBody:
     def echoes(self) -> np.ndarray:
         """``(S,)`` nearest echo of each sonar's cone now [m] (``inf``: none)."""
         return self.echoes_.copy()
+
+    def sonar_readings(self, due: np.ndarray, sonar: HCSR04, rng: np.random.Generator) -> np.ndarray:
+        """What the ``due`` sonars read of their echoes: the HC-SR04 model (quantised, noisy, limited)."""
+        return hcsr04_readings(self.echoes_[due], sonar, rng)
+
+    def wheel_ticks(self, travel: np.ndarray, wheel_radius: float, encoder: Encoder) -> tuple[int, int]:
+        """What the encoders count for the wheels' ``travel`` [m] (with their drift)."""
+        ticks = encoder_ticks(np.asarray(travel, dtype=float)[None], wheel_radius, encoder)[0]
+        return int(ticks[0]), int(ticks[1])
 
     def drive(self, link, wheels: np.ndarray) -> None:
         """Turn the wheels at ``wheels`` (left, right) [rad/s]: tell the world."""
@@ -145,7 +158,7 @@ class RobotNode:
         """Each sonar whose last ping is old enough reads its echo."""
         due = ping_due(self.last_ping_, t, self.sonar)
         if np.any(due):
-            self.readings_[due] = hcsr04_readings(self.body.echoes()[due], self.sonar, self.rng)
+            self.readings_[due] = self.body.sonar_readings(due, self.sonar, self.rng)
             self.last_ping_[due] = t
             self.pinged_ |= due
 
@@ -159,10 +172,9 @@ class RobotNode:
         if not self.pinged_.all():
             self.link.send(Heartbeat(sender=self.entry.id, seq=self.seq_, t_sent=now))
             return
-        ticks = encoder_ticks(self.travel_[None], self.entry.body.wheel_radius, self.encoder)[0]
+        ticks = self.body.wheel_ticks(self.travel_, self.entry.body.wheel_radius, self.encoder)
         self.link.send(Sensing(sender=self.entry.id, seq=self.seq_, t_sent=now,
-                               ranges=tuple(float(r) for r in self.readings_),
-                               ticks=(int(ticks[0]), int(ticks[1])), t_measured=now))
+                               ranges=tuple(float(r) for r in self.readings_), ticks=ticks, t_measured=now))
 
     def step(self, dt: float = BODY_STEP) -> None:
         """One loop of the robot: messages, wheels, pings, report."""
