@@ -1,0 +1,118 @@
+"""The overhead-camera localiser on synthetic frames rendered from known poses (OpenCV, headless)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+cv2 = pytest.importorskip("cv2")
+
+from swarmshape.fleet.camera import (  # noqa: E402
+    ArenaMarkers,
+    CameraView,
+    Localiser,
+    apply_homography,
+    arena_homography,
+    frames_from,
+    marker_poses,
+    render_frame,
+    square_like,
+)
+
+#: Chapter 7's larger arena [m] seen on a 1280 x 720 view, SonPI-sized robots with 10 cm markers.
+ARENA = (3.9, 1.7)
+MARKER = 0.10
+BODY = 0.08
+
+
+def _swarm(rng, n: int = 20):
+    """``n`` robots on a jittered grid (no two closer than two bodies), random headings."""
+    gx, gy = np.meshgrid(np.linspace(0.45, ARENA[0] - 0.45, 5), np.linspace(0.35, ARENA[1] - 0.35, 4))
+    xy = np.c_[gx.ravel(), gy.ravel()][:n] + rng.uniform(-0.05, 0.05, (n, 2))
+    return xy, rng.uniform(-np.pi, np.pi, n)
+
+
+def _errors(got: dict, truth: dict) -> tuple[list[float], list[float]]:
+    pos = [math.hypot(x - truth[r][0], y - truth[r][1]) for r, (x, y, _) in got.items()]
+    head = [abs(math.degrees(math.atan2(math.sin(h - truth[r][2]), math.cos(h - truth[r][2]))))
+            for r, (_, _, h) in got.items()]
+    return pos, head
+
+
+def test_marker_poses_read_position_and_heading_from_the_corners():
+    h = np.eye(3)
+    # a 2 x 2 marker at (5, 5), its top edge toward +y (heading pi/2): OpenCV's corner order
+    corners = np.array([[[4.0, 6.0], [6.0, 6.0], [6.0, 4.0], [4.0, 4.0]]])
+    x, y, th = marker_poses(h, corners)[0]
+    assert (x, y) == pytest.approx((5.0, 5.0)) and th == pytest.approx(math.pi / 2)
+    assert square_like(corners, 2.0, 0.05).all()
+    assert not square_like(corners * [1.0, 1.3], 2.0, 0.05).any()  # stretched: not the marker any more
+
+
+def test_the_arena_homography_maps_the_corner_markers_back():
+    view = CameraView.overhead(*ARENA)
+    img = apply_homography(view.arena_to_image(), np.array([[0.5, 0.5], [3.0, 1.2]]))
+    h = arena_homography(np.asarray(view.corners_px), np.array([[0, 0], [ARENA[0], 0], ARENA, [0, ARENA[1]]]))
+    assert np.allclose(apply_homography(h, img), [[0.5, 0.5], [3.0, 1.2]], atol=1e-6)
+
+
+def test_twenty_robots_are_located_within_a_centimetre_and_two_degrees_through_blur_and_noise():
+    rng = np.random.default_rng(3)
+    view = CameraView.overhead(*ARENA)  # perspective: the far edge 4 % narrower
+    markers = ArenaMarkers.inset(*ARENA, 0.08)
+    xy, th = _swarm(rng)
+    loc = Localiser(range(1, 21), markers, marker_side=MARKER)
+    pos, head = [], []
+    for k in range(12):
+        moved = xy + 0.004 * k * np.c_[np.cos(th), np.sin(th)]  # 4 mm and about 1 degree a frame
+        truth = {i + 1: (moved[i, 0], moved[i, 1], th[i] + 0.02 * k) for i in range(20)}
+        frame = render_frame(view, truth, markers, marker_side=MARKER, body_radius=BODY, blur=1.0, noise=4.0,
+                             rng=rng)
+        got, lost = loc.locate(frame)
+        assert lost == [] and len(got) == 20
+        p, hd = _errors(got, truth)
+        pos += p
+        head += hd
+    assert np.percentile(pos, 95) <= 0.01
+    assert np.percentile(head, 95) <= 2.0
+    assert loc.report()["tracked"] > 0  # frames between detections were tracked by optical flow
+
+
+def test_an_occluded_robot_is_tracked_then_reported_lost_and_found_again():
+    rng = np.random.default_rng(4)
+    view = CameraView.overhead(*ARENA)
+    markers = ArenaMarkers.inset(*ARENA, 0.08)
+    xy, th = _swarm(rng, 6)
+    loc = Localiser(range(1, 7), markers, marker_side=MARKER, lost_after=3, detect_every=2)
+    events = []
+    for k in range(16):
+        truth = {i + 1: (xy[i, 0] + 0.003 * k, xy[i, 1], th[i]) for i in range(6)}
+        hidden = (2,) if 4 <= k < 10 else ()
+        got, lost = loc.locate(render_frame(view, truth, markers, marker_side=MARKER, body_radius=BODY,
+                                            occluded=hidden, rng=rng))
+        events.append((2 in got, 2 in lost))
+        others, _ = _errors({r: p for r, p in got.items() if r != 2}, truth)
+        assert len(others) == 5 and max(others) <= 0.01  # the other robots are unaffected
+        if 2 in got:
+            assert _errors({2: got[2]}, truth)[0][0] <= 0.01  # never a wrong pose for the hidden one
+    assert events[3] == (True, False)
+    assert (False, True) in events[4:10]  # hidden long enough: reported lost
+    assert events[-1] == (True, False)  # seen again
+
+
+def test_no_pose_before_the_four_corner_markers_are_seen(tmp_path):
+    rng = np.random.default_rng(5)
+    view = CameraView.overhead(*ARENA)
+    markers = ArenaMarkers.inset(*ARENA, 0.08)
+    frame = render_frame(view, {1: (1.0, 1.0, 0.0)}, markers, marker_side=MARKER, rng=rng)
+    frame[:, : view.width // 8] = 170  # the left corner markers covered
+    got, lost = Localiser([1], markers, lost_after=1).locate(frame)
+    assert got == {} and lost == [1]
+    # frames from a folder of images, in name order
+    for k in range(3):
+        cv2.imwrite(str(tmp_path / f"f{k:03d}.png"), frame)
+    assert [t for t, _ in frames_from(str(tmp_path))] == [0.0, 1.0, 2.0]
+    with pytest.raises(ValueError, match="no camera device or video file"):
+        next(frames_from(str(tmp_path / "missing.mp4")))
