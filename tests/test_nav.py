@@ -367,26 +367,3 @@ def test_routes_to_two_targets_part_round_a_known_divider(divider):
     assert [w.tolist() for w in ways] == [[0], [1]]
     assert aims[0, 1] < 9.0 < 11.0 < aims[1, 1]  # each way's aim on its own side of the divider
     assert routed.all()
-
-
-def test_a_split_round_an_obstacle_drops_the_track_the_route_calls_a_detour():
-    data = {"name": "wall", "arena": {"width": 40, "height": 60}, "targets": [[35.0, 40.0]],
-            "swarm": {"count": 12, "start": {"disc": {"center": [5, 40], "radius": 1.5}}}}
-    strategy = strategies.make("split_merge")
-    strategy.reset(MissionContext.from_scenario(parse_scenario(data)), np.random.default_rng(0))
-    # a wall at x = 10 m from the arena's bottom to y = 50 m, seen along its length: the way is over its top
-    strategy.navigator().observe(_seeing_wall(10.0, 1.0, span=(-1.0, 50.0), ys=np.arange(0.5, 50.0, 2.0)))
-    centre, goal = np.array([8.0, 40.0]), np.array([35.0, 40.0])
-
-    def track(mid, width=8.0):
-        return (None, None, None, width, np.asarray(mid, float), np.asarray(mid, float) + [0.0, 3.0])
-
-    up, down = track([8.0, 47.0]), track([8.0, 10.0])  # toward the wall's open end (cost ratio 1.0), its closed one (1.9)
-    root = strategy.groups_[0]
-    kept, _ = strategy._tracks_on_route(root, centre, goal, [up, down], None)
-    assert len(kept) == 1 and kept[0] is up
-    kept, lanes = strategy._tracks_on_route(root, centre, goal, [up, track([7.0, 45.0])], np.array([0, 0]))
-    assert len(kept) == 2 and lanes.tolist() == [0, 0]  # two tracks on the route: both kept
-    narrow = track([8.0, 47.0], width=1.0)  # the way on is narrower than the group's region: the split lets it through
-    kept, _ = strategy._tracks_on_route(root, centre, goal, [narrow, down], None)
-    assert len(kept) == 2

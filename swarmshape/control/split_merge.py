@@ -75,11 +75,6 @@ PROFILE_HALF_WIDTH = 1.5
 LANE_TOLERANCE = 0.05
 #: A track nearly as much toward a free target as toward its own (cosines within this) takes it.
 RETARGET_COSINE = 0.1
-#: With a route, a group splitting round an obstacle keeps a track only when going straight to its
-#: entrance and on along the route costs at most this many times the group's own route: the margin
-#: covers the route's slowing near obstacles and its grid, while a track that leads away from the
-#: route (the unsensed end of a wall seen as an opening) is dropped.
-ROUTE_DETOUR = 1.25
 
 #: EllipseStrategy parameters a split_merge strategy passes to its groups' planners
 PLANNER_PARAMS = ("k_c", "k_f", "k_b", "region_speed", "packing", "clearance", "max_aspect")
@@ -385,10 +380,6 @@ class SplitMergeStrategy(Strategy):
         several, geo, lane_target = routed
         if not several and self._way_ahead_open(offsets, prof, depth, geo):
             return None
-        if not several and self.route_ is not None:
-            geo, lane_target = self._tracks_on_route(g, c, goal, geo, lane_target)
-            if len(geo) < 2:
-                return None
         allocated = self._allocate_tracks(geo, lane_target, n_m)
         if allocated is None:
             return None
@@ -467,27 +458,6 @@ class SplitMergeStrategy(Strategy):
             return None
         return False, geo, self._retarget(cos, own)
 
-    def _tracks_on_route(self, g: _Group, c: np.ndarray, goal: np.ndarray, geo: list, lane_target):
-        """The tracks of a split round an obstacle that the route does not call a detour (:data:`ROUTE_DETOUR`).
-
-        A track's cost is the straight distance from the region's centre to
-        its entrance plus the route's remaining cost from there; the group's
-        own is the route's remaining cost from its centre. The tracks are
-        kept as they are when none of those on the route is as wide as the
-        group's region: there the split is what lets the group through (its
-        children are narrower).
-        """
-        mids = np.array([mid for *_, mid, _ in geo])
-        _, own, _ = self.route_.toward(c[None], goal[None])
-        _, rest, _ = self.route_.toward(mids, goal[None])
-        keep = np.linalg.norm(mids - c, axis=1) + rest <= ROUTE_DETOUR * float(own[0])
-        widths = np.array([tr[3] for tr in geo])
-        region_width = 2.0 * (g.planner.circle_radius + g.planner.clearance_margin)
-        if not np.any(keep & (widths >= region_width)):
-            return geo, lane_target
-        geo = [tr for tr, k in zip(geo, keep, strict=True) if k]
-        return geo, (None if lane_target is None else lane_target[keep])
-
     def _wedged(self, g: _Group, c: np.ndarray, geo: list, lane_target: np.ndarray, own: int,
                 pts: np.ndarray) -> bool:
         """A bound group stalled before its one track, narrower than its region, hands its surplus on.
@@ -547,29 +517,41 @@ class SplitMergeStrategy(Strategy):
         children = []
         for k, (*_, mid, far) in enumerate(geo):
             own = idx[sub == k]
-            child_pl = self._planner(len(own), float(areas[k]))
-            child_pl.set_failed(pl.failed)
-            start = obs.positions[own].mean(axis=0)
-            child_pl.set_region(center=start, theta=math.atan2(*(far - start)[::-1]))
-            leader = int(own[np.argmin(np.linalg.norm(obs.positions[own] - mid, axis=1))])  # Eq. 6.14
             target = self.targets_[lane_target[k]] if lane_target is not None else goal
             # the waypoint: into the track, one sub-region radius past its entrance (Eq. 6.10's centre)
             wp = mid + heading * math.sqrt(areas[k] / math.pi)
-            child = self._new_group(child_pl, np.asarray(target, float), wp, leader, obs.t)
-            child.from_split = True
-            self.group_[own] = child.gid
-            children.append(child)
+            children.append(self._child(pl, obs, own, float(areas[k]), facing=far, nearest=mid,
+                                        target=np.asarray(target, float), waypoint=wp))
+        self._record_split(g, children, counts, areas, parent_area, int(members.sum()), widths, events)
+        return children
+
+    def _child(self, parent: EllipseStrategy, obs: Observation, own: np.ndarray, area: float, *, facing, nearest,
+               target, waypoint, serves=None) -> _Group:
+        """A child group of agents ``own`` (area, region at their centroid facing ``facing``, the leader the
+        member nearest ``nearest``, Eq. 6.14), made by a split."""
+        child_pl = self._planner(len(own), area)
+        child_pl.set_failed(parent.failed)
+        start = obs.positions[own].mean(axis=0)
+        child_pl.set_region(center=start, theta=math.atan2(*(np.asarray(facing) - start)[::-1]))
+        leader = int(own[np.argmin(np.linalg.norm(obs.positions[own] - nearest, axis=1))])
+        child = self._new_group(child_pl, target, waypoint, leader, obs.t, serves=serves)
+        child.from_split = True
+        self.group_[own] = child.gid
+        return child
+
+    def _record_split(self, g: _Group, children: list[_Group], counts, areas, parent_area: float, parent_size: int,
+                      widths, events: list[Event]) -> None:
+        """The parent's memory dropped and the :class:`Split` event."""
         self.memory_.pop(g.gid, None)
         events.append(Split(
             group=g.gid, into=[ch.gid for ch in children],
             sizes=[int(v) for v in counts], areas=[float(v) for v in areas],
-            parent_size=int(members.sum()), parent_area=parent_area,
+            parent_size=parent_size, parent_area=parent_area,
             widths=[float(v) for v in widths],
             leaders=[ch.leader for ch in children],
-            targets=[ch.target.tolist() for ch in children],
+            targets=[self._goal(ch, ch.planner.center).tolist() for ch in children],
             serves=[self._served(ch).tolist() for ch in children],
         ))
-        return children
 
     def _parted_routes(self, g: _Group, t: float, n_m: int):
         """The targets ``g`` serves, grouped by the way their routes leave its region; None if one way.
@@ -622,26 +604,11 @@ class SplitMergeStrategy(Strategy):
         children = []
         for k, way in enumerate(ways):
             own = idx[sub == k]
-            child_pl = self._planner(len(own), float(areas[k]))
-            child_pl.set_failed(pl.failed)
-            start = obs.positions[own].mean(axis=0)
-            child_pl.set_region(center=start, theta=math.atan2(*(aims[k] - start)[::-1]))
-            leader = int(own[np.argmin(np.linalg.norm(obs.positions[own] - aims[k], axis=1))])
             target = np.asarray(self.targets_[way[0]], float) if len(way) == 1 else None
-            wp = aims[k] if routed[k] else None
-            child = self._new_group(child_pl, target, wp, leader, obs.t, serves=None if len(way) == 1 else way)
-            child.from_split = True
-            self.group_[own] = child.gid
-            children.append(child)
-        self.memory_.pop(g.gid, None)
-        events.append(Split(
-            group=g.gid, into=[ch.gid for ch in children],
-            sizes=[int(v) for v in counts], areas=[float(v) for v in areas],
-            parent_size=int(members.sum()), parent_area=parent_area,
-            widths=[], leaders=[ch.leader for ch in children],
-            targets=[self._goal(ch, ch.planner.center).tolist() for ch in children],
-            serves=[self._served(ch).tolist() for ch in children],
-        ))
+            children.append(self._child(pl, obs, own, float(areas[k]), facing=aims[k], nearest=aims[k], target=target,
+                                        waypoint=aims[k] if routed[k] else None,
+                                        serves=None if len(way) == 1 else way))
+        self._record_split(g, children, counts, areas, parent_area, int(members.sum()), [], events)
         return children
 
     # ---------------------------------------------------------------- merge

@@ -37,6 +37,8 @@ __all__ = ["decode_sonar_block", "motor_values", "GpioSonars", "I2cSonarBoard", 
 
 #: Words of an I²C sonar block that mean "no echo": 0 (no pulse measured) and 0xFFFF (timed out).
 NO_ECHO_WORDS = (0, 0xFFFF)
+#: gpiozero reports a missing echo as ``max_distance``: a reading within float rounding of it is no echo.
+AT_MAX_DISTANCE = 1.0 - 1e-6
 #: Metres per unit of the I²C board's words.
 BOARD_UNITS = {"mm": 1e-3, "cm": 1e-2}
 
@@ -103,7 +105,7 @@ class GpioSonars:
     def readings(self) -> np.ndarray:
         """``(S,)`` each sonar's latest distance [m] (``inf``: no echo within ``max_distance``)."""
         d = np.array([s.distance for s in self.sensors_], dtype=float)
-        far = d >= self.max_distance * (1.0 - 1e-6)
+        far = d >= self.max_distance * AT_MAX_DISTANCE
         return np.where(far, np.inf, d + self.offsets)
 
     def close(self) -> None:
