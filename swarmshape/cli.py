@@ -492,6 +492,12 @@ def _fleet_parsers(sub, fl_sub) -> None:
     clock_opts(rb, child=True)
     rb.set_defaults(func=fc_cmd("cmd_robot"))
 
+    cam = sub.add_parser("camera", help="the overhead camera (Chapter 7): robot poses from ArUco markers, to the fleet")
+    cam.add_argument("--fleet", required=True, help="fleet file (its camera entry: key, rate, arena, markers)")
+    cam.add_argument("--source", required=True, help="camera device (0, /dev/video0), video file or folder of images")
+    cam.add_argument("--duration", type=float, help="stop after this many seconds (default: the end of the source)")
+    cam.set_defaults(func=fc_cmd("cmd_camera"))
+
 
 #: seconds a stopped command waits for its sweep workers to end
 _WORKER_GRACE = 2.0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -116,3 +117,69 @@ def test_no_pose_before_the_four_corner_markers_are_seen(tmp_path):
     assert [t for t, _ in frames_from(str(tmp_path))] == [0.0, 1.0, 2.0]
     with pytest.raises(ValueError, match="no camera device or video file"):
         next(frames_from(str(tmp_path / "missing.mp4")))
+
+
+def test_the_camera_command_publishes_the_poses_it_locates_to_the_fleet(tmp_path, capsys):
+    pytest.importorskip("zenoh")
+    pytest.importorskip("msgpack")
+    import socket
+
+    import yaml
+
+    from swarmshape.cli import main
+    from swarmshape.fleet.clock import FleetClock
+    from swarmshape.fleet.config import load_fleet
+    from swarmshape.fleet.launch import open_link
+    from swarmshape.fleet.messages import CameraPoses
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    key = "00112233445566778899aabbccddeeff"
+    fleet = {"fleet": "lab", "network": {"listen": [f"tcp/127.0.0.1:{port}"]},
+             "central": {"id": 0, "key": key[:-2] + "00"},
+             "camera": {"id": 900, "key": key[:-2] + "90", "rate": 20, "arena": list(ARENA)},
+             "robots": [{"id": 1, "key": key[:-2] + "01"}, {"id": 2, "key": key[:-2] + "02"}]}
+    path = tmp_path / "fleet.yaml"
+    path.write_text(yaml.safe_dump(fleet))
+    truth = {1: (1.0, 0.8, 0.3), 2: (2.5, 1.1, -2.0)}
+    view, markers = CameraView.overhead(*ARENA), ArenaMarkers.inset(*ARENA, 0.08)
+    rng = np.random.default_rng(6)
+    (tmp_path / "frames").mkdir()
+    for k in range(12):
+        cv2.imwrite(str(tmp_path / "frames" / f"{k:03d}.png"),
+                    render_frame(view, truth, markers, marker_side=MARKER, body_radius=BODY, rng=rng))
+    parsed, keys = load_fleet(path)
+    central = open_link(parsed, keys, "central", clock=FleetClock(1.0))
+    try:
+        assert main(["camera", "--fleet", str(path), "--source", str(tmp_path / "frames")]) == 0
+        got, t0 = [], time.monotonic()
+        while not got and time.monotonic() - t0 < 3.0:
+            got = [m for m in central.poll() if isinstance(m, CameraPoses)]
+            time.sleep(0.05)
+    finally:
+        central.close()
+    assert "12 frames, 24 poses sent" in capsys.readouterr().out
+    assert got and got[-1].sender == 900
+    for rid, x, y, h in got[-1].poses:
+        assert math.hypot(x - truth[rid][0], y - truth[rid][1]) <= 0.01
+        assert abs(math.atan2(math.sin(h - truth[rid][2]), math.cos(h - truth[rid][2]))) <= math.radians(2)
+
+
+def test_the_camera_command_names_what_is_missing(tmp_path, capsys):
+    import yaml
+
+    from swarmshape.cli import main
+
+    key = "00112233445566778899aabbccddeeff"
+    fleet = {"fleet": "lab", "central": {"id": 0, "key": key}, "camera": {"id": 900, "key": key[:-2] + "90"},
+             "robots": [{"id": 1, "key": key[:-2] + "01"}]}
+    path = tmp_path / "fleet.yaml"
+    path.write_text(yaml.safe_dump(fleet))
+    assert main(["camera", "--fleet", str(path), "--source", str(tmp_path)]) == 2
+    assert "camera.arena" in capsys.readouterr().err
+    fleet["camera"]["arena"] = [3.9, 1.7]
+    path.write_text(yaml.safe_dump(fleet))
+    assert main(["camera", "--fleet", str(path), "--source", str(tmp_path / "none.mp4")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("--source:") and len(err.splitlines()) == 1

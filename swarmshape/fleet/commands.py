@@ -10,6 +10,7 @@ from __future__ import annotations
 import re
 import shutil
 import tempfile
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -19,7 +20,7 @@ from ..errors import ScenarioError
 from ..limits import read_yaml_file
 from ..record import RunResult
 from ..runtime import Mission, MissionContext
-from .clock import MAX_TIME_SCALE, FleetClock, parent_alive
+from .clock import MAX_TIME_SCALE, FleetClock, Pacer, parent_alive
 from .config import FleetFile, load_fleet, parse_fleet
 from .launch import Launcher, open_link, scenario_body, simulated_fleet, write_fleet_file
 from .plant import FleetMonitor, FleetPlant
@@ -122,6 +123,65 @@ def _hardware_body(entry, args):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # gpiozero warns for every pin factory it tries before failing
         return open_hardware(entry.hardware, entry.body)
+
+
+# ----------------------------------------------------------------------------- the overhead camera
+
+
+def cmd_camera(args) -> int:
+    """``swarmshape camera --fleet F --source S``: robot poses from an overhead camera, published to the fleet.
+
+    Frames come from ``--source`` (a camera device, a video file or a folder
+    of images) at most at the fleet file's ``camera.rate``; every frame's
+    poses (metres, radians; only the robots located in it) go to the fleet
+    as one :class:`~swarmshape.fleet.messages.CameraPoses` signed with the
+    camera's key. Ends with the source, or after ``--duration`` seconds.
+    """
+    from .camera import ArenaMarkers, Localiser, frames_from
+    from .messages import CameraPoses
+
+    fleet, keys = load_fleet(args.fleet)
+    cam = fleet.camera
+    if cam is None:
+        raise ScenarioError(f"camera: {args.fleet} has no camera entry (id and key)")
+    if cam.arena is None:
+        raise ScenarioError(f"camera.arena: {args.fleet} does not give the arena's [width, height] in metres")
+    if args.duration is not None and not args.duration > 0:
+        raise ScenarioError(f"--duration: must be > 0 seconds, got {args.duration}")
+    localiser = Localiser([r.id for r in fleet.robots], ArenaMarkers.inset(*cam.arena, cam.corner_inset),
+                          lost_after=cam.lost_after, detect_every=cam.detect_every, marker_side=cam.marker_side)
+    frames = frames_from(args.source)
+    frame = _next_frame(frames)  # a source that does not open fails before the fleet is joined
+    clock = FleetClock(1.0)
+    link = open_link(fleet, keys, "camera", clock=clock)
+    pacer = Pacer(clock, 1.0 / cam.rate)
+    sent = located = 0
+    try:
+        while frame is not None and (args.duration is None or clock.now() < args.duration):
+            pacer.tick()
+            poses, _ = localiser.locate(frame)
+            now = time.time()
+            sent += 1
+            located += len(poses)
+            link.send(CameraPoses(sender=cam.id, seq=sent, t_sent=now, t_frame=now,
+                                  poses=tuple((r, *p) for r, p in sorted(poses.items()))))
+            pacer.wait()
+            frame = _next_frame(frames)
+    finally:
+        link.close()
+    rep = localiser.report()
+    print(f"swarmshape camera: {sent} frames, {located} poses sent, {rep['lost']} robot-frames lost")
+    return 0
+
+
+def _next_frame(frames):
+    """The source's next frame, None at its end; a source that cannot be read is one ``--source`` line."""
+    try:
+        return next(frames)[1]
+    except StopIteration:
+        return None
+    except ValueError as err:
+        raise ScenarioError(f"--source: {err}") from None
 
 
 # ----------------------------------------------------------------------------- the central controller

@@ -133,11 +133,24 @@ class Body(_Strict):
 
 
 class Camera(Keyed):
-    """The overhead camera: sender id and key, frame rate [Hz], pose noise (sd) [m, rad]."""
+    """The overhead camera: sender id and key, frame rate [Hz], pose noise (sd) [m, rad] of a simulated fleet's.
+
+    A real camera (``swarmshape camera``) also needs the ``arena`` it sees
+    ``[width, height]`` [m]; its corner markers' centres are
+    ``corner_inset`` [m] inside each corner, the robots' markers have side
+    ``marker_side`` [m], markers are detected every ``detect_every``
+    frames (tracked between) and a robot unseen for ``lost_after`` frames
+    is lost.
+    """
 
     rate: Annotated[float, Field(gt=0.0, le=200.0)] = 10.0
     position_noise: Annotated[float, Field(ge=0.0, le=1.0)] = 0.005
     heading_noise: Annotated[float, Field(ge=0.0, le=1.0)] = 0.02
+    arena: tuple[Annotated[float, Field(gt=0.0, le=1000.0)], Annotated[float, Field(gt=0.0, le=1000.0)]] | None = None
+    corner_inset: Annotated[float, Field(ge=0.0, le=10.0)] = 0.08
+    marker_side: Annotated[float, Field(gt=0.0, le=1.0)] = 0.10
+    detect_every: Annotated[int, Field(ge=1, le=100)] = 3
+    lost_after: Annotated[int, Field(ge=1, le=1000)] = 5
 
 
 class Network(_Strict):

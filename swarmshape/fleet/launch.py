@@ -53,7 +53,7 @@ def _local(endpoint: str) -> bool:
 
 def open_link(fleet: FleetFile, keys: dict[int, bytes], role: str, *, robot: int | None = None,
               clock: FleetClock, seed: int | None = None) -> FleetLink:
-    """A :class:`FleetLink` for ``role`` (``central``, ``robot``, ``world``), subscribed to what it reads.
+    """A :class:`FleetLink` for ``role`` (``central``, ``robot``, ``world``, ``camera``), subscribed to what it reads.
 
     The link's faults are the fleet file's: a robot's own on its sensing and
     heartbeats, each robot's on the central controller's commands to it.
@@ -94,6 +94,11 @@ def open_link(fleet: FleetFile, keys: dict[int, bytes], role: str, *, robot: int
                          faults=_faults(fleet.faults, rng, clock))
         link.subscribe("wheels")
         return link
+    if role == "camera":
+        if fleet.camera is None:
+            raise ValueError("camera: the fleet file has no camera entry (id and key)")
+        return FleetLink(fleet.fleet, fleet.camera.id, keys[fleet.camera.id], {}, cfg,
+                         faults=_faults(fleet.faults, rng, clock))
     raise ValueError(f"unknown role {role!r}")
 
 
