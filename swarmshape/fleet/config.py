@@ -12,7 +12,8 @@ A fleet file is YAML; unknown keys are errors and every problem is one
       connect: []                    # ... and the others connect to it
       tls: {root_ca_certificate: ca.pem, listen_certificate: c.pem, listen_private_key: k.pem}
     central: {id: 0, key_file: keys/central.key}
-    camera: {id: 900, key: 5f0c..., rate: 10, position_noise: 0.005, heading_noise: 0.02}
+    camera: {id: 900, key: 5f0c..., rate: 10, position_noise: 0.005, heading_noise: 0.02,
+             arena: [3.9, 1.7], corner_inset: 0.08, marker_side: 0.1}   # arena...: a real camera's
     world: {id: 901, key: 77ab...}   # a simulated fleet's world process
     robots:
       - id: 1
