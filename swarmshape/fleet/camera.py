@@ -27,6 +27,7 @@ poses (perspective, blur, noise, occluded robots) for tests, benchmarks and
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -356,8 +357,6 @@ def frames_from(source: str):
     rate = cap.get(cv2.CAP_PROP_FPS) or 0.0
     live = isinstance(device, int) or str(source).startswith("/dev/")
     k = 0
-    import time
-
     try:
         while True:
             ok, frame = cap.read()
