@@ -73,10 +73,6 @@ class SimulatedBody:
             d[: min(self.sonars, len(message.distances))] = message.distances[: self.sonars]
             self.echoes_ = d
 
-    def echoes(self) -> np.ndarray:
-        """``(S,)`` nearest echo of each sonar's cone now [m] (``inf``: none)."""
-        return self.echoes_.copy()
-
     def sonar_readings(self, due: np.ndarray, sonar: HCSR04, rng: np.random.Generator) -> np.ndarray:
         """What the ``due`` sonars read of their echoes: the HC-SR04 model (quantised, noisy, limited)."""
         return hcsr04_readings(self.echoes_[due], sonar, rng)
