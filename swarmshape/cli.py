@@ -445,6 +445,11 @@ def _fleet_parsers(sub, fl_sub) -> None:
             sp.add_argument("--parent", type=int, help=argparse.SUPPRESS)
             sp.add_argument("--duration", type=float, help="stop after this many fleet seconds")
 
+    def camera_opt(sp):
+        sp.add_argument("--camera", choices=("noise", "synthetic"), default="noise",
+                        help="the simulated overhead camera: the truth plus the fleet file's noise (default), or "
+                             "frames rendered from the truth and read by the ArUco/LK localiser (OpenCV)")
+
     def mission_opts(sp):
         sp.add_argument("scenario", help="built-in scenario name or YAML file")
         sp.add_argument("--strategy", help="strategy name (default: the scenario's controller.kind)")
@@ -460,6 +465,7 @@ def _fleet_parsers(sub, fl_sub) -> None:
     w.add_argument("--fleet", required=True, help="fleet file")
     w.add_argument("--seed", type=int, default=0, help="mission seed (start placement, slip, camera noise)")
     w.add_argument("--set", action="append", metavar="KEY=VALUE")
+    camera_opt(w)
     clock_opts(w, child=True)
     w.set_defaults(func=fc_cmd("cmd_fleet_world"))
 
@@ -478,6 +484,7 @@ def _fleet_parsers(sub, fl_sub) -> None:
     u.add_argument("--latency", type=float, help="latency added to every fleet message [s]")
     u.add_argument("--jitter", type=float, help="latency jitter [s]")
     u.add_argument("--kill", action="append", metavar="ROBOT@SECONDS", help="kill a robot's process at that time")
+    camera_opt(u)
     clock_opts(u, child=False)
     u.set_defaults(func=fc_cmd("cmd_fleet_up"))
 

@@ -2,8 +2,9 @@
 
 A run directory holds ``summary.json``, ``timeseries.parquet``,
 ``trajectory.npz``, ``events.jsonl``, the resolved ``scenario.yaml``, the
-shared occupancy map ``map.npz`` of a strategy following a route, and the
-figures, and the manifest ``.swarmshape-run.json`` naming them. It is written
+shared occupancy map ``map.npz`` of a strategy following a route, a
+simulated fleet's pose estimates beside the truth ``estimates.npz``, the
+figures and the manifest ``.swarmshape-run.json`` naming them. It is written
 to a staging sibling and renamed into place (:mod:`swarmshape.rundir`), so a
 failure never leaves a half-written directory and no file swarmshape did not
 write is ever deleted.
@@ -187,6 +188,9 @@ class RunResult:
     path_lengths: np.ndarray | None = None
     #: the strategy's shared occupancy map (``map.npz``; :meth:`swarmshape.nav.Route.arrays`), None without a route
     occupancy: dict[str, np.ndarray] | None = None
+    #: a simulated fleet's pose estimates beside the truth (``estimates.npz``;
+    #: :meth:`swarmshape.fleet.estimates.EstimateLog.arrays`), None elsewhere
+    estimates: dict[str, np.ndarray] | None = None
 
     def to_dataframe(self) -> pd.DataFrame:
         """Per-recorded-step metrics and region parameters."""
@@ -270,6 +274,8 @@ def _write_outputs(result: RunResult, tmp: Path, plot: bool, animate: bool) -> N
     np.savez_compressed(tmp / "trajectory.npz", **arrays)
     if result.occupancy is not None:
         np.savez_compressed(tmp / "map.npz", **result.occupancy)
+    if result.estimates is not None:
+        np.savez_compressed(tmp / "estimates.npz", **result.estimates)
     with open(tmp / "events.jsonl", "w", encoding="utf-8") as fh:
         for e in result.events:
             fh.write(json.dumps(e, default=_json_default) + "\n")
@@ -315,6 +321,10 @@ def load_run(run_dir: str | Path) -> RunResult:
     if (d / "map.npz").exists():
         with np.load(d / "map.npz") as z:
             occupancy = {k: z[k] for k in z.files}
+    estimates = None
+    if (d / "estimates.npz").exists():
+        with np.load(d / "estimates.npz") as z:
+            estimates = {k: z[k] for k in z.files}
     scenario = parse_scenario(read_yaml(d / "scenario.yaml")) if (d / "scenario.yaml").exists() else None
     polys = None
     moving = None
@@ -324,4 +334,4 @@ def load_run(run_dir: str | Path) -> RunResult:
         w = World(scenario)
         polys = w.static_polygons
         moving = [m.base for m in w.moving] or None
-    return RunResult(summary, series, arrays, events, scenario, polys, moving, path_lengths, occupancy)
+    return RunResult(summary, series, arrays, events, scenario, polys, moving, path_lengths, occupancy, estimates)

@@ -49,7 +49,7 @@ STAGING_MARKER = ".swarmshape-staging.json"
 OWNED_NAMES = frozenset(
     {
         "summary.json", "timeseries.parquet", "trajectory.npz", "events.jsonl", "scenario.yaml", "map.npz",
-        "trajectory.png", "metrics.png", "region.png", "formation.png", "animation.gif",
+        "estimates.npz", "trajectory.png", "metrics.png", "region.png", "formation.png", "animation.gif",
         MANIFEST, STAGING_MARKER,
     }
 )

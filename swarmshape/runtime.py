@@ -190,6 +190,10 @@ class Plant(ABC):
     def truth(self) -> Truth:
         """The true state after the last step."""
 
+    def estimates(self) -> dict[str, np.ndarray] | None:
+        """Arrays of the plant's pose estimates beside the truth, for ``estimates.npz``; None: none (the simulator)."""
+        return None
+
     def estimate_errors(self) -> dict[str, float]:
         """What the controllers should allow for: ``command_delay`` [s] and ``position_error`` [units].
 
@@ -684,6 +688,7 @@ class Mission:
             moving_shapes=([m.base.copy() for m in world.moving] or None) if world is not None else None,
             path_lengths=self.paths.path,
             occupancy=self.strategy.shared_map(),
+            estimates=self.plant.estimates(),
         )
 
     def _summary(self, series, frames: dict) -> dict:

@@ -38,6 +38,26 @@ def test_fleet_up_runs_a_three_robot_mission_end_to_end(tmp_path, capsys):
     assert (out / "trajectory.npz").exists() and (out / "timeseries.parquet").exists()
     printed = capsys.readouterr().out
     assert "link:" in printed and "3 simulated robots" in printed
+    # the vision loop judged against the world's truth: every estimator logged, the fused one within a few cm
+    for name in ("encoders", "camera", "fused"):
+        assert s[f"estimate_error_{name}_p95_cm"] >= 0
+    assert s["estimate_error_fused_p95_cm"] < 5.0
+    with np.load(out / "estimates.npz") as z:
+        assert z["truth"].shape == z["fused"].shape == z["encoders"].shape == (len(z["t"]), 3, 3)
+
+
+def test_fleet_up_with_the_synthetic_camera_localises_from_rendered_frames(tmp_path, capsys):
+    """The world renders frames of the true poses; the ArUco/LK localiser's poses steer the mission."""
+    pytest.importorskip("cv2")
+    out = tmp_path / "run"
+    status = main(["fleet", "up", "ch7-case1-open", "--simulated", "--camera", "synthetic", "--out", str(out),
+                   "--no-plot", "--quiet"])
+    assert status == 0, capsys.readouterr().err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["success"] and s["obstacle_collisions"] == 0
+    assert s["camera_frames"] > 20
+    assert s["camera_robot_frames_missing"] <= 0.1 * 3 * s["camera_frames"]
+    assert s["estimate_error_camera_p95_cm"] < 2.0  # the localiser's own error, far under a body radius
 
 
 def test_a_killed_robot_is_detected_and_the_rest_arrive(tmp_path, capsys):

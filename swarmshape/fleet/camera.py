@@ -20,8 +20,9 @@ Lucas–Kanade optical flow; here (OpenCV, headless):
 
 Frames come from a camera device, a video file or a folder of images
 (:func:`frames_from`); :func:`render_frame` draws synthetic frames from known
-poses (perspective, blur, noise, occluded robots) for tests, benchmarks and
-``--camera synthetic``.
+poses (perspective, blur, noise, occluded robots) for tests and benchmarks;
+:class:`SyntheticCamera` renders a simulated fleet's true poses and reads
+them back with the localiser (``fleet world --camera synthetic``).
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["ArenaMarkers", "CameraView", "arena_homography", "marker_poses", "Localiser", "render_frame",
+__all__ = ["ArenaMarkers", "CameraView", "SyntheticCamera", "arena_homography", "marker_poses", "Localiser", "render_frame",
            "frames_from", "to_image", "apply_homography", "square_like", "DICTIONARY"]
 
 #: The ArUco dictionary of the corner and robot markers (4×4 bits, 250 ids).
@@ -298,8 +299,28 @@ def render_frame(view: CameraView, poses: dict[int, tuple[float, float, float]],
     if blur > 0:
         img = cv2.GaussianBlur(img, (0, 0), blur)
     if noise > 0:
-        img = np.clip(img + rng.normal(0.0, noise, img.shape), 0, 255).astype(np.uint8)
+        img = add_grain(cv2, img, noise, rng)
     return img
+
+
+#: Levels of the sensor-noise table: a uniform byte picks one of this many Gaussian quantiles.
+GRAIN_LEVELS = 256
+
+
+def add_grain(cv2, img: np.ndarray, sd: float, rng: np.random.Generator) -> np.ndarray:
+    """``img`` (uint8) plus Gaussian noise of ``sd`` grey levels, saturated to 0..255.
+
+    Each pixel's noise is the Gaussian quantile picked by one uniform random
+    byte (:data:`GRAIN_LEVELS` levels, out to ±2.9 sd): a byte per pixel and
+    two table lookups cost a quarter of drawing a normal variate per pixel.
+    """
+    from statistics import NormalDist
+
+    q = np.array([NormalDist().inv_cdf((k + 0.5) / GRAIN_LEVELS) for k in range(GRAIN_LEVELS)])
+    v = np.round(sd * q)
+    up, down = (np.clip(w, 0, 255).astype(np.uint8) for w in (v, -v))
+    u = rng.integers(0, GRAIN_LEVELS, img.shape, dtype=np.uint8)
+    return cv2.subtract(cv2.add(img, cv2.LUT(u, up)), cv2.LUT(u, down))
 
 
 def _draw_marker(cv2, dictionary, img: np.ndarray, h_img: np.ndarray, marker_id: int, square: np.ndarray) -> None:
@@ -314,12 +335,77 @@ def _draw_marker(cv2, dictionary, img: np.ndarray, h_img: np.ndarray, marker_id:
     c = square.mean(axis=0)
     dst = apply_homography(h_img, c + (square - c) * grow).astype(np.float32)
     src = np.array([[0, 0], [px, 0], [px, px], [0, px]], np.float32)
-    m = cv2.getPerspectiveTransform(src, dst)
-    warped = cv2.warpPerspective(tile, m, (img.shape[1], img.shape[0]), flags=cv2.INTER_LINEAR,
-                                 borderValue=0)
-    mask = cv2.warpPerspective(np.full((px, px), 255, np.uint8), m, (img.shape[1], img.shape[0]),
-                               flags=cv2.INTER_NEAREST, borderValue=0)
-    img[mask > 0] = warped[mask > 0]
+    # warp into the marker's bounding box only: a full-frame warp per marker costs milliseconds
+    x0, y0 = np.maximum(np.floor(dst.min(axis=0)).astype(int) - 1, 0)
+    x1, y1 = np.minimum(np.ceil(dst.max(axis=0)).astype(int) + 2, (img.shape[1], img.shape[0]))
+    if x1 <= x0 or y1 <= y0:
+        return  # outside the frame
+    m = cv2.getPerspectiveTransform(src, dst - np.array([x0, y0], np.float32))
+    size = (int(x1 - x0), int(y1 - y0))
+    warped = cv2.warpPerspective(tile, m, size, flags=cv2.INTER_LINEAR, borderValue=0)
+    mask = cv2.warpPerspective(np.full((px, px), 255, np.uint8), m, size, flags=cv2.INTER_NEAREST, borderValue=0)
+    roi = img[y0:y1, x0:x1]
+    roi[mask > 0] = warped[mask > 0]
+
+
+class SyntheticCamera:
+    """An overhead camera over a simulated arena: frames rendered from the true poses, read by the real localiser.
+
+    ``swarmshape fleet world --camera synthetic``: each camera frame is
+    :func:`render_frame` of the robots' true poses through the view's
+    perspective, blur and noise, and the poses the fleet receives are what
+    :class:`Localiser` finds in it — detection, homography and LK tracking
+    with their own errors and losses, instead of Gaussian noise on the truth.
+
+    Parameters
+    ----------
+    robots
+        Robot ids (their markers' ids).
+    arena
+        The arena's width and height [m] (origin at a corner).
+    marker_side, body_radius
+        The robots' markers' side and bodies' radius [m].
+    corner_inset, detect_every, lost_after
+        As the fleet file's camera entry.
+    width, height
+        The image [px].
+    blur, noise
+        Gaussian blur [px] and sensor noise [grey levels] of each frame.
+    rng
+        Random generator of the noise.
+    """
+
+    def __init__(self, robots, arena: tuple[float, float], *, marker_side: float = 0.10, body_radius: float = 0.08,
+                 corner_inset: float = 0.08, detect_every: int = 3, lost_after: int = 5, width: int = 1280,
+                 height: int = 720, blur: float = 0.8, noise: float = 3.0, rng: np.random.Generator | None = None):
+        self.robots = [int(r) for r in robots]
+        self.arena = (float(arena[0]), float(arena[1]))
+        self.marker_side = marker_side
+        self.body_radius = body_radius
+        self.corner_inset = corner_inset
+        self.width = width
+        self.height = height
+        self.blur = blur
+        self.noise = noise
+        self.rng = np.random.default_rng(0) if rng is None else rng
+        self.view_ = CameraView.overhead(*self.arena, width=width, height=height)
+        self.markers_ = ArenaMarkers.inset(*self.arena, corner_inset)
+        self.localiser_ = Localiser(self.robots, self.markers_, lost_after=lost_after, detect_every=detect_every,
+                                    marker_side=marker_side)
+
+    def frame(self, poses: dict[int, tuple[float, float, float]]) -> np.ndarray:
+        """The frame the camera takes of robots at ``poses`` [m, m, rad]."""
+        return render_frame(self.view_, poses, self.markers_, marker_side=self.marker_side,
+                            body_radius=self.body_radius, blur=self.blur, noise=self.noise, rng=self.rng)
+
+    def locate(self, poses: dict[int, tuple[float, float, float]]) -> tuple[dict[int, tuple[float, float, float]],
+                                                                          list[int]]:
+        """What the localiser reads from the frame of ``poses``: the located robots' poses and the lost ones."""
+        return self.localiser_.locate(self.frame(poses))
+
+    def report(self) -> dict:
+        """The localiser's frames, detections, tracks and lost robot-frames."""
+        return self.localiser_.report()
 
 
 def to_image(view: CameraView, points: np.ndarray) -> np.ndarray:

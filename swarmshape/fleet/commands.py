@@ -69,14 +69,24 @@ def cmd_fleet_world(args) -> int:
     from .world import FleetWorld
 
     scenario, fleet, keys = _load(args)
+    if args.camera == "synthetic":
+        _need_opencv()
     clock = FleetClock(args.time_scale)
     link = open_link(fleet, keys, "world", clock=clock)
     try:
-        world = FleetWorld(scenario, fleet, keys, link=link, clock=clock, seed=args.seed)
+        world = FleetWorld(scenario, fleet, keys, link=link, clock=clock, seed=args.seed, camera=args.camera)
         world.run(lambda: parent_alive(args.parent) and (args.duration is None or clock.now() < args.duration))
     finally:
         link.close()
     return 0
+
+
+def _need_opencv() -> None:
+    """``--camera synthetic`` renders and reads frames with OpenCV: one line when it is not installed."""
+    import importlib.util
+
+    if importlib.util.find_spec("cv2") is None:
+        raise ScenarioError('--camera: synthetic needs OpenCV (pip install "swarmshape[robots]")')
 
 
 def cmd_robot(args) -> int:
@@ -322,12 +332,14 @@ def cmd_fleet_up(args) -> int:
     strategy = make_strategy(scenario, args.strategy)
     seed = scenario.seed if args.seed is None else args.seed
     kills = parse_kill(args.kill, [r.id for r in fleet.robots])
+    if args.camera == "synthetic":
+        _need_opencv()
     _open_out(args)
     work = Path(tempfile.mkdtemp(prefix="swarmshape-fleet-"))
     try:
         path = write_fleet_file(data, work / "fleet.yaml")
         launcher = Launcher(path, args.scenario, overrides=list(args.set or []), robots=[r.id for r in fleet.robots],
-                            seed=seed, time_scale=args.time_scale)
+                            seed=seed, time_scale=args.time_scale, camera=args.camera)
         clock = FleetClock(args.time_scale)
         launcher.start()
         try:

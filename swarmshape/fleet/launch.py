@@ -169,16 +169,19 @@ class Launcher:
         The fleet's robot ids.
     seed, time_scale
         Passed to every child.
+    camera
+        The world's camera mode (``noise`` or ``synthetic``).
     """
 
     def __init__(self, fleet_path: Path, scenario: str, *, overrides: list[str], robots: list[int], seed: int,
-                 time_scale: float):
+                 time_scale: float, camera: str = "noise"):
         self.fleet_path = fleet_path
         self.scenario = scenario
         self.overrides = overrides
         self.robots = robots
         self.seed = seed
         self.time_scale = time_scale
+        self.camera = camera
         self.children_: dict[str, subprocess.Popen] = {}
         self.logs_: dict[str, Path] = {}
 
@@ -196,7 +199,7 @@ class Launcher:
         _LIVE.add(self)
         sets = [a for o in self.overrides for a in ("--set", o)]
         self._spawn("world", ["fleet", "world", self.scenario, "--fleet", str(self.fleet_path),
-                              "--seed", str(self.seed), *sets])
+                              "--seed", str(self.seed), "--camera", self.camera, *sets])
         for rid in self.robots:
             self._spawn(f"robot {rid}", ["robot", "--id", str(rid), "--fleet", str(self.fleet_path), "--simulated",
                                          "--seed", str(self.seed)])

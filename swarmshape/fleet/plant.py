@@ -19,7 +19,10 @@ exactly as it drives the simulator; each plant step of ``run.dt``
   counts overruns);
 * **truth**: the monitors' true state — a simulated fleet's world process
   publishes it (:class:`~swarmshape.fleet.messages.WorldTruth`); without
-  one the estimates stand in.
+  one the estimates stand in. With it, the pose estimates of encoders
+  alone, camera alone and the vision loop are judged against it
+  (:class:`~swarmshape.fleet.estimates.EstimateLog`: ``summary.json``'s
+  ``estimate_error_*`` keys and ``estimates.npz``).
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ from ..runtime import Monitor, Plant, Truth
 from ..world import AgentState, Reading, World, ray_angles
 from ..world.dynamics import Unicycle
 from .clock import FleetClock, Pacer
+from .estimates import EstimateLog
 from .messages import Command, WorldTruth
 from .robot import BODY_STEP
 from .sonpi import limit_wheels
@@ -47,6 +51,8 @@ __all__ = ["FleetPlant", "FleetMonitor", "FleetError", "START_TIMEOUT"]
 START_TIMEOUT = 20.0
 #: ... or this many per robot when more (a simulated fleet's processes start on the same cores).
 START_PER_ROBOT = 3.0
+#: Frames of ``estimates.npz`` at most when the scenario sets no ``record_every`` (the recorder's budget).
+ESTIMATE_FRAMES = 1000
 #: Turn gain of the velocity-to-wheels mapping [1/s] (the simulator's unicycle default).
 TURN_GAIN = 4.0
 
@@ -154,6 +160,12 @@ class FleetPlant(Plant):
         self.tracker_ = RobotTracker(self.ids_, sonars=self.sensor_[0], wheel_radius=b.wheel_radius, axle=b.axle,
                                      ticks_per_rev=b.ticks_per_rev, timeout=self.fleet.timeouts.failure,
                                      gain=self.gain, time_scale=self.clock.time_scale)
+        run = self.scenario.run
+        every = run.record_every or max(1, math.ceil(run.max_time / self.dt / ESTIMATE_FRAMES))
+        self.estimates_ = EstimateLog(self.ids_, record_every=every,
+                                      sonars=self.sensor_[0], wheel_radius=b.wheel_radius, axle=b.axle,
+                                      ticks_per_rev=b.ticks_per_rev, timeout=self.fleet.timeouts.failure,
+                                      time_scale=self.clock.time_scale)
         self.truth_msg_: WorldTruth | None = None
         self.wait_for_robots()
         self.pacer_ = Pacer(self.clock, self.dt)
@@ -194,6 +206,7 @@ class FleetPlant(Plant):
                     self.truth_msg_ = m
             else:
                 self.tracker_.on_message(m, now)
+                self.estimates_.on_message(m, now)
 
     def _estimated(self) -> tuple[np.ndarray, np.ndarray]:
         """Estimated positions (scenario units) and headings; a robot never seen keeps the last ones."""
@@ -278,6 +291,7 @@ class FleetPlant(Plant):
         self.wheels_ = limit_wheels(wheels, self.wheels_, b.max_wheel_speed, b.max_wheel_accel, self.dt)
         now = time.time()
         self.tracker_.command_sent(self.wheels_, now)
+        self.estimates_.command_sent(self.wheels_, now)
         central = self.fleet.central.id
         for k, rid in enumerate(self.ids_):
             self.seq_ += 1
@@ -290,6 +304,7 @@ class FleetPlant(Plant):
         self.t_ = self.clock.now() - self.t0_  # fleet time: a step that overran took longer than run.dt
         self._take(self.link.poll())
         self._update_truth()
+        self.estimates_.log(self.truth_msg_, self.tracker_)
 
     # ------------------------------------------------------------------ truth
     def _update_truth(self) -> None:
@@ -338,7 +353,12 @@ class FleetPlant(Plant):
         sent = self.link.sent_summary()
         out["link_injected_loss"] = sent["injected_loss"]
         out.update(self.pacer_.summary("cycle"))
+        out.update(self.estimates_.summary())
         return out
+
+    def estimates(self) -> dict[str, np.ndarray] | None:
+        """The estimators' poses beside the truth (``estimates.npz``, :class:`~swarmshape.fleet.estimates.EstimateLog`); None without a world's truth."""
+        return self.estimates_.arrays()
 
 
 def _finite(v: float) -> float | None:

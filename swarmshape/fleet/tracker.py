@@ -51,6 +51,9 @@ class RobotTracker:
         The vision loop's gain per camera frame (0: encoders only, 1: camera only).
     time_scale
         Fleet seconds per second of the messages' timestamps (the fleet clock's).
+    odometry
+        Whether encoder ticks move the pose; False with ``gain=1`` is the
+        camera alone (each frame's pose, predicted on by the commands since).
 
     Notes
     -----
@@ -60,7 +63,8 @@ class RobotTracker:
     """
 
     def __init__(self, robots, *, sonars: int = 5, wheel_radius: float = 0.0325, axle: float = 0.12,
-                 ticks_per_rev: int = 80, timeout: float = 1.0, gain: float = 0.3, time_scale: float = 1.0):
+                 ticks_per_rev: int = 80, timeout: float = 1.0, gain: float = 0.3, time_scale: float = 1.0,
+                 odometry: bool = True):
         self.robots = [int(r) for r in robots]
         self.sonars = sonars
         self.wheel_radius = wheel_radius
@@ -69,6 +73,7 @@ class RobotTracker:
         self.timeout = timeout
         self.gain = gain
         self.time_scale = time_scale
+        self.odometry = odometry
         n = len(self.robots)
         self.row_ = {r: k for k, r in enumerate(self.robots)}
         self.pose_ = np.full((n, 3), np.nan)
@@ -102,7 +107,7 @@ class RobotTracker:
         r[: min(self.sonars, len(m.ranges))] = m.ranges[: self.sonars]
         self.ranges_[k], self.measured_[k] = r, m.t_measured
         ticks = np.asarray(m.ticks, dtype=np.int64)
-        if self.has_ticks_[k] and np.all(np.isfinite(self.pose_[k])):
+        if self.odometry and self.has_ticks_[k] and np.all(np.isfinite(self.pose_[k])):
             d = (ticks - self.ticks_[k])[None]
             self.pose_[k] = odometry_step(self.pose_[k][None], d, self.wheel_radius, self.axle,
                                           self.ticks_per_rev)[0]
@@ -123,6 +128,9 @@ class RobotTracker:
             # the vision loop's correction, judged at the frame's time, moves the measured pose
             at_frame = self._advance(again, np.full(len(again), m.t_frame))
             fused = fuse_pose(at_frame, cam[~first], np.ones(len(again), bool), self.gain)
+            if not self.odometry:  # no ticks move the pose: it is the fused pose at the frame's time
+                self.pose_[again], self.t_pose_[again] = fused, m.t_frame
+                return
             delta = fused - at_frame
             delta[:, 2] = np.angle(np.exp(1j * delta[:, 2]))
             corrected = self.pose_[again] + delta

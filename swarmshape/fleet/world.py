@@ -15,8 +15,10 @@ the obstacles (moving ones too) and every robot's true pose. Each step of
 3. sends each robot the nearest echo in each of its sonars' cones
    (:func:`~swarmshape.fleet.sonpi.sonar_echoes`; obstacles and other
    robots' bodies reflect), which its HC-SR04 model reads;
-4. plays the overhead camera at its own rate: noisy poses of every robot,
-   signed with the camera's key (:class:`~swarmshape.fleet.messages.CameraPoses`);
+4. plays the overhead camera at its own rate, signed with the camera's key
+   (:class:`~swarmshape.fleet.messages.CameraPoses`): noisy poses of every
+   robot, or (``camera="synthetic"``) the poses the real localiser reads
+   from a frame rendered of the true poses;
 5. publishes the true poses for the central controller's monitors
    (:class:`~swarmshape.fleet.messages.WorldTruth`).
 
@@ -38,7 +40,10 @@ from .clock import FleetClock, Pacer
 from .messages import CameraPoses, Echoes, Wheels, WorldTruth
 from .sonpi import HCSR04, diff_drive_step, sonar_echoes
 
-__all__ = ["FleetWorld", "start_poses", "sonar_mounts"]
+__all__ = ["FleetWorld", "start_poses", "sonar_mounts", "CAMERA_MODES"]
+
+#: How the world plays the overhead camera: Gaussian noise on the truth, or rendered frames read by the localiser.
+CAMERA_MODES = ("noise", "synthetic")
 
 
 def sonar_mounts(scenario) -> np.ndarray:
@@ -81,9 +86,17 @@ class FleetWorld:
         Mission seed: the start placement, slip and camera noise.
     sonar
         The sonars' model (metres): its cone and range bound the echoes.
+    camera
+        ``"noise"``: the camera's poses are the truth plus the fleet file's
+        Gaussian noise; ``"synthetic"``: frames rendered from the truth and
+        read by the real localiser (:class:`~swarmshape.fleet.camera.SyntheticCamera`,
+        OpenCV), with its errors and lost robots.
     """
 
-    def __init__(self, scenario, fleet, keys, *, link, clock: FleetClock, seed: int = 0, sonar: HCSR04 | None = None):
+    def __init__(self, scenario, fleet, keys, *, link, clock: FleetClock, seed: int = 0, sonar: HCSR04 | None = None,
+                 camera: str = "noise"):
+        if camera not in CAMERA_MODES:
+            raise ValueError(f"--camera: expected one of {', '.join(CAMERA_MODES)}, got {camera!r}")
         if scenario.swarm.count != len(fleet.robots):
             raise ValueError(f"robots: the fleet has {len(fleet.robots)} robots, the scenario "
                              f"{scenario.name!r} {scenario.swarm.count} agents")
@@ -122,6 +135,8 @@ class FleetWorld:
         self.rng_camera_ = rng_camera
         self.camera_every_ = max(1, round(1.0 / (fleet.camera.rate * self.dt_)))
         self.camera_key_ = keys[fleet.camera.id]
+        self.camera = camera
+        self.synthetic_ = self._synthetic_camera(rng_camera) if camera == "synthetic" else None
         self.steps_ = 0
         self.seq_: dict = {}
         self.contacts_ = 0
@@ -165,6 +180,27 @@ class FleetWorld:
         h = np.angle(np.exp(1j * (self.poses_[:, 2] + cam.heading_noise * self.rng_camera_.standard_normal(n))))
         return tuple((rid, float(xy[k, 0]), float(xy[k, 1]), float(h[k])) for k, rid in enumerate(self.ids_))
 
+    def _synthetic_camera(self, rng: np.random.Generator):
+        """The rendered camera over this arena (metres), the fleet file's markers and localiser settings."""
+        from .camera import SyntheticCamera
+
+        a, cam, u = self.scenario.arena, self.fleet.camera, self.unit_
+        return SyntheticCamera(self.ids_, (float(a.width) / u, float(a.height) / u), marker_side=cam.marker_side,
+                               body_radius=self.body_radius_ / u, corner_inset=cam.corner_inset,
+                               detect_every=cam.detect_every, lost_after=cam.lost_after, rng=rng)
+
+    def located_poses(self) -> tuple[tuple[int, float, float, float], ...]:
+        """The robots the synthetic camera's localiser finds in a frame of the true poses [m, m, rad]."""
+        p = self.poses_
+        true = {rid: (float(p[k, 0] / self.unit_), float(p[k, 1] / self.unit_), float(p[k, 2]))
+                for k, rid in enumerate(self.ids_)}
+        found, _ = self.synthetic_.locate(true)
+        return tuple((rid, *found[rid]) for rid in sorted(found))
+
+    def camera_report(self) -> dict:
+        """The synthetic camera's localiser figures (frames, detected, tracked, lost); empty for the noise model."""
+        return self.synthetic_.report() if self.synthetic_ is not None else {}
+
     def _next_seq(self, stream) -> int:
         """The next sequence number of one stream (each receiver sees its own stream without gaps)."""
         self.seq_[stream] = self.seq_.get(stream, 0) + 1
@@ -178,8 +214,9 @@ class FleetWorld:
             self.link.send(Echoes(sender=wid, seq=self._next_seq(k), t_sent=now, robot=self.ids_[k],
                                   distances=tuple(float(v) for v in d), t_world=t))
         if self.steps_ % self.camera_every_ == 0:
-            cam = CameraPoses(sender=self.fleet.camera.id, seq=self._next_seq("camera"), t_sent=now, t_frame=now,
-                              poses=self.camera_poses())
+            poses = self.camera_poses() if self.synthetic_ is None else self.located_poses()
+            cam = CameraPoses(sender=self.fleet.camera.id, seq=self._next_seq("camera"), t_sent=time.time(),
+                              t_frame=now, poses=poses)
             self.link.send(cam, key=self.camera_key_)
         true = tuple((rid, float(self.poses_[k, 0] / self.unit_), float(self.poses_[k, 1] / self.unit_),
                       float(self.poses_[k, 2])) for k, rid in enumerate(self.ids_))
