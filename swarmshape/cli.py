@@ -488,6 +488,20 @@ def _fleet_parsers(sub, fl_sub) -> None:
     clock_opts(u, child=False)
     u.set_defaults(func=fc_cmd("cmd_fleet_up"))
 
+    ck = fl_sub.add_parser("check", help="pre-flight: every robot answers, its sonars read sane values, its "
+                                          "motors turn its wheels (exit 1 when one is not ready)")
+    ck.add_argument("--fleet", help="fleet file (its central key); required unless --simulated")
+    ck.add_argument("--simulated", metavar="SCENARIO",
+                    help="start a simulated fleet of this scenario's robots here and check it")
+    ck.add_argument("--listen", type=float, default=1.5, help="seconds to collect messages before the spin")
+    ck.add_argument("--start-timeout", type=float, default=5.0,
+                    help="seconds to wait for every robot's first readings (default 5)")
+    ck.add_argument("--spin-speed", type=float, default=3.0, help="wheel speed of each spin in place [rad/s]")
+    ck.add_argument("--spin-time", type=float, default=1.0, help="duration of each spin [s]")
+    ck.add_argument("--no-motors", action="store_true", help="answers and sensors only (no room to turn)")
+    ck.add_argument("--no-camera", action="store_true", help="do not require the camera to see the robots")
+    ck.set_defaults(func=fc_cmd("cmd_fleet_check"))
+
     rb = sub.add_parser("robot", help="a robot node (Chapter 7's SonPI): commands in, sensing out")
     rb.add_argument("--id", type=int, required=True, help="this robot's id in the fleet file")
     rb.add_argument("--fleet", required=True, help="fleet file")

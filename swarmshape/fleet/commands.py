@@ -7,6 +7,7 @@ command line (:mod:`swarmshape.cli`) wires them to its parser and turns
 
 from __future__ import annotations
 
+import argparse
 import re
 import shutil
 import tempfile
@@ -23,10 +24,10 @@ from ..runtime import Mission, MissionContext
 from .clock import MAX_TIME_SCALE, FleetClock, Pacer, parent_alive
 from .config import FleetFile, load_fleet, parse_fleet
 from .launch import Launcher, open_link, scenario_body, simulated_fleet, write_fleet_file
-from .plant import FleetMonitor, FleetPlant
+from .plant import START_PER_ROBOT, START_TIMEOUT, FleetMonitor, FleetPlant
 
 __all__ = ["fleet_scenario", "run_central", "cmd_fleet_world", "cmd_robot", "cmd_fleet_run", "cmd_fleet_up",
-           "parse_kill"]
+           "cmd_fleet_check", "cmd_camera", "parse_kill"]
 
 #: Most robots ``fleet up`` starts on one machine (each is a process).
 MAX_LOCAL_ROBOTS = 64
@@ -192,6 +193,78 @@ def _next_frame(frames):
         return None
     except ValueError as err:
         raise ScenarioError(f"--source: {err}") from None
+
+
+# ----------------------------------------------------------------------------- pre-flight
+
+
+def cmd_fleet_check(args) -> int:
+    """``swarmshape fleet check --fleet F``: every robot answers, reads sane sonars and turns its wheels.
+
+    With ``--simulated SCENARIO`` the fleet's world and robots are started
+    here first (as ``fleet up`` does) and stopped after the check. Exit 0
+    when every robot is ready, 1 when one is not.
+    """
+    from .check import PreFlight
+
+    if args.simulated:
+        return _check_simulated(args)
+    fleet, keys = load_fleet(args.fleet)
+    return _preflight(fleet, keys, args, PreFlight)
+
+
+def _preflight(fleet: FleetFile, keys, args, preflight_cls, start_timeout: float | None = None) -> int:
+    clock = FleetClock(1.0)
+    link = open_link(fleet, keys, "central", clock=clock)
+    try:
+        try:
+            check = preflight_cls(fleet, link=link, listen=args.listen, spin_speed=args.spin_speed,
+                                  spin_time=args.spin_time, motors=not args.no_motors,
+                                  camera=False if args.no_camera else None,
+                                  start_timeout=args.start_timeout if start_timeout is None else start_timeout)
+        except ValueError as err:
+            raise ScenarioError(str(err)) from None
+        results = check.run()
+    finally:
+        link.close()
+    for r in results:
+        print(r.line())
+    ready = sum(r.ready for r in results)
+    print(f"fleet check: {ready}/{len(results)} robots ready")
+    return 0 if ready == len(results) else 1
+
+
+def _check_simulated(args) -> int:
+    """Start a simulated fleet's world and robots for ``args.simulated`` (a scenario), check it, stop it."""
+    from ..scenarios import load_scenario
+    from .check import PreFlight
+
+    base = load_scenario(args.simulated, [])
+    if args.fleet:
+        fleet, keys = load_fleet(args.fleet)
+        data = _fleet_data(argparse.Namespace(fleet=args.fleet, robots=None, loss=None, latency=None, jitter=None),
+                           len(fleet.robots), base)
+    else:
+        data = simulated_fleet(base.swarm.count, body=scenario_body(base))
+    fleet = parse_fleet(data)
+    work = Path(tempfile.mkdtemp(prefix="swarmshape-check-"))
+    try:
+        path = write_fleet_file(data, work / "fleet.yaml")
+        n = len(fleet.robots)
+        sets = [] if n == base.swarm.count else [f"swarm.count={n}"]
+        launcher = Launcher(path, args.simulated, overrides=sets, robots=[r.id for r in fleet.robots], seed=0,
+                            time_scale=1.0)
+        launcher.start()
+        try:
+            status = _preflight(fleet, fleet.keys(), args, PreFlight,
+                                start_timeout=max(START_TIMEOUT, START_PER_ROBOT * n))
+            for line in launcher.failed():
+                print(f"fleet check: {line}")
+            return status
+        finally:
+            launcher.stop()
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
 
 
 # ----------------------------------------------------------------------------- the central controller
