@@ -515,7 +515,10 @@ def _fleet_parsers(sub, fl_sub) -> None:
 
     cam = sub.add_parser("camera", help="the overhead camera (Chapter 7): robot poses from ArUco markers, to the fleet")
     cam.add_argument("--fleet", required=True, help="fleet file (its camera entry: key, rate, arena, markers)")
-    cam.add_argument("--source", required=True, help="camera device (0, /dev/video0), video file or folder of images")
+    cam.add_argument("--source", help="camera device (0, /dev/video0), video file or folder of images")
+    cam.add_argument("--markers", metavar="DIR",
+                     help="write printable PNGs of every robot's marker and the corner markers into DIR (new)")
+    cam.add_argument("--echo", action="store_true", help="print every frame's poses [cm, cm, deg] (calibration)")
     cam.add_argument("--duration", type=float, help="stop after this many seconds (default: the end of the source)")
     cam.set_defaults(func=fc_cmd("cmd_camera"))
 

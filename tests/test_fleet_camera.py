@@ -152,14 +152,18 @@ def test_the_camera_command_publishes_the_poses_it_locates_to_the_fleet(tmp_path
     parsed, keys = load_fleet(path)
     central = open_link(parsed, keys, "central", clock=FleetClock(1.0))
     try:
-        assert main(["camera", "--fleet", str(path), "--source", str(tmp_path / "frames")]) == 0
+        assert main(["camera", "--fleet", str(path), "--source", str(tmp_path / "frames"), "--echo"]) == 0
         got, t0 = [], time.monotonic()
         while not got and time.monotonic() - t0 < 3.0:
             got = [m for m in central.poll() if isinstance(m, CameraPoses)]
             time.sleep(0.05)
     finally:
         central.close()
-    assert "12 frames, 24 poses sent" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "12 frames, 24 poses sent" in printed
+    first = next(ln for ln in printed.splitlines() if ln.startswith("frame 0:"))
+    rid, x, y, h = first.split(":")[1].split(";")[0].split()
+    assert rid == "1" and abs(float(x) - 100.0) < 1.0 and abs(float(y) - 80.0) < 1.0  # cm
     assert got and got[-1].sender == 900
     for rid, x, y, h in got[-1].poses:
         assert math.hypot(x - truth[rid][0], y - truth[rid][1]) <= 0.01
@@ -183,3 +187,45 @@ def test_the_camera_command_names_what_is_missing(tmp_path, capsys):
     assert main(["camera", "--fleet", str(path), "--source", str(tmp_path / "none.mp4")]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("--source:") and len(err.splitlines()) == 1
+
+
+def test_printed_markers_are_found_with_their_ids_at_their_physical_size(tmp_path, capsys):
+    import yaml
+
+    from swarmshape.cli import main
+    from swarmshape.fleet.camera import PRINT_DPI, marker_images
+
+    images = marker_images([1, 7], marker_side=0.10)
+    assert sorted(images) == ["corner-0-id246.png", "corner-1-id247.png", "corner-2-id248.png",
+                              "corner-3-id249.png", "robot-1.png", "robot-7.png"]
+    side_px = round(100 / 25.4 * PRINT_DPI)  # 10 cm at 300 dpi
+    assert images["robot-1.png"].shape[0] == side_px + 2 * round(0.25 * side_px)
+    detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_250))
+    for name, img in images.items():
+        _, ids, _ = detector.detectMarkers(cv2.resize(img, None, fx=0.25, fy=0.25))
+        expected = int(name.split("id")[-1][:-4]) if name.startswith("corner") else int(name[6:-4])
+        assert ids is not None and ids.ravel().tolist() == [expected]
+    key = "00112233445566778899aabbccddeeff"
+    fleet = {"fleet": "lab", "central": {"id": 0, "key": key}, "camera": {"id": 900, "key": key[:-2] + "90"},
+             "robots": [{"id": 1, "key": key[:-2] + "01"}, {"id": 2, "key": key[:-2] + "02"}]}
+    path = tmp_path / "fleet.yaml"
+    path.write_text(yaml.safe_dump(fleet))
+    out = tmp_path / "markers"
+    assert main(["camera", "--fleet", str(path), "--markers", str(out)]) == 0
+    assert len(list(out.glob("*.png"))) == 6 and "print at 100 % scale" in capsys.readouterr().out
+    assert main(["camera", "--fleet", str(path), "--markers", str(out)]) == 2  # never into a used directory
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("--markers:") and len(err.splitlines()) == 1
+
+
+def test_the_synthetic_camera_reads_back_the_poses_it_renders():
+    from swarmshape.fleet.camera import SyntheticCamera
+
+    truth = {1: (0.6, 0.5, 0.2), 2: (2.0, 1.2, 2.8), 3: (3.3, 0.4, -1.4)}
+    cam = SyntheticCamera(list(truth), ARENA, rng=np.random.default_rng(2))
+    for _ in range(4):  # a detection, then LK-tracked frames
+        got, lost = cam.locate(truth)
+    pos, head = _errors(got, truth)
+    assert sorted(got) == [1, 2, 3] and not lost
+    assert max(pos) <= 0.01 and max(head) <= 2.0
+    assert cam.report()["frames"] == 4

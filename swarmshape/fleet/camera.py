@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["ArenaMarkers", "CameraView", "SyntheticCamera", "arena_homography", "marker_poses", "Localiser", "render_frame",
-           "frames_from", "to_image", "apply_homography", "square_like", "DICTIONARY"]
+           "frames_from", "to_image", "marker_images", "apply_homography", "square_like", "DICTIONARY"]
 
 #: The ArUco dictionary of the corner and robot markers (4×4 bits, 250 ids).
 DICTIONARY = "DICT_4X4_250"
@@ -411,6 +411,39 @@ class SyntheticCamera:
 def to_image(view: CameraView, points: np.ndarray) -> np.ndarray:
     """Arena points [m] to the view's image pixels."""
     return apply_homography(view.arena_to_image(), points)
+
+
+# ----------------------------------------------------------------------------- printable markers
+
+#: Print resolution of :func:`marker_images` [dots per inch] and millimetres per inch.
+PRINT_DPI = 300
+MM_PER_INCH = 25.4
+#: A printed marker's white border, as a fraction of its side (the detector needs a quiet zone around it).
+PRINT_BORDER = 0.25
+
+
+def marker_images(robots, *, marker_side: float, corner_side: float | None = None,
+                  dpi: int = PRINT_DPI) -> dict[str, np.ndarray]:
+    """Printable marker images ``{file name: uint8 image}``: one per robot id and the four corner markers.
+
+    Each image is the marker at ``marker_side`` [m] (corners: ``corner_side``,
+    default 1.5 × ``marker_side``, as :func:`render_frame` draws them) at
+    ``dpi``, inside a white border of :data:`PRINT_BORDER` of its side.
+    Print at 100 % scale and check the black square's side with a ruler.
+    """
+    import cv2
+
+    dictionary = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, DICTIONARY))
+    corner_side = 1.5 * marker_side if corner_side is None else corner_side
+    out = {}
+    specs = [(f"robot-{int(r)}.png", int(r), marker_side) for r in robots]
+    specs += [(f"corner-{k}-id{mid}.png", mid, corner_side) for k, mid in enumerate(CORNER_IDS)]
+    for name, mid, side in specs:
+        px = max(24, round(side * 1000.0 / MM_PER_INCH * dpi))
+        img = cv2.aruco.generateImageMarker(dictionary, mid, px)
+        pad = round(px * PRINT_BORDER)
+        out[name] = cv2.copyMakeBorder(img, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=255)
+    return out
 
 
 # ----------------------------------------------------------------------------- frame sources

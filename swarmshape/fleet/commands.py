@@ -8,6 +8,7 @@ command line (:mod:`swarmshape.cli`) wires them to its parser and turns
 from __future__ import annotations
 
 import argparse
+import math
 import re
 import shutil
 import tempfile
@@ -155,6 +156,10 @@ def cmd_camera(args) -> int:
     cam = fleet.camera
     if cam is None:
         raise ScenarioError(f"camera: {args.fleet} has no camera entry (id and key)")
+    if args.markers:
+        return _write_markers(fleet, Path(args.markers))
+    if not args.source:
+        raise ScenarioError("--source: give a camera device, video file or folder of images (or --markers DIR)")
     if cam.arena is None:
         raise ScenarioError(f"camera.arena: {args.fleet} does not give the arena's [width, height] in metres")
     if args.duration is not None and not args.duration > 0:
@@ -170,8 +175,10 @@ def cmd_camera(args) -> int:
     try:
         while frame is not None and (args.duration is None or clock.now() < args.duration):
             pacer.tick()
-            poses, _ = localiser.locate(frame)
+            poses, lost = localiser.locate(frame)
             now = time.time()
+            if args.echo:
+                print(_pose_line(sent, poses, lost), flush=True)
             sent += 1
             located += len(poses)
             link.send(CameraPoses(sender=cam.id, seq=sent, t_sent=now, t_frame=now,
@@ -182,6 +189,30 @@ def cmd_camera(args) -> int:
         link.close()
     rep = localiser.report()
     print(f"swarmshape camera: {sent} frames, {located} poses sent, {rep['lost']} robot-frames lost")
+    return 0
+
+
+def _pose_line(frame: int, poses: dict, lost: list[int]) -> str:
+    """One frame's poses as ``frame K: id x y heading ...`` [cm, cm, deg], then the lost robots."""
+    cells = [f"{r} {100 * x:.1f} {100 * y:.1f} {math.degrees(h):.1f}" for r, (x, y, h) in sorted(poses.items())]
+    return f"frame {frame}: " + ("; ".join(cells) or "none") + (f"; lost {lost}" if lost else "")
+
+
+def _write_markers(fleet: FleetFile, out: Path) -> int:
+    """``camera --markers DIR``: printable PNGs of every robot's marker and the four corner markers."""
+    import cv2
+
+    from .camera import PRINT_DPI, marker_images
+
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise ScenarioError(f"--markers: {out} exists and is not an empty directory; give a new one")
+    images = marker_images([r.id for r in fleet.robots], marker_side=fleet.camera.marker_side)
+    out.mkdir(parents=True, exist_ok=True)
+    for name, img in images.items():
+        cv2.imwrite(str(out / name), img)
+    side = 1000 * fleet.camera.marker_side
+    print(f"swarmshape camera: {len(images)} markers in {out} at {PRINT_DPI} dpi (robots {side:.0f} mm, "
+          f"corners {1.5 * side:.0f} mm): print at 100 % scale")
     return 0
 
 
