@@ -2,7 +2,7 @@
 
     python experiments/vision_loop.py [--cases "case 4, 4 robots"] [--seeds 3] [--camera noise,synthetic]
                                       [--out experiments/results/vision-loop.json]
-    python experiments/vision_loop.py --table experiments/results/vision-loop.json [--figure F.png]
+    python experiments/vision_loop.py --table experiments/results/vision-loop.json [B.json ...] [--figure F.png]
 
 Each run is ``swarmshape fleet up --simulated`` in real time: the world
 publishes the true poses, and the central controller judges three pose
@@ -88,13 +88,14 @@ def figure(results: dict, path: Path) -> None:
     fig, axes = plt.subplots(len(keys), 1, figsize=(8, 2.6 * len(keys)), squeeze=False, sharex=True)
     for ax, key in zip(axes[:, 0], keys, strict=True):
         r = results[key][0]  # the first seed
+        t = np.asarray(r["t"]) - r["t"][0]
         for name, colour in zip(ESTIMATORS, ("tab:red", "tab:blue", "tab:green"), strict=True):
-            ax.plot(r["t"], r[f"series_{name}_cm"], color=colour, lw=1.2, label=name)
+            ax.plot(t, r[f"series_{name}_cm"], color=colour, lw=1.2, label=name)
         ax.set_ylabel("error [cm]\n(mean over robots)")
         ax.set_title(f"{key} (seed 0)", fontsize=9)
         ax.legend(fontsize=8, loc="upper left")
         ax.grid(alpha=0.3)
-    axes[-1, 0].set_xlabel("mission time [s]")
+    axes[-1, 0].set_xlabel("time since every robot was first seen [s]")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
 
@@ -105,11 +106,11 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--camera", default="noise,synthetic")
     ap.add_argument("--out", default="experiments/results/vision-loop.json")
-    ap.add_argument("--table", help="print the table (and --figure) of a results file; run nothing")
+    ap.add_argument("--table", nargs="+", help="print the table (and --figure) of results files; run nothing")
     ap.add_argument("--figure", help="write the error-over-time figure here")
     args = ap.parse_args(argv)
     if args.table:
-        results = json.loads(Path(args.table).read_text())
+        results = {k: v for f in args.table for k, v in json.loads(Path(f).read_text()).items()}
     else:
         results = {}
         with tempfile.TemporaryDirectory() as work:

@@ -208,3 +208,41 @@ def test_hardware_off_a_raspberry_pi_fails_with_one_line(tmp_path, capsys):
     path.write_text(yaml.safe_dump(_fleet(None)))
     assert main(["robot", "--id", "1", "--fleet", str(path), "--hardware"]) == 2
     assert "robots[id=1].hardware" in capsys.readouterr().err
+
+
+def test_encoder_ticks_on_mock_pins_become_the_central_controllers_odometry():
+    """Quadrature cycles on the pins → GpioEncoders' ticks → Sensing → the tracker's dead-reckoned pose."""
+    import math
+
+    from swarmshape.fleet import CameraPoses, Sensing
+    from swarmshape.fleet.tracker import RobotTracker
+
+    r, axle, per_rev = 0.0325, 0.12, 80
+    factory = MockFactory()
+    encoders = GpioEncoders((17, 27), (22, 16), pin_factory=factory)
+    la, lb, ra, rb = (factory.pin(p) for p in (17, 27, 22, 16))
+    tracker = RobotTracker([1], wheel_radius=r, axle=axle, ticks_per_rev=per_rev, gain=0.0)
+    tracker.on_message(CameraPoses(sender=900, seq=0, t_sent=0.0, t_frame=0.0, poses=((1, 0.0, 0.0, 0.0),)), 0.0)
+
+    def report(seq: int, t: float) -> None:
+        tracker.on_message(Sensing(sender=1, seq=seq, t_sent=t, ranges=(1.0,) * 5, ticks=encoders.ticks(),
+                                   t_measured=t), t)
+
+    try:
+        _turn(la, lb, 1)  # gpiozero counts from its first full cycle
+        _turn(ra, rb, 1)
+        report(1, 0.1)
+        _turn(la, lb, per_rev)  # one revolution of each wheel, forward
+        _turn(ra, rb, per_rev)
+        report(2, 0.2)
+        assert tracker.poses[0] == pytest.approx([2 * math.pi * r, 0.0, 0.0], abs=1e-9)
+        _turn(la, lb, 1, forward=False)  # gpiozero counts a reversal from its first full cycle
+        report(3, 0.3)
+        x, y, h = tracker.poses[0]
+        _turn(la, lb, 20, forward=False)  # a quarter revolution back on the left, forward on the right:
+        _turn(ra, rb, 20)  # a turn in place to the left
+        report(4, 0.4)
+        assert tracker.poses[0, 2] - h == pytest.approx(2 * (20 / per_rev) * 2 * math.pi * r / axle, rel=1e-9)
+        assert tracker.poses[0, :2] == pytest.approx([x, y], abs=1e-9)
+    finally:
+        encoders.close()
