@@ -41,3 +41,11 @@ def test_the_robots_guide_fleet_file_validates(tmp_path):
     fleet, keys = load_fleet(path)
     assert [r.id for r in fleet.robots] == [1, 2] and len(keys) == 4
     assert fleet.robots[0].hardware.sonars is not None and fleet.robots[1].hardware.sonar_board is not None
+
+
+def test_the_envs_guide_example_runs():
+    pytest.importorskip("gymnasium")
+    pytest.importorskip("pettingzoo")
+    text = (DOC.parent / "envs.md").read_text(encoding="utf-8")
+    code = text.split("```python\n", 1)[1].split("```", 1)[0]
+    exec(compile(code, "envs.md", "exec"), {"__name__": "__doc_example__"})

@@ -21,6 +21,7 @@ included.
 
 from __future__ import annotations
 
+import math
 import os
 import secrets
 import signal
@@ -128,15 +129,33 @@ def simulated_fleet(robots: int, *, name: str = "sim", port: int | None = None, 
     def robot(i: int) -> dict:
         return {**keyed(i), "body": dict(body)} if body else keyed(i)
 
+    camera = keyed(CAMERA_ID)
+    if body and "body_radius" in body:
+        camera["marker_side"] = marker_side_for(float(body["body_radius"]))
     return {
         "fleet": name,
         "network": {"mode": "peer", "listen": [f"tcp/127.0.0.1:{port or free_port()}"]},
         "central": keyed(CENTRAL_ID),
-        "camera": keyed(CAMERA_ID),
+        "camera": camera,
         "world": keyed(WORLD_ID),
         "robots": [robot(i) for i in range(1, robots + 1)],
         "faults": {"loss": loss, "latency": latency, "jitter": jitter},
     }
+
+
+#: The camera entry's default marker side [m] (fleet file ``camera.marker_side``).
+MARKER_SIDE = 0.10
+
+
+def marker_side_for(body_radius: float) -> float:
+    """The largest marker [m] (at most :data:`MARKER_SIDE`) that two touching robots' markers never overlap with.
+
+    Two bodies touch at ``2 r`` between centres; a square of side ``s``
+    turned any way reaches ``s / √2`` from its centre, so ``s ≤ √2 r``
+    keeps touching robots' markers apart (overlapping markers hide each
+    other from the detector). Rounded down to the millimetre.
+    """
+    return min(MARKER_SIDE, math.floor(1000.0 * math.sqrt(2.0) * body_radius) / 1000.0)
 
 
 def scenario_body(scenario) -> dict:
