@@ -60,7 +60,7 @@ def _mean(rows: list[dict], key: str) -> float:
 
 def table(results: dict) -> str:
     head = ("| case | camera | runs | arrived | time [s] | error [cm] encoders: mean / p95 / max | camera | fused "
-            "| heading p95 [°] enc / cam / fused | robot-frames missing |")
+            "| heading p95 [°] enc / cam / fused | robot-frames missing in frames |")
     lines = [head, "|" + "---|" * 10]
     for key, rows in results.items():
         label, camera = key.split(" | ")
@@ -74,7 +74,7 @@ def table(results: dict) -> str:
         miss = sum(r["camera_robot_frames_missing"] for r in rows)
         frames = sum(r["camera_frames"] for r in rows)
         lines.append(f"| {label} | {camera} | {n} | {len(ok)}/{n} | {time:.1f} | {cells[0]} | {cells[1]} | {cells[2]} "
-                     f"| {heads} | {miss} of {frames} frames |")
+                     f"| {heads} | {miss} in {frames} |")
     return "\n".join(lines)
 
 
