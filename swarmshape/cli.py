@@ -331,6 +331,13 @@ def _with_params(spec, args):
     return replace(spec, params=params)
 
 
+def cmd_export(args) -> int:
+    """``swarmshape export RUN_DIR --mp4 --mcap`` (:mod:`swarmshape.exports`)."""
+    from .exports import cmd_export as run_export
+
+    return run_export(args)
+
+
 def cmd_stats(args) -> int:
     import pandas as pd
 
@@ -417,6 +424,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a strategy parameter for every cell, over the spec's params (needs --out)")
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=cmd_sweep)
+
+    ex = sub.add_parser("export", help="a run directory's replay as MP4 video and/or MCAP (Foxglove schemas)")
+    ex.add_argument("run_dir", metavar="RUN_DIR", help="a run directory (swarmshape run --out ...)")
+    ex.add_argument("--mp4", action="store_true", help="write replay.mp4 (imageio-ffmpeg)")
+    ex.add_argument("--mcap", action="store_true", help="write replay.mcap (scene, poses, scans, events)")
+    ex.add_argument("--fps", type=int, default=20, help="frames per second of the MP4 (default 20)")
+    ex.set_defaults(func=cmd_export)
 
     st = sub.add_parser("stats", help="mean, std, COV, Q1, Q3, IQR, median, max, min per group")
     st.add_argument("table")

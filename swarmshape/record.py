@@ -71,6 +71,8 @@ class Recorder:
         self._leaders: list[np.ndarray] = []
         self._moving: list[np.ndarray] = []
         self._outlines: list[np.ndarray | None] = []
+        self._headings: list[np.ndarray] = []
+        self._ranges: list[np.ndarray | None] = []
 
     def record(self, t, state, plan, reading, path, working, reached, obstacle_collisions, agent_collisions, world=None):
         """Store one frame and its metrics row."""
@@ -95,6 +97,13 @@ class Recorder:
                 row[key] = float(value)
         self._rows.append(row)
         self._store_frame(t, state.positions, plan, regions, reg, working, reached, world)
+        self._store_sensing(state, reading)
+
+    def _store_sensing(self, state, reading) -> None:
+        """Keep the frame's headings, and its sensor ranges (float16) while a frame's fit :data:`RANGES_PER_FRAME`."""
+        self._headings.append(np.asarray(state.headings, dtype=np.float32).copy())
+        keep = reading is not None and reading.ranges.size <= RANGES_PER_FRAME
+        self._ranges.append(np.asarray(reading.ranges, dtype=np.float16) if keep else None)
 
     def _metrics_row(self, t, x, regions, reading, working, reached) -> dict[str, Any]:
         """The frame's swarm metrics: pair metrics, cohesion, lambda_min, sensing (Chs. 3-6)."""
@@ -163,6 +172,10 @@ class Recorder:
             "regions": regions,
             "leaders": leaders,
         }
+        if f:
+            out["headings"] = np.stack(self._headings)
+            if all(r is not None for r in self._ranges) and len({r.shape for r in self._ranges}) == 1:
+                out["ranges"] = np.stack(self._ranges)
         if self._moving:
             out["moving_refs"] = np.stack(self._moving)
         if any(o is not None for o in self._outlines):
@@ -172,6 +185,11 @@ class Recorder:
                     outl[k, : len(o)] = o
             out["region_outlines"] = outl
         return out
+
+
+#: Sensor ranges kept per recorded frame at most (agents × rays; float16, 8 KB): larger swarms' ranges are not
+#: recorded (a 10,000-agent run's would be 160 MB over 1,000 frames).
+RANGES_PER_FRAME = 4096
 
 
 @dataclass

@@ -39,6 +39,7 @@ __all__ = [
     "is_run_directory",
     "clean_stale_staging",
     "abort_open_writers",
+    "add_to_run",
 ]
 
 MANIFEST = ".swarmshape-run.json"
@@ -49,7 +50,7 @@ STAGING_MARKER = ".swarmshape-staging.json"
 OWNED_NAMES = frozenset(
     {
         "summary.json", "timeseries.parquet", "trajectory.npz", "events.jsonl", "scenario.yaml", "map.npz",
-        "estimates.npz", "trajectory.png", "metrics.png", "region.png", "formation.png", "animation.gif",
+        "estimates.npz", "replay.mp4", "replay.mcap", "trajectory.png", "metrics.png", "region.png", "formation.png", "animation.gif",
         MANIFEST, STAGING_MARKER,
     }
 )
@@ -278,6 +279,44 @@ class RunDirWriter:
         except OSError:
             # a file appeared in the old run while this one was written: keep it, marked for review
             self._mark(old)
+
+
+def add_to_run(run_dir: str | Path, name: str, write, where: str = "RUN_DIR") -> Path:
+    """Add the owned file ``name`` to an existing run directory: ``write(path)`` fills a temporary file,
+    which is renamed into place and listed in the manifest.
+
+    Refused with one line when ``run_dir`` is not a run directory, or when
+    ``name`` is there already but is not the run's own (a user's file is
+    never replaced). Nothing is left behind when ``write`` fails.
+    """
+    d = Path(run_dir)
+    owned = _manifest_files(d) if d.is_dir() and not d.is_symlink() else None
+    if owned is None:
+        raise ScenarioError(f"{where}: {d} is not a swarmshape run directory (no {MANIFEST})")
+    if name not in OWNED_NAMES:
+        raise ValueError(f"{name!r} is not a name swarmshape writes into run directories")
+    target = d / name
+    if (target.exists() or target.is_symlink()) and name not in owned:
+        raise ScenarioError(f"{where}: {target} exists and is not this run's; move it first")
+    stem, dot, ext = name.rpartition(".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{stem}.", suffix=f".tmp{dot}{ext}", dir=d)  # writers go by the extension
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        write(tmp_path)
+        os.chmod(tmp_path, 0o666 & ~_umask())
+        os.replace(tmp_path, target)
+    except BaseException:
+        tmp_path.unlink(missing_ok=True)
+        raise
+    files = sorted((owned - {MANIFEST}) | {name})
+    manifest = {"swarmshape": _version(), "files": files}
+    fd, mtmp = tempfile.mkstemp(prefix=f"{MANIFEST}.", suffix=".tmp", dir=d)
+    with os.fdopen(fd, "w", encoding="utf-8") as fh:
+        fh.write(json.dumps(manifest, indent=2) + "\n")
+    os.chmod(mtmp, 0o666 & ~_umask())
+    os.replace(mtmp, d / MANIFEST)
+    return target
 
 
 def _version() -> str:

@@ -39,7 +39,8 @@ def test_every_builtin_scenario_passes_the_parallel_api_test(name):
 
 @pytest.mark.parametrize("name", ["ch3-open-40", "ch7-case3-dynamic", "ch6-split-rejoin-40"])
 def test_the_parallel_env_is_reproducible_from_its_seed(name):
-    parallel_seed_test(lambda: SwarmParallelEnv(name))
+    # the check steps until every agent is done: random actions never arrive, so the episode is cut at 5 s
+    parallel_seed_test(lambda: SwarmParallelEnv(name, overrides=["run.max_time=5"]))
 
 
 def test_an_observation_reads_ranges_neighbours_and_the_goal_as_laid_out():

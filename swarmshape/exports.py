@@ -1,0 +1,74 @@
+"""``swarmshape export RUN_DIR --mp4 --mcap``: a run directory's replay as a video and as an MCAP file.
+
+Both are added to the run directory as files it owns (``replay.mp4``,
+``replay.mcap``; :func:`~swarmshape.rundir.add_to_run`): written to a
+temporary file, renamed into place and listed in the manifest, so a later
+run into the same directory replaces them and no user's file is ever
+overwritten.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+from .errors import ScenarioError
+from .rundir import add_to_run, is_run_directory
+
+__all__ = ["cmd_export", "EXTRA"]
+
+#: The extra that installs the exporters' libraries.
+EXTRA = "export"
+#: Modules each export needs.
+NEEDS = {"--mp4": ("imageio_ffmpeg", "matplotlib"), "--mcap": ("mcap", "mcap_protobuf", "foxglove_schemas_protobuf")}
+#: Most frames per second of an MP4.
+MAX_FPS = 120
+
+
+def _need(option: str) -> None:
+    missing = [m for m in NEEDS[option] if importlib.util.find_spec(m) is None]
+    if missing:
+        raise ScenarioError(f"{option}: needs {', '.join(missing)} (pip install \"swarmshape[{EXTRA}]\")")
+
+
+def cmd_export(args) -> int:
+    """Write the exports asked for into ``args.run_dir``; one line per file written."""
+    from .record import load_run
+
+    if not (args.mp4 or args.mcap):
+        raise ScenarioError("export: give --mp4, --mcap or both")
+    if not 1 <= args.fps <= MAX_FPS:
+        raise ScenarioError(f"--fps: must be in 1..{MAX_FPS}, got {args.fps}")
+    run_dir = Path(args.run_dir)
+    if not is_run_directory(run_dir):
+        raise ScenarioError(f"RUN_DIR: {run_dir} is not a swarmshape run directory")
+    for option, wanted in (("--mp4", args.mp4), ("--mcap", args.mcap)):
+        if wanted:
+            _need(option)
+    try:
+        result = load_run(run_dir)
+    except (OSError, ValueError, KeyError) as err:
+        raise ScenarioError(f"RUN_DIR: {run_dir} cannot be read ({type(err).__name__}: {err})") from None
+    if args.mp4:
+        from .viz.animation import write_mp4
+
+        frames = {}
+        _add(run_dir, "replay.mp4", lambda p: frames.update(n=write_mp4(result, p, fps=args.fps)))
+        print(f"swarmshape export: {run_dir / 'replay.mp4'} ({frames['n']} frames at {args.fps} fps)")
+    if args.mcap:
+        from .viz.mcap import write_mcap
+
+        counts = {}
+        _add(run_dir, "replay.mcap", lambda p: counts.update(write_mcap(result, p)))
+        print(f"swarmshape export: {run_dir / 'replay.mcap'} ({sum(counts.values())} messages on "
+              f"{len(counts)} topics)")
+    return 0
+
+
+def _add(run_dir: Path, name: str, write) -> None:
+    """:func:`add_to_run`; a writer's I/O failure (disk full, ffmpeg gone) is one line naming the file."""
+    try:
+        add_to_run(run_dir, name, write)
+    except OSError as err:
+        raise ScenarioError(f"RUN_DIR: cannot write {run_dir / name} ({type(err).__name__}: "
+                            f"{str(err).splitlines()[0] if str(err) else err.errno})") from None
