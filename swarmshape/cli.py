@@ -296,16 +296,37 @@ def cmd_sweep(args) -> int:
     if args.param:
         spec = _with_params(spec, args)
 
+    started = time.monotonic()
+    failed_so_far = []
+
     def on_row(row, k, total):
+        if row["status"] != "ok":
+            failed_so_far.append(k)
         if not args.quiet:
             state = "ok" if row["status"] == "ok" else f"ERROR {row['error']}"
-            print(f"[{k}/{total}] {row['scenario']} {row['strategy']} N={row['agents']} seed={row['seed']}: {state}",
+            bar = progress_bar(k, total, time.monotonic() - started, len(failed_so_far))
+            print(f"{bar} {row['scenario']} {row['strategy']} N={row['agents']} seed={row['seed']}: {state}",
                   flush=True)
 
-    df = run_sweep(spec, retry_failed=args.retry_failed, on_row=on_row)
+    if args.address is not None and args.backend != "ray":
+        raise ScenarioError("--address: only with --backend ray")
+    df = run_sweep(spec, retry_failed=args.retry_failed, on_row=on_row, backend=args.backend, address=args.address)
     failed = int((df["status"] != "ok").sum()) if len(df) else 0
     print(f"{len(df)} cells in {spec.out} ({failed} failed)")
     return 0
+
+
+#: Width of the sweep's progress bar [characters].
+BAR_WIDTH = 20
+
+
+def progress_bar(done: int, total: int, elapsed: float, failed: int = 0) -> str:
+    """``[######--------------] 3/10 cells, 1 failed, 12 s, ETA 28 s``: a sweep's progress after ``done`` cells."""
+    filled = round(BAR_WIDTH * done / total) if total else BAR_WIDTH
+    eta = elapsed / done * (total - done) if done else float("nan")
+    tail = f", ETA {eta:.0f} s" if done < total and eta == eta else ""
+    fails = f", {failed} failed" if failed else ""
+    return f"[{'#' * filled}{'-' * (BAR_WIDTH - filled)}] {done}/{total} cells{fails}, {elapsed:.0f} s{tail}"
 
 
 def _with_params(spec, args):
@@ -422,6 +443,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--retry-failed", action="store_true", help="run failed cells again")
     s.add_argument("--param", action="append", metavar="NAME=VALUE",
                    help="a strategy parameter for every cell, over the spec's params (needs --out)")
+    s.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="local processes (default) or a Ray cluster (the distributed extra)")
+    s.add_argument("--address", help="with --backend ray: the cluster (auto, or HOST:PORT); default a local Ray")
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=cmd_sweep)
 

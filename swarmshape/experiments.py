@@ -438,12 +438,80 @@ def _single_threaded_workers() -> Iterator[multiprocessing.context.BaseContext]:
                 os.environ[k] = v
 
 
+#: Sweep backends: this machine's processes, or a Ray cluster.
+BACKENDS = ("local", "ray")
+
+
+def _local_rows(todo: list[dict[str, Any]], spec: SweepSpec) -> Iterator[dict[str, Any]]:
+    """Rows of ``todo`` as they finish: in this process, or a pool of ``spec.workers`` single-threaded ones."""
+    if spec.workers <= 1:
+        for cell in todo:
+            yield run_cell(cell, spec.overrides, spec.scale_world, spec.params)
+        return
+    with _single_threaded_workers() as ctx, ProcessPoolExecutor(max_workers=spec.workers, mp_context=ctx) as pool:
+        futures = [pool.submit(run_cell, cell, spec.overrides, spec.scale_world, spec.params) for cell in todo]
+        for fut in as_completed(futures):
+            yield fut.result()
+
+
+def _ray_rows(todo: list[dict[str, Any]], spec: SweepSpec, address: str | None) -> Iterator[dict[str, Any]]:
+    """Rows of ``todo`` as they finish on Ray: a cluster at ``address`` (``auto``, ``HOST:PORT``), or a local
+    one of ``spec.workers`` CPUs. Each cell is a task of one CPU whose workers run one BLAS thread."""
+    try:
+        import ray
+    except ImportError:
+        raise ScenarioError('--backend: ray is not installed (pip install "swarmshape[distributed]")') from None
+    started = not ray.is_initialized()
+    if started:
+        env = {"env_vars": {k: os.environ.get(k, "1") for k in _THREAD_VARS}}
+        try:
+            if address:
+                ray.init(address=address, runtime_env=env, log_to_driver=False)
+            else:
+                ray.init(num_cpus=spec.workers, include_dashboard=False, runtime_env=env, log_to_driver=False)
+        except (ConnectionError, ValueError, RuntimeError) as err:
+            raise ScenarioError(f"--address: cannot join a Ray cluster at {address or 'a local one'} "
+                                f"({type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''})") from None
+    try:
+        task = ray.remote(num_cpus=1)(run_cell)
+        pending = [task.remote(cell, spec.overrides, spec.scale_world, spec.params) for cell in todo]
+        cells = dict(zip(pending, todo, strict=True))
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            yield _ray_result(ray, ready[0], cells[ready[0]])
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def _ray_result(ray, ref, cell: dict[str, Any]) -> dict[str, Any]:
+    """A finished task's row; a task Ray itself lost (a worker or node died) is the cell's recorded error."""
+    try:
+        return ray.get(ref)
+    except ray.exceptions.RayError as err:
+        row = dict(cell)
+        row["error"] = f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"
+        row["status"] = "error"
+        return row
+
+
 def run_sweep(
     spec: SweepSpec,
     retry_failed: bool = False,
     on_row: Callable[[dict[str, Any], int, int], None] | None = None,
+    backend: str = "local",
+    address: str | None = None,
 ) -> pd.DataFrame:
-    """Run every unfinished cell of ``spec`` and return the whole table."""
+    """Run every unfinished cell of ``spec`` and return the whole table.
+
+    ``backend`` ``local`` runs the cells in this machine's processes
+    (``spec.workers``); ``ray`` runs each as a Ray task, on the cluster at
+    ``address`` (``auto`` or ``HOST:PORT``) or on a local Ray of
+    ``spec.workers`` CPUs. Either way the table is the same, rewritten after
+    every finished cell, so a stopped sweep resumes.
+    """
+    if backend not in BACKENDS:
+        raise ScenarioError(f"--backend: must be one of {', '.join(BACKENDS)}, got {backend!r}")
     rows: list[dict[str, Any]] = []
     done: set[tuple] = set()
     if spec.out.exists():
@@ -477,22 +545,15 @@ def run_sweep(
     total = len(todo)
     if total == 0:
         return pd.DataFrame(rows)
-    if spec.workers <= 1:
-        for k, cell in enumerate(todo):
-            row = run_cell(cell, spec.overrides, spec.scale_world, spec.params)
-            rows.append(row)
-            _write_table(rows, spec.out)
-            if on_row:
-                on_row(row, k + 1, total)
+    if backend == "ray":
+        finished = _ray_rows(todo, spec, address)
     else:
-        with _single_threaded_workers() as ctx, ProcessPoolExecutor(max_workers=spec.workers, mp_context=ctx) as pool:
-            futures = [pool.submit(run_cell, cell, spec.overrides, spec.scale_world, spec.params) for cell in todo]
-            for k, fut in enumerate(as_completed(futures)):
-                row = fut.result()
-                rows.append(row)
-                _write_table(rows, spec.out)
-                if on_row:
-                    on_row(row, k + 1, total)
+        finished = _local_rows(todo, spec)
+    for k, row in enumerate(finished):
+        rows.append(row)
+        _write_table(rows, spec.out)
+        if on_row:
+            on_row(row, k + 1, total)
     df = pd.DataFrame(rows).sort_values(["scenario", "strategy", "agents", "seed"], kind="stable")
     _write_table(df.to_dict("records"), spec.out)
     return df.reset_index(drop=True)
