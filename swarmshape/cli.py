@@ -138,6 +138,10 @@ def cmd_run(args) -> int:
     if not args.quiet:
         print(f"swarmshape run: {scenario.name} with {strategy.name}")
     print_summary(result.summary, out)
+    if getattr(args, "view", False):
+        from .exports import write_view
+
+        write_view(out, open_browser=not args.no_open)
     return 0
 
 
@@ -352,6 +356,13 @@ def _with_params(spec, args):
     return replace(spec, params=params)
 
 
+def cmd_view(args) -> int:
+    """``swarmshape view RUN_DIR`` (:func:`swarmshape.exports.cmd_view`)."""
+    from .exports import cmd_view as run_view
+
+    return run_view(args)
+
+
 def cmd_export(args) -> int:
     """``swarmshape export RUN_DIR --mp4 --mcap`` (:mod:`swarmshape.exports`)."""
     from .exports import cmd_export as run_export
@@ -398,6 +409,8 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--animate", action="store_true", help="also write animation.gif")
 
     r = sub.add_parser("run", help="run a scenario and write a run directory")
+    r.add_argument("--view", action="store_true", help="also write the replay page (replay.html) and open it")
+    r.add_argument("--no-open", action="store_true", help="with --view: write the page, do not open it")
     run_opts(r)
     r.add_argument("--agents", type=int, help="number of agents (start region rescaled)")
     r.add_argument("--max-time", type=float, help="override run.max_time [s]")
@@ -448,6 +461,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--address", help="with --backend ray: the cluster (auto, or HOST:PORT); default a local Ray")
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=cmd_sweep)
+
+    vw = sub.add_parser("view", help="write a self-contained replay page (replay.html) of a run and open it")
+    vw.add_argument("run_dir", metavar="RUN_DIR", help="a run directory (swarmshape run --out ...)")
+    vw.add_argument("--no-open", action="store_true", help="write the page only")
+    vw.set_defaults(func=cmd_view)
 
     ex = sub.add_parser("export", help="a run directory's replay as MP4 video and/or MCAP (Foxglove schemas)")
     ex.add_argument("run_dir", metavar="RUN_DIR", help="a run directory (swarmshape run --out ...)")

@@ -15,7 +15,7 @@ from pathlib import Path
 from .errors import ScenarioError
 from .rundir import add_to_run, is_run_directory
 
-__all__ = ["cmd_export", "EXTRA"]
+__all__ = ["cmd_export", "cmd_view", "write_view", "EXTRA"]
 
 #: The extra that installs the exporters' libraries.
 EXTRA = "export"
@@ -72,3 +72,32 @@ def _add(run_dir: Path, name: str, write) -> None:
     except OSError as err:
         raise ScenarioError(f"RUN_DIR: cannot write {run_dir / name} ({type(err).__name__}: "
                             f"{str(err).splitlines()[0] if str(err) else err.errno})") from None
+
+
+def write_view(run_dir: Path, open_browser: bool) -> Path:
+    """Write ``replay.html`` into ``run_dir`` (a run directory) and open it in the browser unless told not to."""
+    from .record import load_run
+    from .viz.replay import write_replay_html
+
+    if not is_run_directory(run_dir):
+        raise ScenarioError(f"RUN_DIR: {run_dir} is not a swarmshape run directory")
+    try:
+        result = load_run(run_dir)
+    except (OSError, ValueError, KeyError) as err:
+        raise ScenarioError(f"RUN_DIR: {run_dir} cannot be read ({type(err).__name__}: {err})") from None
+    size = {}
+    _add(run_dir, "replay.html", lambda p: size.update(n=write_replay_html(result, p)))
+    page = run_dir / "replay.html"
+    print(f"swarmshape view: {page} ({size['n'] / 1e6:.1f} MB, works offline)")
+    if open_browser:
+        import webbrowser
+
+        if not webbrowser.open(page.resolve().as_uri()):
+            print("swarmshape view: no browser to open here; open the file above in one")
+    return page
+
+
+def cmd_view(args) -> int:
+    """``swarmshape view RUN_DIR [--no-open]``."""
+    write_view(Path(args.run_dir), open_browser=not args.no_open)
+    return 0

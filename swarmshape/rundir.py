@@ -50,7 +50,7 @@ STAGING_MARKER = ".swarmshape-staging.json"
 OWNED_NAMES = frozenset(
     {
         "summary.json", "timeseries.parquet", "trajectory.npz", "events.jsonl", "scenario.yaml", "map.npz",
-        "estimates.npz", "replay.mp4", "replay.mcap", "trajectory.png", "metrics.png", "region.png", "formation.png", "animation.gif",
+        "estimates.npz", "replay.mp4", "replay.mcap", "replay.html", "trajectory.png", "metrics.png", "region.png", "formation.png", "animation.gif",
         MANIFEST, STAGING_MARKER,
     }
 )
