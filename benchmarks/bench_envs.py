@@ -29,7 +29,7 @@ from swarmshape.runtime import Mission
 
 SCENARIO = "ch3-open-40"
 #: Long enough that no measured episode ends (the time limit) and random actions keep the swarm in the arena.
-OVERRIDES = ["run.max_time=100000"]
+OVERRIDES = ["run.max_time=10000"]
 
 
 def time_gym(n: int, steps: int, rng) -> float:
