@@ -31,9 +31,21 @@ def _need(option: str) -> None:
         raise ScenarioError(f"{option}: needs {', '.join(missing)} (pip install \"swarmshape[{EXTRA}]\")")
 
 
+def _read_run(run_dir: Path):
+    """The run directory's :class:`~swarmshape.record.RunResult`; a damaged file is one line naming the directory."""
+    import zipfile
+
+    from .record import load_run
+
+    try:
+        return load_run(run_dir)
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
+        first = str(err).splitlines()[0] if str(err) else ""
+        raise ScenarioError(f"RUN_DIR: {run_dir} cannot be read ({type(err).__name__}: {first})") from None
+
+
 def cmd_export(args) -> int:
     """Write the exports asked for into ``args.run_dir``; one line per file written."""
-    from .record import load_run
 
     if not (args.mp4 or args.mcap):
         raise ScenarioError("export: give --mp4, --mcap or both")
@@ -45,10 +57,7 @@ def cmd_export(args) -> int:
     for option, wanted in (("--mp4", args.mp4), ("--mcap", args.mcap)):
         if wanted:
             _need(option)
-    try:
-        result = load_run(run_dir)
-    except (OSError, ValueError, KeyError) as err:
-        raise ScenarioError(f"RUN_DIR: {run_dir} cannot be read ({type(err).__name__}: {err})") from None
+    result = _read_run(run_dir)
     if args.mp4:
         from .viz.animation import write_mp4
 
@@ -76,15 +85,11 @@ def _add(run_dir: Path, name: str, write) -> None:
 
 def write_view(run_dir: Path, open_browser: bool) -> Path:
     """Write ``replay.html`` into ``run_dir`` (a run directory) and open it in the browser unless told not to."""
-    from .record import load_run
     from .viz.replay import write_replay_html
 
     if not is_run_directory(run_dir):
         raise ScenarioError(f"RUN_DIR: {run_dir} is not a swarmshape run directory")
-    try:
-        result = load_run(run_dir)
-    except (OSError, ValueError, KeyError) as err:
-        raise ScenarioError(f"RUN_DIR: {run_dir} cannot be read ({type(err).__name__}: {err})") from None
+    result = _read_run(run_dir)
     size = {}
     _add(run_dir, "replay.html", lambda p: size.update(n=write_replay_html(result, p)))
     page = run_dir / "replay.html"

@@ -115,3 +115,17 @@ def test_the_shipped_foxglove_layout_names_only_topics_the_export_writes():
     shown = set(layout["configById"]["3D!swarmshape"]["topics"])
     assert shown - {"/agent_0/scan"} <= set(TOPICS)
     assert layout["configById"]["RosOut!swarmshape"]["topicToRender"] == "/events"
+
+
+def test_a_damaged_run_directory_is_one_line_and_gains_no_file(tmp_path, run_dir, capsys):
+    import shutil
+
+    bad = tmp_path / "bad"
+    shutil.copytree(run_dir, bad)
+    (bad / "trajectory.npz").write_bytes((bad / "trajectory.npz").read_bytes()[:300])
+    before = sorted(p.name for p in bad.iterdir())
+    for cmd in (["export", str(bad), "--mcap"], ["view", str(bad), "--no-open"]):
+        assert main(cmd) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("RUN_DIR:") and "cannot be read" in err[0]
+    assert sorted(p.name for p in bad.iterdir()) == before
