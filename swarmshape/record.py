@@ -73,6 +73,7 @@ class Recorder:
         self._outlines: list[np.ndarray | None] = []
         self._headings: list[np.ndarray] = []
         self._ranges: list[np.ndarray | None] = []
+        self._packed: list[np.ndarray | None] = []
 
     def record(self, t, state, plan, reading, path, working, reached, obstacle_collisions, agent_collisions, world=None):
         """Store one frame and its metrics row."""
@@ -151,6 +152,10 @@ class Recorder:
                 if r.vertices is not None and len(r.vertices) >= 3:
                     outlines[k] = _resample_ring(np.asarray(r.vertices, float), OUTLINE_POINTS)
         self._outlines.append(outlines)
+        # a polygon region's members are driven to its packed circles (Eq. 5.10): their goals are the circles
+        polygon = plan is not None and any(r.kind == "polygon" for r in regions)
+        self._packed.append(np.where((plan.group >= 0)[:, None], plan.goals, np.nan).astype(np.float32)
+                            if polygon else None)
 
     def timeseries(self) -> pd.DataFrame:
         return pd.DataFrame(self._rows)
@@ -184,6 +189,9 @@ class Recorder:
                 if o is not None:
                     outl[k, : len(o)] = o
             out["region_outlines"] = outl
+        if any(p is not None for p in self._packed):
+            out["packed_circles"] = np.stack([p if p is not None else np.full((self.n, 2), np.nan, np.float32)
+                                              for p in self._packed])
         return out
 
 

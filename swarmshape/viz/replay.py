@@ -97,6 +97,7 @@ def replay_payload(result) -> dict:
                  "arena": [float(sc.arena.width), float(sc.arena.height)] if sc is not None else None,
                  "targets": np.asarray(sc.targets, float).tolist() if sc is not None else [],
                  "body_radius": float(sc.swarm.body_radius) if sc is not None else None,
+                 "repulsion_radius": float(sc.swarm.repulsion_radius) if sc is not None else None,
                  "success": result.summary.get("success"), "mission_time": result.summary.get("mission_time")},
         "t": [round(float(v), 4) for v in fr["t"][idx]],
         "positions": _b64(_quantise(pos[idx], box)),
@@ -121,6 +122,8 @@ def replay_payload(result) -> dict:
     if fr.get("region_outlines") is not None:
         data["outlines"] = _b64(fr["region_outlines"][idx].astype(np.float32))
         data["outline_points"] = int(fr["region_outlines"].shape[2])
+    if fr.get("packed_circles") is not None:
+        data["packed"] = _b64(fr["packed_circles"][idx].astype(np.float32))
     if fr.get("moving_refs") is not None and result.moving_shapes:
         data["moving_shapes"] = [np.asarray(s, float).round(4).tolist() for s in result.moving_shapes]
         data["moving_refs"] = _b64(fr["moving_refs"][idx].astype(np.float32))
