@@ -67,14 +67,24 @@ def _sonar(echo_time: float, max_distance: float = 2.0):
     return GpioSonars([(23, 24)], max_distance=max_distance, pin_factory=factory)
 
 
-def _first_reading(sonars, timeout: float = 3.0) -> float:
+def _least_reading(read, timeout: float = 3.0, reads: int = 15) -> np.ndarray:
+    """The least of ``reads`` successive readings (each sonar) once every sonar has read.
+
+    The mock's echo is a thread's sleep: a loaded machine can only lengthen
+    it, and the least of several pings is the one that was on time.
+    """
     end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        r = sonars.readings()[0]
-        if r != 0.0:
-            return float(r)
+    while time.monotonic() < end and not np.all(np.asarray(read()) != 0.0):
         time.sleep(0.02)
-    return float(sonars.readings()[0])
+    got = []
+    for _ in range(reads):
+        got.append(np.asarray(read(), dtype=float))
+        time.sleep(0.03)
+    return np.min(got, axis=0)
+
+
+def _first_reading(sonars, timeout: float = 3.0) -> float:
+    return float(_least_reading(sonars.readings, timeout)[0])
 
 
 @pytest.mark.filterwarnings("ignore::gpiozero.PWMSoftwareFallback")
@@ -162,10 +172,7 @@ def test_a_hardware_body_answers_as_the_simulated_one():
     try:
         assert body.sonars == 5
         due = np.array([True, False, True, False, False])
-        end = time.monotonic() + 3.0
-        while time.monotonic() < end and not np.all(body.sonar_readings(due) > 0):
-            time.sleep(0.02)
-        got = body.sonar_readings(due)
+        got = _least_reading(lambda: body.sonar_readings(due))
         assert got.shape == (2,) and np.all((got > 0.4) & (got < 0.9))  # 3 ms echoes: 0.51 m
         body.drive(None, np.array([10.0, -10.0]))
         assert pwm.pin(5).state == 1 and pwm.pin(26).state == 1
