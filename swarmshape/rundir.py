@@ -252,8 +252,7 @@ class RunDirWriter:
         if reason:
             raise ScenarioError(reason)
         files = sorted(p.name for p in staging.iterdir() if p.name in OWNED_NAMES and p.name != STAGING_MARKER)
-        manifest = {"swarmshape": _version(), "files": files}
-        (staging / MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
+        (staging / MANIFEST).write_text(_manifest_text(files), encoding="utf-8")
         (staging / STAGING_MARKER).unlink()
         os.chmod(staging, 0o777 & ~_umask())
         try:
@@ -309,14 +308,17 @@ def add_to_run(run_dir: str | Path, name: str, write, where: str = "RUN_DIR") ->
     except BaseException:
         tmp_path.unlink(missing_ok=True)
         raise
-    files = sorted((owned - {MANIFEST}) | {name})
-    manifest = {"swarmshape": _version(), "files": files}
     fd, mtmp = tempfile.mkstemp(prefix=f"{MANIFEST}.", suffix=".tmp", dir=d)
     with os.fdopen(fd, "w", encoding="utf-8") as fh:
-        fh.write(json.dumps(manifest, indent=2) + "\n")
+        fh.write(_manifest_text(sorted((owned - {MANIFEST}) | {name})))
     os.chmod(mtmp, 0o666 & ~_umask())
     os.replace(mtmp, d / MANIFEST)
     return target
+
+
+def _manifest_text(files: list[str]) -> str:
+    """The manifest naming ``files`` (the run directory's own)."""
+    return json.dumps({"swarmshape": _version(), "files": files}, indent=2) + "\n"
 
 
 def _version() -> str:
