@@ -356,6 +356,36 @@ def _with_params(spec, args):
     return replace(spec, params=params)
 
 
+#: ``swarmshape bench``'s strategies when none are named.
+BENCH_STRATEGIES = ("apf", "ellipse", "polygon", "split_merge")
+#: Most timed steps per bench case.
+MAX_BENCH_STEPS = 10_000
+
+
+def cmd_bench(args) -> int:
+    """``swarmshape bench``: print one table row per case as it finishes (:mod:`swarmshape.bench`)."""
+    from .bench import bench_case, bench_table
+    from .control import strategies as registry
+
+    names = list(args.strategies or BENCH_STRATEGIES)
+    unknown = [s for s in names if s not in registry]
+    if unknown:
+        raise ScenarioError(f"--strategies: unknown {unknown}; registered: {', '.join(registry.names())}")
+    bad = [n for n in args.agents if not 1 <= n <= MAX_AGENTS]
+    if bad:
+        raise ScenarioError(f"--agents: each must be in 1..{MAX_AGENTS:,}, got {bad}")
+    if not 1 <= args.steps <= MAX_BENCH_STEPS:
+        raise ScenarioError(f"--steps: must be in 1..{MAX_BENCH_STEPS}, got {args.steps}")
+    header = bench_table([]).splitlines()
+    print("\n".join(header), flush=True)
+    for name in names:
+        for n in args.agents:
+            for start in args.start:
+                row = bench_case(name, n, start, args.steps, seed=args.seed)
+                print(bench_table([row]).splitlines()[-1], flush=True)
+    return 0
+
+
 def cmd_view(args) -> int:
     """``swarmshape view RUN_DIR`` (:func:`swarmshape.exports.cmd_view`)."""
     from .exports import cmd_view as run_view
@@ -461,6 +491,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--address", help="with --backend ray: the cluster (auto, or HOST:PORT); default a local Ray")
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=cmd_sweep)
+
+    bn = sub.add_parser("bench", help="the whole loop's cost per step on this machine, phase by phase")
+    bn.add_argument("--strategies", nargs="+", help="registered strategies (default: apf ellipse polygon split_merge)")
+    bn.add_argument("--agents", nargs="+", type=int, default=[100, 1000], help="swarm sizes (default 100 1000)")
+    bn.add_argument("--start", nargs="+", choices=("dense", "sparse"), default=["dense", "sparse"],
+                    help="packed disc at r^s, or random free points in a wider disc")
+    bn.add_argument("--steps", type=int, default=40, help="timed steps per case (default 40)")
+    bn.add_argument("--seed", type=int, default=0)
+    bn.set_defaults(func=cmd_bench)
 
     vw = sub.add_parser("view", help="write a self-contained replay page (replay.html) of a run and open it")
     vw.add_argument("run_dir", metavar="RUN_DIR", help="a run directory (swarmshape run --out ...)")

@@ -52,6 +52,11 @@ __all__ = [
     "SimulationError",
 ]
 
+#: The phases of :meth:`Mission.step`, timed on the wall clock: sensing (the plant's readings and the
+#: Observation), planning (the strategy's replan, when due), acting (its commands), the plant's step
+#: (dynamics, motion resolver, moving obstacles), the monitors (paths, contacts, arrival, extra ones)
+#: and the recorder (frames and per-frame metrics).
+PHASES = ("sense", "plan", "act", "plant", "monitors", "record")
 #: Tolerance of the controller clock: a replan due within this of now is due now [s].
 CLOCK_EPS = 1e-9
 #: Recording budget of a run: at most this many bytes of float64 positions are kept.
@@ -573,6 +578,7 @@ class Mission:
         for m in self.monitors:
             m.reset(self.context)
         self.clock_ = _Clock(self.context.replan_period)
+        self.phase_s_ = dict.fromkeys(PHASES, 0.0)
         self.believed_alive_ = np.ones(self.context.count, dtype=bool)
         self.events_: list[Event] = []
         self.plan_: Plan | None = None
@@ -580,6 +586,11 @@ class Mission:
         self.obs_: Observation | None = None
         self.done_ = False
         return self.observation
+
+    @property
+    def phase_times(self) -> dict[str, float]:
+        """Wall seconds spent in each phase of :meth:`step` since :meth:`reset` (:data:`PHASES`)."""
+        return dict(self.phase_s_)
 
     @property
     def done(self) -> bool:
@@ -634,17 +645,33 @@ class Mission:
         if self.done_:
             raise RuntimeError("Mission.step() after the mission is done; call reset()")
         n_events = len(self.events_)
+        clock, spent = time.perf_counter, self.phase_s_
+        t0 = clock()
         obs = self.observation
+        t1 = clock()
         replanned = self.clock_.due(obs.t, self.plan_ is None)
         if replanned:
             self._replan(obs)
+        t2 = clock()
         cmd = self._command(obs)
         self.strategy.observe_command(obs, cmd)
+        t3 = clock()
         self.plant.apply(cmd, self.strategy.command_kind)
         truth = self.plant.truth()
         self.obs_ = None
+        t4 = clock()
+        recording = 0.0
         for m in self.monitors:
-            m.update(truth, self.plan_, self.reading_)
+            if m is self.recorder:
+                r0 = clock()
+                m.update(truth, self.plan_, self.reading_)
+                recording = clock() - r0
+            else:
+                m.update(truth, self.plan_, self.reading_)
+        t5 = clock()
+        for phase, dt in zip(PHASES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4 - recording, recording),
+                             strict=True):
+            spent[phase] += dt
         self.done_ = self.goals.done or self.plant.steps >= self.max_steps
         return StepInfo(truth.step, truth.t, replanned, tuple(self.events_[n_events:]), self.done_,
                         self.goals.reached_fraction)
