@@ -462,6 +462,8 @@ def _ray_rows(todo: list[dict[str, Any]], spec: SweepSpec, address: str | None) 
     except ImportError:
         raise ScenarioError('--backend: ray is not installed (pip install "swarmshape[distributed]")') from None
     started = not ray.is_initialized()
+    if started and address and address != "auto":
+        _check_reachable(address)
     if started:
         env = {"env_vars": {k: os.environ.get(k, "1") for k in _THREAD_VARS}}
         try:
@@ -482,6 +484,26 @@ def _ray_rows(todo: list[dict[str, Any]], spec: SweepSpec, address: str | None) 
     finally:
         if started:
             ray.shutdown()
+
+
+#: Seconds to wait for a Ray head's port to answer before ``--address`` is refused (Ray itself retries for minutes).
+RAY_CONNECT_TIMEOUT = 5.0
+
+
+def _check_reachable(address: str) -> None:
+    """One ``--address`` line unless ``HOST:PORT`` (``ray://`` allowed) accepts a TCP connection."""
+    import socket
+
+    hostport = address.split("://", 1)[-1]
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ScenarioError(f"--address: expected auto or HOST:PORT, got {address!r}")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=RAY_CONNECT_TIMEOUT):
+            pass
+    except OSError as err:
+        raise ScenarioError(f"--address: nothing answers at {hostport} ({err.strerror or type(err).__name__}); "
+                            "start the cluster's head (ray start --head) or give its address") from None
 
 
 def _ray_result(ray, ref, cell: dict[str, Any]) -> dict[str, Any]:

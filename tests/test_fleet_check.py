@@ -56,6 +56,12 @@ def test_fleet_check_on_a_simulated_fleet_finds_every_robot_ready(capsys):
     assert out.rstrip().endswith("fleet check: 3/3 robots ready")
 
 
+def test_fleet_check_without_a_fleet_file_says_so(capsys):
+    assert main(["fleet", "check"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("--fleet:")
+
+
 @pytest.mark.parametrize("args, field", [(["--spin-speed", "50"], "--spin-speed"),
                                          (["--spin-time", "9"], "--spin-time"),
                                          (["--spin-time", "4"], "--spin-time"),  # a turn past 144°

@@ -71,3 +71,11 @@ def test_progress_bar_counts_cells_failures_and_time_left():
     assert progress_bar(0, 4, 0.0) == "[--------------------] 0/4 cells, 0 s"
     assert progress_bar(1, 4, 10.0, failed=1) == "[#####---------------] 1/4 cells, 1 failed, 10 s, ETA 30 s"
     assert progress_bar(4, 4, 40.0) == "[####################] 4/4 cells, 40 s"
+
+
+@pytest.mark.parametrize("address, message", [("127.0.0.1:1", "nothing answers at 127.0.0.1:1"),
+                                              ("nohost", "expected auto or HOST:PORT")])
+def test_an_address_where_no_cluster_answers_is_one_line(tmp_path, tiny_scenario_dict, capsys, address, message):
+    assert main(["sweep", _spec(tmp_path, tiny_scenario_dict, "bad"), "--backend", "ray", "--address", address]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("--address:") and message in err[0]

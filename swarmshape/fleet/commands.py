@@ -240,6 +240,8 @@ def cmd_fleet_check(args) -> int:
 
     if args.simulated:
         return _check_simulated(args)
+    if not args.fleet:
+        raise ScenarioError("--fleet: give the fleet file of the robots to check (or --simulated SCENARIO)")
     fleet, keys = load_fleet(args.fleet)
     return _preflight(fleet, keys, args, PreFlight)
 
