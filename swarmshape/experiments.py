@@ -461,9 +461,9 @@ def _ray_rows(todo: list[dict[str, Any]], spec: SweepSpec, address: str | None) 
         import ray
     except ImportError:
         raise ScenarioError('--backend: ray is not installed (pip install "swarmshape[distributed]")') from None
+    if address and address != "auto":
+        _check_reachable(address)  # also when this process already joined Ray: a bad address is an error
     started = not ray.is_initialized()
-    if started and address and address != "auto":
-        _check_reachable(address)
     if started:
         env = {"env_vars": {k: os.environ.get(k, "1") for k in _THREAD_VARS}}
         try:
