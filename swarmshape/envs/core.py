@@ -207,7 +207,8 @@ class SwarmCore:
         self.obs_ = self.mission_.reset(seed)
         self.arrived_ = np.zeros(self.n, dtype=bool)
         self.dist_ = self._distances(self.obs_.positions)
-        return agent_observations(self.obs_, self.layout, self.range_max)
+        self.observations_ = agent_observations(self.obs_, self.layout, self.range_max)
+        return self.observations_
 
     def _distances(self, positions: np.ndarray) -> np.ndarray:
         t = self.obs_.targets
@@ -235,7 +236,8 @@ class SwarmCore:
         self.dist_ = dist
         self.arrived_ = self.arrived_ | reached
         over = self.mission_.done or bool(self.arrived_.all())
-        return agent_observations(self.obs_, self.layout, self.range_max), rewards, self.arrived_.copy(), over
+        self.observations_ = agent_observations(self.obs_, self.layout, self.range_max)
+        return self.observations_, rewards, self.arrived_.copy(), over
 
     @property
     def truncated(self) -> bool:

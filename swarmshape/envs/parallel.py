@@ -50,6 +50,7 @@ class SwarmParallelEnv(ParallelEnv):
         self.core_ = SwarmCore(self.scenario, command_kind=command_kind, neighbours=neighbours,
                                rewards=RewardWeights.from_mapping(rewards))
         self.possible_agents = [f"robot_{i}" for i in range(self.core_.n)]
+        self.row_ = {a: i for i, a in enumerate(self.possible_agents)}
         self.agents: list[str] = []
         self.render_mode = None
         d, b = self.core_.layout.size, self.core_.action_bound
@@ -80,23 +81,22 @@ class SwarmParallelEnv(ParallelEnv):
     def step(self, actions):
         cmd = np.zeros((self.core_.n, 2))
         if actions:
-            rows = [int(a[6:]) for a in actions]
+            rows = [self.row_[a] for a in actions]
             cmd[rows] = np.asarray([actions[a] for a in actions], dtype=float).reshape(len(rows), 2)
         obs, rew, arrived, over = self.core_.step(cmd)
         truncated = over and self.core_.truncated
         live = self.agents
-        out = ({a: obs[int(a[6:])] for a in live}, {a: float(rew[int(a[6:])]) for a in live},
-               {a: bool(arrived[int(a[6:])]) for a in live}, {a: bool(truncated) for a in live},
-               {a: {} for a in live})
-        self.agents = [] if over else [a for a in live if not arrived[int(a[6:])]]
+        rows = [self.row_[a] for a in live]
+        out = ({a: obs[k] for a, k in zip(live, rows, strict=True)},
+               {a: float(rew[k]) for a, k in zip(live, rows, strict=True)},
+               {a: bool(arrived[k]) for a, k in zip(live, rows, strict=True)},
+               {a: bool(truncated) for a in live}, {a: {} for a in live})
+        self.agents = [] if over else [a for a, k in zip(live, rows, strict=True) if not arrived[k]]
         return out
 
     def state(self) -> np.ndarray:
         """The global state: every agent's observation, stacked ``(N · D,)``."""
-        from .core import agent_observations
-
-        core = self.core_
-        return agent_observations(core.obs_, core.layout, core.range_max).ravel()
+        return self.core_.observations_.ravel()
 
     def close(self):
         pass

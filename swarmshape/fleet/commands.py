@@ -7,7 +7,6 @@ command line (:mod:`swarmshape.cli`) wires them to its parser and turns
 
 from __future__ import annotations
 
-import argparse
 import math
 import re
 import shutil
@@ -273,12 +272,7 @@ def _check_simulated(args) -> int:
     from .check import PreFlight
 
     base = load_scenario(args.simulated, [])
-    if args.fleet:
-        fleet, keys = load_fleet(args.fleet)
-        data = _fleet_data(argparse.Namespace(fleet=args.fleet, robots=None, loss=None, latency=None, jitter=None),
-                           len(fleet.robots), base)
-    else:
-        data = simulated_fleet(base.swarm.count, body=scenario_body(base))
+    data = _fleet_data(args, base.swarm.count, base)
     fleet = parse_fleet(data)
     work = Path(tempfile.mkdtemp(prefix="swarmshape-check-"))
     try:
@@ -392,11 +386,11 @@ def parse_kill(specs: list[str] | None, ids: list[int]) -> list[tuple[int, float
 
 
 def _fleet_data(args, robots: int, scenario) -> dict:
-    """The fleet file ``fleet up`` runs: ``--fleet``'s (keys resolved inline) or one generated with the scenario's
-    robot bodies; faults applied."""
+    """The fleet file ``fleet up`` (or ``fleet check --simulated``) runs: ``--fleet``'s (keys resolved inline) or
+    one generated with the scenario's robot bodies; the options' faults (``--loss`` ..., when given) applied."""
     if args.fleet:
         fleet, keys = load_fleet(args.fleet)
-        if args.robots is not None and args.robots != len(fleet.robots):
+        if getattr(args, "robots", None) is not None and args.robots != len(fleet.robots):
             raise ScenarioError(f"--robots: {args.robots} given, but {args.fleet} has {len(fleet.robots)} robots")
         data = fleet.model_dump(exclude_none=True)
         for sender in [data["central"], *(data[k] for k in ("camera", "world") if k in data), *data["robots"]]:
@@ -410,7 +404,7 @@ def _fleet_data(args, robots: int, scenario) -> dict:
         data = simulated_fleet(robots, body=scenario_body(scenario))
     faults = dict(data.get("faults", {}))
     for name in ("loss", "latency", "jitter"):
-        v = getattr(args, name)
+        v = getattr(args, name, None)
         if v is not None:
             faults[name] = v
     data["faults"] = faults
