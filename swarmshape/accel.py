@@ -17,8 +17,14 @@ from __future__ import annotations
 import functools
 import importlib.util
 import os
+import types
 
-__all__ = ["KERNELS", "backend", "have_numba", "njit"]
+__all__ = ["KERNELS", "PARALLEL_MIN", "backend", "have_numba", "njit", "njit_parallel", "prange", "set_threads",
+           "threads"]
+
+#: Items (agents, pairs, segments) below which a parallel kernel runs its serial compilation: starting the
+#: threads costs a few microseconds, more than the work of a small loop.
+PARALLEL_MIN = 4096
 
 #: accepted values of a ``kernel`` parameter
 KERNELS = ("auto", "numpy", "numba")
@@ -87,3 +93,68 @@ def njit(fn):
 
     call.py_func = fn
     return call
+
+
+def prange(*args):
+    """``range`` in plain Python; :func:`njit_parallel` compiles it as ``numba.prange``."""
+    return range(*args)
+
+
+def njit_parallel(fn):
+    """``fn`` compiled twice, lazily: serial, and with ``parallel=True`` for its :func:`prange` loops.
+
+    ``call(*args)`` runs the serial machine code; ``call.parallel(*args)``
+    the threaded one (as many threads as :func:`threads`). A kernel written
+    for it gives every iteration of a ``prange`` loop its own outputs, so both
+    return the same numbers for any thread count. ``call.py_func`` is the
+    plain-Python loop (``prange`` is ``range`` there).
+    """
+    compiled: dict[bool, object] = {}
+
+    def compile_(parallel: bool):
+        if parallel not in compiled:
+            import numba
+
+            # the same code with numba's prange for the module's (a plain range when not parallel)
+            f = types.FunctionType(fn.__code__, {**fn.__globals__, "prange": numba.prange}, fn.__name__,
+                                   fn.__defaults__, fn.__closure__)
+            f.__qualname__ = fn.__qualname__ + ("_parallel" if parallel else "_serial")
+            compiled[parallel] = numba.njit(cache=True, nogil=True, parallel=parallel)(f)
+        return compiled[parallel]
+
+    @functools.wraps(fn)
+    def call(*args):
+        return compile_(False)(*args)
+
+    def parallel(*args):
+        return compile_(True)(*args)
+
+    call.parallel = parallel
+    call.py_func = fn
+    return call
+
+
+def threads() -> int:
+    """Threads numba's parallel kernels use (1 without numba)."""
+    if not have_numba():
+        return 1
+    import numba
+
+    return int(numba.get_num_threads())
+
+
+def set_threads(n: int) -> int:
+    """Use ``n`` threads (at most the cores numba found) in the parallel kernels; the count now in use.
+
+    ``NUMBA_NUM_THREADS`` caps it for the whole process (sweep workers start
+    with 1). Without numba, nothing to set: returns 1.
+    """
+    n = int(n)
+    if n < 1:
+        raise ValueError(f"threads: must be at least 1, got {n}")
+    if not have_numba():
+        return 1
+    import numba
+
+    numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+    return int(numba.get_num_threads())

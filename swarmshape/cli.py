@@ -102,8 +102,28 @@ def _check_ranges(args) -> None:
     max_time = getattr(args, "max_time", None)
     if max_time is not None and not (math.isfinite(max_time) and max_time > 0):
         problems.append(f"--max-time: must be a finite number > 0, got {max_time}")
+    threads = getattr(args, "threads", None)
+    if threads is not None and not 1 <= threads <= MAX_THREADS:
+        problems.append(f"--threads: must be an integer in 1..{MAX_THREADS}, got {threads}")
     if problems:
         raise ScenarioError(problems)
+    _apply_threads(args)
+
+
+def _apply_threads(args) -> None:
+    """``--threads N``: the parallel kernels' thread count for this process (checked, one line if bad)."""
+    threads = getattr(args, "threads", None)
+    if threads is None:
+        return
+    if not 1 <= threads <= MAX_THREADS:
+        raise ScenarioError(f"--threads: must be an integer in 1..{MAX_THREADS}, got {threads}")
+    from .accel import set_threads
+
+    set_threads(threads)
+
+
+#: Most threads ``--threads`` accepts (numba caps it at the cores it found).
+MAX_THREADS = 1024
 
 
 def default_run_dir(scenario_name: str, strategy_name: str, seed: int) -> Path:
@@ -356,6 +376,8 @@ def _with_params(spec, args):
     return replace(spec, params=params)
 
 
+#: The help of ``--threads``.
+THREADS_HELP = "threads of the parallel kernels (numba; default: every core numba finds)"
 #: ``swarmshape bench``'s strategies when none are named.
 BENCH_STRATEGIES = ("apf", "ellipse", "polygon", "split_merge")
 #: Most timed steps per bench case.
@@ -376,6 +398,7 @@ def cmd_bench(args) -> int:
         raise ScenarioError(f"--agents: each must be in 1..{MAX_AGENTS:,}, got {bad}")
     if not 1 <= args.steps <= MAX_BENCH_STEPS:
         raise ScenarioError(f"--steps: must be in 1..{MAX_BENCH_STEPS}, got {args.steps}")
+    _apply_threads(args)
     header = bench_table([]).splitlines()
     print("\n".join(header), flush=True)
     for name in names:
@@ -437,6 +460,7 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--quiet", action="store_true", help="no progress bar")
         sp.add_argument("--no-plot", action="store_true", help="skip the figures")
         sp.add_argument("--animate", action="store_true", help="also write animation.gif")
+        sp.add_argument("--threads", type=int, help=THREADS_HELP)
 
     r = sub.add_parser("run", help="run a scenario and write a run directory")
     r.add_argument("--view", action="store_true", help="also write the replay page (replay.html) and open it")
@@ -499,6 +523,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="packed disc at r^s, or random free points in a wider disc")
     bn.add_argument("--steps", type=int, default=40, help="timed steps per case (default 40)")
     bn.add_argument("--seed", type=int, default=0)
+    bn.add_argument("--threads", type=int, help=THREADS_HELP)
     bn.set_defaults(func=cmd_bench)
 
     vw = sub.add_parser("view", help="write a self-contained replay page (replay.html) of a run and open it")

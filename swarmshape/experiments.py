@@ -410,13 +410,14 @@ def _write_table(rows: list[dict[str, Any]], out: Path) -> None:
     os.replace(tmp, out)
 
 
-#: thread-count variables of the BLAS/OpenMP libraries numpy and scipy may load
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS")
+#: thread-count variables of the BLAS/OpenMP libraries numpy and scipy may load, and of numba's parallel kernels
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
+                "NUMBA_NUM_THREADS")
 
 
 @contextlib.contextmanager
 def _single_threaded_workers() -> Iterator[multiprocessing.context.BaseContext]:
-    """A ``spawn`` context whose workers start with one BLAS thread each.
+    """A ``spawn`` context whose workers start with one BLAS thread and one numba thread each.
 
     The pool already runs one cell per core; a BLAS that also threads each
     worker oversubscribes the cores (λ_min's dense eigen-decomposition of a

@@ -15,10 +15,12 @@ function                      cohesive pair              equation
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .accel import have_numba, njit
+from .accel import have_numba, njit, njit_parallel, prange
 
 __all__ = [
     "at_a_target",
@@ -68,6 +70,9 @@ def pair_counts(positions: np.ndarray, radii, strict=False, tree: cKDTree | None
     valid = r >= 0
     if n < 2 or not np.any(valid):
         return out
+    if tree is None and have_numba() and np.all(np.isfinite(x)):
+        out[valid] = _cell_pair_counts(x, r[valid])
+        return out
     tree = tree if tree is not None else _tree(x)
     order = np.argsort(r[valid])
     counts = np.asarray(tree.count_neighbors(tree, r[valid][order]), dtype=np.int64)
@@ -75,6 +80,69 @@ def pair_counts(positions: np.ndarray, radii, strict=False, tree: cKDTree | None
     res[order] = counts
     out[valid] = (res - n) // 2  # drop the n self-pairs, halve the ordered pairs
     return out
+
+
+#: Most cells of the cell list of :func:`pair_counts` per agent (a far straggler widens the cells, not the list).
+CELLS_PER_AGENT = 4
+
+
+def cell_list(x: np.ndarray, reach: float) -> tuple:
+    """Agents binned in square cells at least ``reach`` wide: ``(order, starts, origin, cell, nx, ny)``.
+
+    ``order`` lists the agents cell by cell (row-major, ``starts`` the CSR
+    offsets of the ``nx × ny`` cells), so every pair closer than ``reach``
+    lies in the same or adjacent cells.
+    """
+    lo = x.min(axis=0)
+    span = np.maximum(x.max(axis=0) - lo, 1e-9)
+    cell = max(float(reach), 1e-9)
+    while np.prod(np.floor(span / cell) + 1) > CELLS_PER_AGENT * len(x) + 16:
+        cell *= 2.0
+    nx, ny = (int(v) for v in np.floor(span / cell) + 1)
+    ij = np.minimum(np.floor((x - lo) / cell).astype(np.int64), [nx - 1, ny - 1])
+    key = ij[:, 0] * ny + ij[:, 1]
+    order = np.argsort(key, kind="stable")
+    starts = np.searchsorted(key[order], np.arange(nx * ny + 1))
+    return order, starts, lo, cell, nx, ny
+
+
+def _cell_pair_counts(x: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """:func:`pair_counts` by a cell list and a compiled, threaded count (integers: exact for any thread count)."""
+    order, starts, lo, cell, nx, ny = cell_list(x, float(radii.max()))
+    counts = _pair_counts_compiled.parallel(np.ascontiguousarray(x), order, starts, float(lo[0]), float(lo[1]),
+                                            cell, nx, ny, radii * radii)
+    return counts.sum(axis=0)
+
+
+def cell_pair_counts_loops(x, order, starts, ox, oy, cell, nx, ny, r2):
+    """Per agent ``i``, the agents ``j > i`` with ``|x_ij|² <= r2[k]`` for each ``k``: ``(N, K)`` (a prange loop).
+
+    The pairs are those of the 3 × 3 cells around ``i``'s cell of
+    :func:`cell_list`; each agent's row is its own iteration.
+    """
+    n = x.shape[0]
+    kk = r2.shape[0]
+    out = np.zeros((n, kk), dtype=np.int64)
+    for i in prange(n):
+        ci = min(int(np.floor((x[i, 0] - ox) / cell)), nx - 1)
+        cj = min(int(np.floor((x[i, 1] - oy) / cell)), ny - 1)
+        for a in range(max(ci - 1, 0), min(ci + 2, nx)):
+            for b in range(max(cj - 1, 0), min(cj + 2, ny)):
+                c = a * ny + b
+                for q in range(starts[c], starts[c + 1]):
+                    j = order[q]
+                    if j <= i:
+                        continue
+                    dx = x[i, 0] - x[j, 0]
+                    dy = x[i, 1] - x[j, 1]
+                    d2 = dx * dx + dy * dy
+                    for k in range(kk):
+                        if d2 <= r2[k]:
+                            out[i, k] += 1
+    return out
+
+
+_pair_counts_compiled = njit_parallel(cell_pair_counts_loops)
 
 
 def pair_count_within(positions: np.ndarray, r: float, strict: bool = False) -> int:
@@ -337,9 +405,45 @@ def min_pair_distance(positions: np.ndarray, upper: float = np.inf, tree: cKDTre
     x = np.asarray(positions, dtype=float)
     if len(x) < 2:
         return float("inf")
+    if tree is None and math.isfinite(upper) and upper > 0 and have_numba() and np.all(np.isfinite(x)):
+        order, starts, lo, cell, nx, ny = cell_list(x, float(upper))
+        near = _nearest_compiled.parallel(np.ascontiguousarray(x), order, starts, float(lo[0]), float(lo[1]), cell,
+                                          nx, ny, float(upper) * float(upper))
+        return float(np.sqrt(near.min()))
     tree = tree if tree is not None else _tree(x)
     d, _ = tree.query(x, k=2, distance_upper_bound=upper)
     return float(d[:, 1].min())
+
+
+def cell_nearest_loops(x, order, starts, ox, oy, cell, nx, ny, upper2):
+    """Per agent, the least ``|x_ij|²`` below ``upper2`` over the other agents (``inf`` if none): ``(N,)``.
+
+    A prange loop over the agents of :func:`cell_list`'s cells (each row its
+    own iteration; a minimum is exact in any order).
+    """
+    n = x.shape[0]
+    out = np.full(n, np.inf)
+    for i in prange(n):
+        ci = min(int(np.floor((x[i, 0] - ox) / cell)), nx - 1)
+        cj = min(int(np.floor((x[i, 1] - oy) / cell)), ny - 1)
+        best = np.inf
+        for a in range(max(ci - 1, 0), min(ci + 2, nx)):
+            for b in range(max(cj - 1, 0), min(cj + 2, ny)):
+                c = a * ny + b
+                for q in range(starts[c], starts[c + 1]):
+                    j = order[q]
+                    if j == i:
+                        continue
+                    dx = x[i, 0] - x[j, 0]
+                    dy = x[i, 1] - x[j, 1]
+                    d2 = dx * dx + dy * dy
+                    if d2 < upper2 and d2 < best:
+                        best = d2
+        out[i] = best
+    return out
+
+
+_nearest_compiled = njit_parallel(cell_nearest_loops)
 
 
 def path_lengths(trajectory: np.ndarray) -> np.ndarray:

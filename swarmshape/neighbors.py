@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .accel import backend, forced_kernel, njit
+from .accel import PARALLEL_MIN, backend, forced_kernel, have_numba, njit, njit_parallel, prange
 from .arrays import rowdot, rows, where_rows
 
 __all__ = ["NeighborList", "decay_pair_sum", "neighbor_pairs", "pair_sum", "scatter_add"]
@@ -96,6 +96,8 @@ class NeighborList:
         x = np.asarray(positions, dtype=float)
         i, j = self.candidates(x, mask)
         if self.kernel_ == "numba":
+            if len(i) >= PARALLEL_MIN and have_numba():
+                return _filter_blocks.parallel(x, i, j, self.cutoff * self.cutoff)
             return _filter_compiled(x, i, j, self.cutoff * self.cutoff)
         return filter_pairs(x, i, j, self.cutoff * self.cutoff)
 
@@ -161,6 +163,54 @@ def filter_pairs_loops(x, i, j, cutoff2):
 
 
 _filter_compiled = njit(filter_pairs_loops)
+
+#: Pairs per block of the parallel filters: fixed, so that the blocks (and the output's order) do not depend on
+#: the thread count.
+PAIR_BLOCK = 8192
+
+
+def filter_pairs_blocks(x, i, j, cutoff2):
+    """:func:`filter_pairs_loops` over blocks of :data:`PAIR_BLOCK` pairs, each block its own iteration.
+
+    A first pass finds each block's kept pairs, a prefix sum places the
+    blocks, and a second pass writes them: the same pairs in the same order
+    as the one-pass loop, for any thread count.
+    """
+    n = len(i)
+    nb = (n + PAIR_BLOCK - 1) // PAIR_BLOCK
+    d2 = np.empty(n)
+    kept = np.zeros(nb + 1, dtype=np.int64)
+    for blk in prange(nb):
+        c = 0
+        for p in range(blk * PAIR_BLOCK, min(n, (blk + 1) * PAIR_BLOCK)):
+            dx = x[i[p], 0] - x[j[p], 0]
+            dy = x[i[p], 1] - x[j[p], 1]
+            d2[p] = dx * dx + dy * dy
+            c += 1 if d2[p] <= cutoff2 else 0
+        kept[blk + 1] = c
+    for blk in range(nb):
+        kept[blk + 1] += kept[blk]
+    m = kept[nb]
+    oi = np.empty(m, dtype=np.int64)
+    oj = np.empty(m, dtype=np.int64)
+    od = np.empty((m, 2))
+    o2 = np.empty(m)
+    for blk in prange(nb):
+        k = kept[blk]
+        for p in range(blk * PAIR_BLOCK, min(n, (blk + 1) * PAIR_BLOCK)):
+            if d2[p] <= cutoff2:
+                a = i[p]
+                b = j[p]
+                oi[k] = a
+                oj[k] = b
+                od[k, 0] = x[a, 0] - x[b, 0]
+                od[k, 1] = x[a, 1] - x[b, 1]
+                o2[k] = d2[p]
+                k += 1
+    return oi, oj, od, o2
+
+
+_filter_blocks = njit_parallel(filter_pairs_blocks)
 
 
 def max_moved2_loops(x, ref):

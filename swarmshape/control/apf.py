@@ -23,13 +23,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..accel import backend
+from ..accel import backend, njit
+from ..arrays import rows
 from ..nav import make_route, route_problems
 from ..neighbors import NeighborList, pair_sum, scatter_add
 from .base import Observation, Plan, Strategy, integers, positive
 from .safety import SafetyFilter, min_separation, plant_errors
 
-__all__ = ["APFStrategy", "apf_control", "apf_terms", "combine_terms", "GAIN_NAMES"]
+__all__ = ["APFStrategy", "apf_control", "apf_terms", "combine_terms", "repulsion_and_velocity_sums", "GAIN_NAMES"]
 
 #: the tuned gains, in the order of the tuners' search space
 GAIN_NAMES = ("k_a", "k_v", "k_r", "k_oa")
@@ -80,9 +81,8 @@ def apf_terms(
     if neighbors is None:
         neighbors = NeighborList(neighbor_radius, skin=0.0)
     i, j, diff, d2 = neighbors.pairs(x, alive)
-    rep = pair_sum(n, i, j, np.exp(-d2 / (delta * r_s * r_s))[:, None] * diff)
-    deg = np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
-    vsum = scatter_add(n, np.concatenate([i, j]), np.concatenate([v[j], v[i]]))
+    rep, deg, vsum = repulsion_and_velocity_sums(n, i, j, diff, np.exp(-d2 / (delta * r_s * r_s)), v,
+                                                 neighbors.backend)
     vbar = np.where(deg[:, None] > 0, vsum / np.maximum(deg, 1)[:, None], v)
 
     # obstacle avoidance (3.21) from each sensed point (3.20), over the finite hits only
@@ -113,6 +113,60 @@ def apf_terms(
         attract[apart] = 0.0
     return {"A": attract, "W": v - vbar, "R": rep, "O": avoid, "G": k_g * (v_des - v), "vbar": vbar,
             "xbar": xbar}
+
+
+def repulsion_and_velocity_sums(n: int, i: np.ndarray, j: np.ndarray, diff: np.ndarray, w: np.ndarray,
+                                v: np.ndarray, kernel: str = "numpy") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The pair sums of Eqs. 3.3–3.4 over the pairs ``(i, j)``: repulsion ``(n, 2)``, degree ``(n,)``, Σ v_j ``(n, 2)``.
+
+    Repulsion: agent ``i`` gets ``+w·diff``, agent ``j`` gets ``−w·diff``
+    (``w = exp(−x_ij²/(δ r_s²))``); each agent's neighbour count; and the
+    sum of its neighbours' velocities (for ``v̄_i``). ``kernel="numba"``
+    runs one compiled pass that sums in ``np.bincount``'s order, so the
+    result is bit-identical to the numpy expression.
+    """
+    if kernel == "numba":
+        return _apf_pairs_compiled(n, i, j, np.ascontiguousarray(diff), w, np.ascontiguousarray(v, dtype=float))
+    rep = pair_sum(n, i, j, w[:, None] * diff)
+    deg = np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
+    vsum = scatter_add(n, np.concatenate([i, j]), np.concatenate([rows(v, j), rows(v, i)]))
+    return rep, deg, vsum
+
+
+def repulsion_and_velocity_sums_loops(n, i, j, diff, w, v):
+    """:func:`repulsion_and_velocity_sums` as loops, summing per agent in ``np.bincount``'s order.
+
+    The repulsion accumulates the ``+`` and ``−`` sides apart and subtracts
+    them (as :func:`~swarmshape.neighbors.pair_sum` does); the velocity sum
+    adds every pair's ``v_j`` at ``i`` first, then every ``v_i`` at ``j``
+    (the order of the concatenated index ``[i, j]``).
+    """
+    plus = np.zeros((n, 2))
+    minus = np.zeros((n, 2))
+    deg = np.zeros(n, dtype=np.int64)
+    vsum = np.zeros((n, 2))
+    for p in range(len(i)):
+        a = i[p]
+        b = j[p]
+        vx = w[p] * diff[p, 0]
+        vy = w[p] * diff[p, 1]
+        plus[a, 0] += vx
+        plus[a, 1] += vy
+        minus[b, 0] += vx
+        minus[b, 1] += vy
+        deg[a] += 1
+        deg[b] += 1
+        vsum[a, 0] += v[b, 0]
+        vsum[a, 1] += v[b, 1]
+    for p in range(len(i)):
+        a = i[p]
+        b = j[p]
+        vsum[b, 0] += v[a, 0]
+        vsum[b, 1] += v[a, 1]
+    return plus - minus, deg, vsum
+
+
+_apf_pairs_compiled = njit(repulsion_and_velocity_sums_loops)
 
 
 def combine_terms(terms: dict[str, np.ndarray], gains: np.ndarray, alive: np.ndarray) -> np.ndarray:

@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 
+from ..accel import PARALLEL_MIN, backend, njit_parallel, prange
 from .occupancy import GridSpec
 
 __all__ = ["clearance", "coarsen", "navigation_speed", "navigation_field", "descend", "farthest_visible",
@@ -184,19 +185,57 @@ def farthest_visible(spec: GridSpec, ok: np.ndarray, start: np.ndarray, path: np
 
 
 def segment_clear(spec: GridSpec, passable: np.ndarray, a: np.ndarray, b: np.ndarray,
-                  skip: float = 0.0) -> np.ndarray:
+                  skip: float = 0.0, kernel: str = "auto") -> np.ndarray:
     """Whether each straight segment ``a[k] → b[k]`` runs over passable cells only (sampled at half cells).
 
-    Samples within ``skip`` of ``a`` are not tested.
+    Samples within ``skip`` of ``a`` are not tested. ``kernel``
+    (:func:`~swarmshape.accel.backend`): ``numba`` tests each segment in one
+    compiled loop that stops at its first blocked sample (threaded over the
+    segments for long lists: :func:`segment_clear_loops`), with the same
+    arithmetic and so the same answers as the numpy expression.
     """
     a = np.asarray(a, dtype=float).reshape(-1, 2)
     b = np.asarray(b, dtype=float).reshape(-1, 2)
     length = np.linalg.norm(b - a, axis=1)
     k = max(2, int(math.ceil(float(length.max(initial=0.0)) / (0.5 * spec.cell))) + 1)
     s = np.linspace(0.0, 1.0, k)
+    if backend(kernel) == "numba":
+        ny, nx = spec.shape
+        run = _clear_compiled.parallel if len(a) * k >= PARALLEL_MIN else _clear_compiled
+        return run(a, b, length, s, np.ascontiguousarray(passable, dtype=np.bool_), float(spec.origin[0]),
+                   float(spec.origin[1]), float(spec.cell), int(ny), int(nx), float(skip))
     pts = a[:, None, :] + s[None, :, None] * (b - a)[:, None, :]  # (P, k, 2)
     iy, ix = spec.clamped(pts.reshape(-1, 2))
     ok = passable[iy, ix].reshape(len(a), k)
     if skip > 0:
         ok |= (s[None, :] * length[:, None]) < skip
     return ok.all(axis=1)
+
+
+def segment_clear_loops(a, b, length, s, passable, ox, oy, cell, ny, nx, skip):
+    """:func:`segment_clear`'s test of every segment at the samples ``s`` (a :func:`~swarmshape.accel.prange` loop).
+
+    Each segment is its own iteration, so the answers do not depend on the
+    thread count.
+    """
+    n = a.shape[0]
+    out = np.empty(n, dtype=np.bool_)
+    for p in prange(n):
+        dx = b[p, 0] - a[p, 0]
+        dy = b[p, 1] - a[p, 1]
+        clear = True
+        for q in range(s.shape[0]):
+            if skip > 0 and s[q] * length[p] < skip:
+                continue
+            # GridSpec.clamped: floor((v - origin) / cell) clipped to the grid, NaN to 0
+            fx = np.floor((a[p, 0] + s[q] * dx - ox) / cell)
+            fy = np.floor((a[p, 1] + s[q] * dy - oy) / cell)
+            ix = 0 if fx != fx else int(min(max(fx, 0.0), nx - 1.0))
+            iy = 0 if fy != fy else int(min(max(fy, 0.0), ny - 1.0))
+            if not passable[iy, ix]:
+                clear = False
+                break
+        out[p] = clear
+    return out
+
+_clear_compiled = njit_parallel(segment_clear_loops)

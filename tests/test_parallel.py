@@ -1,0 +1,162 @@
+"""The threaded kernels (numba ``parallel=True``): the same numbers as their numpy twins, for 1 and 2 threads."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from swarmshape import accel, bench
+from swarmshape import metrics as M
+
+needs_numba = pytest.mark.skipif(not accel.have_numba(), reason="the fast extra (numba) is not installed")
+
+
+@pytest.fixture
+def thread_counts():
+    """Run a body under 1 and 2 threads, restoring the count."""
+    before = accel.threads()
+    yield [1, 2]
+    accel.set_threads(before)
+
+
+def test_set_threads_checks_its_argument():
+    with pytest.raises(ValueError, match="threads"):
+        accel.set_threads(0)
+    assert accel.set_threads(1) == 1 or not accel.have_numba()
+
+
+def test_repulsion_and_velocity_sums_agree_exactly():
+    from swarmshape.control import apf
+
+    rng = np.random.default_rng(3)
+    n, p = 400, 6000
+    i, j = rng.integers(0, n, p), rng.integers(0, n, p)
+    diff, w, v = rng.normal(size=(p, 2)), rng.random(p), rng.normal(size=(n, 2))
+    ref = apf.repulsion_and_velocity_sums(n, i, j, diff, w, v, "numpy")
+    impls = [apf.repulsion_and_velocity_sums_loops]
+    if accel.have_numba():
+        impls.append(lambda *a: apf.repulsion_and_velocity_sums(*a, "numba"))
+    for impl in impls:
+        got = impl(n, i, j, diff, w, v)
+        assert all(np.array_equal(a, b) for a, b in zip(got, ref, strict=True))
+    # v̄ and the degree by hand for one agent
+    k = int(i[0])
+    mine = np.r_[j[i == k], i[j == k]]
+    assert ref[1][k] == len(mine)
+    np.testing.assert_allclose(ref[2][k], v[mine].sum(axis=0))
+
+
+def _segments(rng, count):
+    a = rng.uniform(-10, 110, (count, 2))
+    return a, a + rng.normal(0, 8, (count, 2))
+
+
+@needs_numba
+@pytest.mark.parametrize("skip", [0.0, 0.7])
+def test_segment_clear_threads_agree_with_numpy(skip, thread_counts):
+    from swarmshape.nav.occupancy import GridSpec
+    from swarmshape.nav.route import segment_clear
+
+    rng = np.random.default_rng(1)
+    spec = GridSpec((-3.0, -2.0), 0.25, (300, 400))
+    passable = rng.random(spec.shape) > 0.002
+    a, b = _segments(rng, 3000)  # x samples well over PARALLEL_MIN: the threaded loop
+    ref = segment_clear(spec, passable, a, b, skip, kernel="numpy")
+    assert 0.5 < ref.mean() < 0.99  # both answers occur
+    for t in thread_counts:
+        accel.set_threads(t)
+        assert np.array_equal(segment_clear(spec, passable, a, b, skip, kernel="numba"), ref)
+    assert np.array_equal(segment_clear(spec, passable, a[:3], b[:3], skip, kernel="numba"), ref[:3])  # serial
+
+
+def test_segment_clear_loops_blocked_and_open():
+    """A hand-made grid: a wall column blocks the segments across it, not those beside it."""
+    from swarmshape.nav.route import segment_clear_loops
+
+    passable = np.ones((10, 10), dtype=bool)
+    passable[2:8, 5] = False  # cells x in [5, 6), y in [2, 8)
+    a = np.array([[0.5, 4.5], [0.5, 9.5], [0.5, 4.5]])
+    b = np.array([[9.5, 4.5], [9.5, 9.5], [5.2, 4.5]])
+    s = np.linspace(0, 1, 40)
+    length = np.linalg.norm(b - a, axis=1)
+    got = segment_clear_loops(a, b, length, s, passable, 0.0, 0.0, 1.0, 10, 10, 0.0)
+    assert got.tolist() == [False, True, False]
+    # skipping the first 5 m of the third segment leaves only its blocked end... which is within the skip
+    got = segment_clear_loops(a[2:], b[2:], length[2:], s, passable, 0.0, 0.0, 1.0, 10, 10, 5.0)
+    assert got.tolist() == [True]
+
+
+@pytest.mark.parametrize("impl", ["blocks", "parallel"])
+def test_filter_pairs_blocks_agree_exactly(impl, thread_counts):
+    import swarmshape.neighbors as nb
+
+    rng = np.random.default_rng(0)
+    x = rng.uniform(0, 30, (3000, 2))
+    i, j = nb.neighbor_pairs(x, 1.8)
+    assert len(i) > 2 * nb.PAIR_BLOCK  # several blocks
+    ref = nb.filter_pairs(x, i, j, 1.5**2)
+    if impl == "parallel" and not accel.have_numba():
+        pytest.skip("the fast extra (numba) is not installed")
+    for t in thread_counts:
+        accel.set_threads(t)
+        got = nb.filter_pairs_blocks(x, i, j, 2.25) if impl == "blocks" else nb._filter_blocks.parallel(x, i, j, 2.25)
+        assert all(np.array_equal(a, b) for a, b in zip(got, ref, strict=True))
+
+
+def _clouds():
+    rng = np.random.default_rng(0)
+    lattice = bench._hex_disc(3000, 0.5, np.array([50.0, 50.0]))  # exact ties at the lattice spacing
+    return {"uniform": rng.uniform(0, 30, (2000, 2)), "lattice": lattice,
+            "straggler": np.r_[lattice, [[1e4, 1e4]]], "rounded": rng.normal(0, 3, (500, 2)).round(1)}
+
+
+@pytest.mark.parametrize("cloud", ["uniform", "lattice", "straggler", "rounded"])
+def test_pair_counts_and_min_distance_by_cells_match_the_kd_tree(cloud, thread_counts):
+    x = _clouds()[cloud]
+    radii, strict = [0.5, 1.0, 1.0, 2.0, 1.0, 1.5], [True, True, False, False, True, False]
+    ref = M.pair_counts(x, radii, strict, tree=M._tree(x))
+    for t in thread_counts:
+        accel.set_threads(t)
+        assert np.array_equal(M.pair_counts(x, radii, strict), ref)
+        for upper in (2.0, 0.5, 0.05):
+            assert M.min_pair_distance(x, upper) == M.min_pair_distance(x, upper, tree=M._tree(x))
+
+
+def test_cell_pair_counts_loops_by_hand():
+    """Three agents on a line, 1 m apart: pairs within 1.0 and 2.0 m, each counted once at the lower index."""
+    x = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])
+    order, starts, lo, cell, nx, ny = M.cell_list(x, 2.0)
+    got = M.cell_pair_counts_loops(x, order, starts, lo[0], lo[1], cell, nx, ny, np.array([1.0, 4.0]))
+    assert got.tolist() == [[1, 2], [1, 1], [0, 0]]
+
+
+@needs_numba
+def test_a_mission_is_the_same_on_one_and_two_threads(thread_counts):
+    """A dense 600-agent apf swarm (pair lists past PARALLEL_MIN: the threaded kernels run) for 15 steps."""
+    from swarmshape.config import parse_scenario
+    from swarmshape.runtime import Mission
+    from swarmshape.sim import make_strategy
+
+    sc = parse_scenario(bench.bench_scenario(600, "dense"))
+    out = []
+    for t in thread_counts:
+        accel.set_threads(t)
+        m = Mission.from_scenario(sc, make_strategy(sc, "apf"))
+        m.reset(0)
+        for _ in range(15):
+            m.step()
+        out.append((m.observation.positions.copy(), m.collisions.summary(), m.recorder.recorder.timeseries()))
+    assert np.array_equal(out[0][0], out[1][0])
+    assert out[0][1] == out[1][1]
+    assert out[0][2].equals(out[1][2])  # the recorded metrics: pair counts and minimum distances among them
+
+
+def test_sweep_workers_start_with_one_numba_thread(monkeypatch):
+    import os
+
+    from swarmshape import experiments
+
+    monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
+    with experiments._single_threaded_workers():
+        assert os.environ["NUMBA_NUM_THREADS"] == "1"
+    assert "NUMBA_NUM_THREADS" not in os.environ
