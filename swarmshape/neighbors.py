@@ -247,7 +247,8 @@ def decay_pair_sum(
     c2 = neighbors.cutoff * neighbors.cutoff
     scale = np.asarray(scale, dtype=float)
     if neighbors.backend == "numba":
-        i, j, diff, s = _decay_compiled(x, i, j, c2, scale)
+        decay = _decay_blocks.parallel if len(i) >= PARALLEL_MIN and have_numba() else _decay_compiled
+        i, j, diff, s = decay(x, i, j, c2, scale)
         return _sum_compiled(n, i, j, gain * np.exp(s), diff)
     i, j, diff, d2 = filter_pairs(x, i, j, c2)
     rp = 0.5 * (scale[i] + scale[j])
@@ -297,7 +298,44 @@ def weighted_pair_sum_loops(n, i, j, w, diff):
     return plus - minus
 
 
+def decay_exponents_blocks(x, i, j, cutoff2, scale):
+    """:func:`decay_exponents_loops` over blocks of :data:`PAIR_BLOCK` pairs (same output, any thread count)."""
+    n = len(i)
+    nb = (n + PAIR_BLOCK - 1) // PAIR_BLOCK
+    d2 = np.empty(n)
+    kept = np.zeros(nb + 1, dtype=np.int64)
+    for blk in prange(nb):
+        c = 0
+        for p in range(blk * PAIR_BLOCK, min(n, (blk + 1) * PAIR_BLOCK)):
+            dx = x[i[p], 0] - x[j[p], 0]
+            dy = x[i[p], 1] - x[j[p], 1]
+            d2[p] = dx * dx + dy * dy
+            c += 1 if d2[p] <= cutoff2 else 0
+        kept[blk + 1] = c
+    for blk in range(nb):
+        kept[blk + 1] += kept[blk]
+    m = kept[nb]
+    oi = np.empty(m, dtype=np.int64)
+    oj = np.empty(m, dtype=np.int64)
+    od = np.empty((m, 2))
+    os = np.empty(m)
+    for blk in prange(nb):
+        k = kept[blk]
+        for p in range(blk * PAIR_BLOCK, min(n, (blk + 1) * PAIR_BLOCK)):
+            if d2[p] <= cutoff2:
+                a = i[p]
+                b = j[p]
+                oi[k] = a
+                oj[k] = b
+                od[k, 0] = x[a, 0] - x[b, 0]
+                od[k, 1] = x[a, 1] - x[b, 1]
+                os[k] = -np.sqrt(d2[p]) / (0.5 * (scale[a] + scale[b]))
+                k += 1
+    return oi, oj, od, os
+
+
 _decay_compiled = njit(decay_exponents_loops)
+_decay_blocks = njit_parallel(decay_exponents_blocks)
 _sum_compiled = njit(weighted_pair_sum_loops)
 
 

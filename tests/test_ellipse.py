@@ -345,3 +345,33 @@ def test_an_agent_against_a_corner_another_agent_sensed_is_not_a_failure():
     u = np.zeros((6, 2))
     u[0] = [-1.0, -1.0]  # agent 0 is told to move into the corner and does not
     assert _failures_over_windows(st, lambda t: dataclasses.replace(obs_with, t=t), u) == []
+
+
+@pytest.mark.parametrize("crowd", [0, 5, 60, 400])
+def test_region_search_compiled_path_chooses_as_the_loop(crowd, monkeypatch):
+    """The candidates tested in one compiled pass give the loop's region and side, over random scenes."""
+    import swarmshape.regions.ellipse as ell
+    from swarmshape.accel import have_numba
+
+    rng = np.random.default_rng(crowd)
+    for _ in range(30):
+        pts = rng.normal(0, 6, (crowd, 2))
+        center = rng.normal(0, 2, 2)
+        steer = rng.normal(size=2)
+        steer /= np.linalg.norm(steer)
+        a, b = sorted(rng.uniform(0.5, 4, 2), reverse=True)
+        shapes = ell.candidate_shapes((a * 1.3, b * 0.8, 0.2), (a, b, float(rng.uniform(-3, 3))))
+        args = (pts, center, steer, float(rng.choice([0.0, 0.4])), 0.7, shapes, float(rng.choice([-1.0, 1.0])), 0.3)
+        extra = (np.array([-steer[1], steer[0]]), tuple(v * args[6] if v else v for v in ell.LATERAL_TRIALS))
+        with monkeypatch.context() as mp:
+            mp.setattr(ell, "have_numba", lambda: False)
+            ref = ell.search_region_move(*args)
+            mp.setattr(ell, "_first_clear_compiled", ell.first_clear_loops)  # the loop twin, numba or not
+            got = [ell._search_compiled_path(*args, *extra)]
+        if have_numba():
+            got.append(ell._search_compiled_path(*args, *extra))
+        for g in got:
+            assert g[1] == ref[1]
+            assert (g[0] is None) == (ref[0] is None)
+            if ref[0] is not None:
+                assert np.array_equal(g[0][0], ref[0][0]) and g[0][1:] == ref[0][1:]

@@ -160,3 +160,21 @@ def test_sweep_workers_start_with_one_numba_thread(monkeypatch):
     with experiments._single_threaded_workers():
         assert os.environ["NUMBA_NUM_THREADS"] == "1"
     assert "NUMBA_NUM_THREADS" not in os.environ
+
+
+@pytest.mark.parametrize("impl", ["blocks", "parallel"])
+def test_decay_exponents_blocks_agree_exactly(impl, thread_counts):
+    import swarmshape.neighbors as nb
+
+    rng = np.random.default_rng(2)
+    x = rng.uniform(0, 30, (3000, 2))
+    scale = rng.uniform(0.4, 1.2, len(x))
+    i, j = nb.neighbor_pairs(x, 1.8)
+    ref = nb.decay_exponents_loops(x, i, j, 1.5**2, scale)
+    if impl == "parallel" and not accel.have_numba():
+        pytest.skip("the fast extra (numba) is not installed")
+    run = nb.decay_exponents_blocks if impl == "blocks" else nb._decay_blocks.parallel
+    for t in thread_counts:
+        accel.set_threads(t)
+        got = run(x, i, j, 2.25, scale)
+        assert all(np.array_equal(a, b) for a, b in zip(got, ref, strict=True))

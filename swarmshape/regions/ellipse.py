@@ -263,6 +263,9 @@ def search_region_move(points: np.ndarray, center: np.ndarray, steer: np.ndarray
     """
     across = np.array([-steer[1], steer[0]])
     laterals = tuple(v * side if v else v for v in LATERAL_TRIALS)
+    if have_numba():
+        return _search_compiled_path(points, center, steer, step, lateral_step, shapes, side, margin, across,
+                                     laterals)
     for scale in STEP_SCALES:
         for a_c, b_c, th_c in shapes:
             for lateral in laterals:
@@ -278,6 +281,67 @@ def search_region_move(points: np.ndarray, center: np.ndarray, steer: np.ndarray
         if region_clear(points, center, a_c, b_c, th_c, margin):
             return (center, a_c, b_c, th_c), side
     return None, side
+
+
+def _search_compiled_path(points, center, steer, step, lateral_step, shapes, side, margin, across, laterals):
+    """:func:`search_region_move` with every candidate tested in one compiled pass (:func:`first_clear_loops`).
+
+    The candidates are built in the loop's order by the same arithmetic, so
+    the region chosen is the one the loop chooses.
+    """
+    order = [(scale, k, lateral) for scale in STEP_SCALES for k in range(len(shapes)) for lateral in laterals
+             if not (scale == 0.0 and lateral == 0.0)]
+    # each shape's axes grown by the margin and its cos/sin as scalars, as normalized_radius computes them
+    axes = np.array([(float(a) + margin, float(b) + margin) for a, b, _ in shapes]).reshape(-1, 2)
+    cs = np.array([(float(np.cos(t)), float(np.sin(t))) for _, _, t in shapes]).reshape(-1, 2)
+    pts = np.ascontiguousarray(np.asarray(points, dtype=float).reshape(-1, 2))
+    if step > 0:
+        k = np.array([o[1] for o in order], dtype=np.int64)
+        scale = np.array([o[0] for o in order])[:, None]
+        lateral = np.array([o[2] for o in order])[:, None]
+        cand = center + steer[None, :] * step * scale + across[None, :] * lateral * lateral_step
+        first = _first_clear_compiled(pts, np.ascontiguousarray(cand), axes[k, 0], axes[k, 1], cs[k, 0], cs[k, 1])
+        if first >= 0:
+            sc, _, lat = order[first]
+            if sc == 0.0:
+                side = 1.0 if lat > 0 else -1.0
+            a_c, b_c, th_c = shapes[order[first][1]]
+            return (cand[first], a_c, b_c, th_c), side
+    first = _first_clear_compiled(pts, np.repeat(np.asarray(center, dtype=float).reshape(1, 2), len(shapes), axis=0),
+                                  axes[:, 0].copy(), axes[:, 1].copy(), cs[:, 0].copy(), cs[:, 1].copy())
+    if first >= 0:
+        a_c, b_c, th_c = shapes[first]
+        return (center, a_c, b_c, th_c), side
+    return None, side
+
+
+def first_clear_loops(p, cand, a, b, cos, sin):
+    """Index of the first candidate ellipse (centre ``cand[k]``, axes ``a[k], b[k]``) holding none of ``p``; −1 if none.
+
+    A point is outside when its normalised radius (the arithmetic of
+    :func:`normalized_radius_loops`) is at least 1; each candidate stops at
+    its first point inside.
+    """
+    for k in range(cand.shape[0]):
+        c0 = cand[k, 0]
+        c1 = cand[k, 1]
+        c = cos[k]
+        s = sin[k]
+        clear = True
+        for q in range(p.shape[0]):
+            d0 = p[q, 0] - c0
+            d1 = p[q, 1] - c1
+            u = (c * d0 + s * d1) / a[k]
+            v = (-s * d0 + c * d1) / b[k]
+            if not np.sqrt(u * u + v * v) >= 1.0:
+                clear = False
+                break
+        if clear:
+            return k
+    return -1
+
+
+_first_clear_compiled = njit(first_clear_loops)
 
 
 def back_away(points: np.ndarray, center: np.ndarray, a: float, b: float, theta: float, margin: float,
