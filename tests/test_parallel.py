@@ -178,3 +178,47 @@ def test_decay_exponents_blocks_agree_exactly(impl, thread_counts):
         accel.set_threads(t)
         got = run(x, i, j, 2.25, scale)
         assert all(np.array_equal(a, b) for a, b in zip(got, ref, strict=True))
+
+
+def test_descend_kernels_walk_the_same_cells(thread_counts):
+    """Random costs with walls (inf), holes (NaN) and ties: the compiled walk and the loop take numpy's cells."""
+    from swarmshape.nav.route import NEIGHBOURS, descend, descend_loops
+
+    rng = np.random.default_rng(0)
+    f = rng.random((120, 150)) * 100
+    f[30:40, 20:90] = np.inf
+    f[5, 5] = np.nan
+    f[60:70, 60:70] = f[60:70, 60:70].round(0)
+    iy, ix = rng.integers(0, 120, 500), rng.integers(0, 150, 500)
+    ref = descend(f, iy, ix, 30, kernel="numpy")
+    got = [descend_loops(np.pad(f, 1, constant_values=np.inf), iy[:40], ix[:40], 30, NEIGHBOURS)]
+    ref_head = (ref[0][:40], ref[1][:40])
+    assert all(np.array_equal(a, b) for a, b in zip(got[0], ref_head, strict=True))
+    if accel.have_numba():
+        for t in thread_counts:
+            accel.set_threads(t)
+            assert all(np.array_equal(a, b) for a, b in zip(descend(f, iy, ix, 30, kernel="numba"), ref, strict=True))
+
+
+def test_ray_cells_compiled_marks_the_same_cells(monkeypatch, thread_counts):
+    import swarmshape.nav.occupancy as occ
+
+    rng = np.random.default_rng(0)
+    spec = occ.GridSpec((-5.0, -5.0), 0.25, (200, 260))
+    n, m = 600, 8
+    origins = rng.uniform(-8, 70, (n, 2))  # some outside the grid
+    angles = rng.uniform(-4, 4, (n, m))
+    ranges = np.where(rng.random((n, m)) < 0.5, rng.uniform(0, 6, (n, m)), np.inf)
+    args = (spec, origins, angles, ranges, rng.random((n, m)) < 0.7, 0.1, 5.0, rng.random(n) < 0.9)
+    with monkeypatch.context() as mp:
+        mp.setattr(occ, "have_numba", lambda: False)
+        ref = occ.ray_cells(*args)
+        mp.setattr(occ, "have_numba", lambda: True)
+        mp.setattr(occ, "_free_compiled", type("Loop", (), {"parallel": staticmethod(occ.free_cells_loops),
+                                                            "__call__": staticmethod(occ.free_cells_loops)})())
+        loops = occ.ray_cells(*args)
+    assert all(np.array_equal(a, b) for a, b in zip(loops, ref, strict=True))
+    if accel.have_numba():
+        for t in thread_counts:
+            accel.set_threads(t)
+            assert all(np.array_equal(a, b) for a, b in zip(occ.ray_cells(*args), ref, strict=True))

@@ -24,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..accel import PARALLEL_MIN, have_numba, njit_parallel, prange
+
 __all__ = ["GridSpec", "grid_for", "ray_cells", "update_log_odds", "occupied", "MAX_MAP_CELLS"]
 
 #: Largest number of cells a map holds (about 10 bytes each: 20 MB); larger arenas get coarser cells.
@@ -123,19 +125,46 @@ def ray_cells(spec: GridSpec, origins: np.ndarray, angles: np.ndarray, ranges: n
     inv = 1.0 / spec.cell
     tk = t.astype(np.float32)
     rows = np.flatnonzero(traced)
-    fx = ((o[rows, 0] - spec.origin[0]) * inv).astype(np.float32)[:, None] + tk * (np.cos(ang[rows]) * inv).astype(
-        np.float32)[:, None]
-    fy = ((o[rows, 1] - spec.origin[1]) * inv).astype(np.float32)[:, None] + tk * (np.sin(ang[rows]) * inv).astype(
-        np.float32)[:, None]
-    keep = (t[None, :] < free_to[rows, None]) & (fx >= 0) & (fx < nx) & (fy >= 0) & (fy < ny)
+    bx = ((o[rows, 0] - spec.origin[0]) * inv).astype(np.float32)
+    by = ((o[rows, 1] - spec.origin[1]) * inv).astype(np.float32)
+    dx = (np.cos(ang[rows]) * inv).astype(np.float32)
+    dy = (np.sin(ang[rows]) * inv).astype(np.float32)
     free = np.zeros(spec.size, dtype=bool)
-    free[fy[keep].astype(np.int64) * nx + fx[keep].astype(np.int64)] = True
+    if have_numba():
+        run = _free_compiled.parallel if len(rows) * len(t) >= PARALLEL_MIN else _free_compiled
+        run(bx, by, dx, dy, tk, t, np.ascontiguousarray(free_to[rows]), int(nx), int(ny), free)
+    else:
+        fx = bx[:, None] + tk * dx[:, None]
+        fy = by[:, None] + tk * dy[:, None]
+        keep = (t[None, :] < free_to[rows, None]) & (fx >= 0) & (fx < nx) & (fy >= 0) & (fy < ny)
+        free[fy[keep].astype(np.int64) * nx + fx[keep].astype(np.int64)] = True
     hit = informative & np.asarray(obstacle, dtype=bool).ravel() & np.isfinite(r) & (r <= range_max)
     occ_flat = spec.flat(o[hit] + r[hit, None] * np.stack([np.cos(ang[hit]), np.sin(ang[hit])], axis=1))
     free[occ_flat] = False
     occ = np.zeros(spec.size, dtype=bool)
     occ[occ_flat] = True
     return np.flatnonzero(free), np.flatnonzero(occ)
+
+
+def free_cells_loops(bx, by, dx, dy, tk, t, free_to, nx, ny, free):
+    """Mark ``free`` (flat, in place) at every sample of every ray short of its ``free_to`` (a prange loop).
+
+    The samples' cell coordinates are ``b + t_k d`` in float32, as
+    :func:`ray_cells` computes them; a ray stops at its first sample past
+    its length. Every write sets ``True``, so the marks do not depend on the
+    thread count.
+    """
+    for r in prange(bx.shape[0]):
+        for s in range(tk.shape[0]):
+            if not t[s] < free_to[r]:
+                break
+            fx = bx[r] + tk[s] * dx[r]
+            fy = by[r] + tk[s] * dy[r]
+            if fx >= 0 and fx < nx and fy >= 0 and fy < ny:
+                free[int(fy) * nx + int(fx)] = True
+
+
+_free_compiled = njit_parallel(free_cells_loops)
 
 
 def update_log_odds(log_odds: np.ndarray, seen: np.ndarray, dynamic: np.ndarray, last_hit: np.ndarray,

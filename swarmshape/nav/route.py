@@ -142,16 +142,21 @@ def nearest_finite(field: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return iy, ix, dist
 
 
-def descend(field: np.ndarray, start_iy: np.ndarray, start_ix: np.ndarray, steps: int) -> tuple[np.ndarray, np.ndarray]:
+def descend(field: np.ndarray, start_iy: np.ndarray, start_ix: np.ndarray, steps: int,
+            kernel: str = "auto") -> tuple[np.ndarray, np.ndarray]:
     """The cells of ``steps`` moves of each start cell to its cheapest 8-neighbour while the cost drops.
 
     Fast marching leaves no local minimum, so every finite cell's descent
     ends at the goal; a walk stays put once there (or where nothing is
     cheaper). Vectorised over the starts. Returns rows and columns
-    ``(P, steps + 1)``, the start first.
+    ``(P, steps + 1)``, the start first. ``kernel``: ``numba`` walks each
+    start in a compiled loop (:func:`descend_loops`, the same cells).
     """
     iy, ix = np.asarray(start_iy, dtype=np.int64).copy(), np.asarray(start_ix, dtype=np.int64).copy()
     padded = np.pad(field, 1, constant_values=np.inf)
+    if kernel != "numpy" and backend(kernel) == "numba":
+        run = _descend_compiled.parallel if len(iy) * int(steps) >= PARALLEL_MIN else _descend_compiled
+        return run(np.ascontiguousarray(padded, dtype=float), iy, ix, int(steps), NEIGHBOURS)
     rows, cols = [iy.copy()], [ix.copy()]
     for _ in range(int(steps)):
         cy = iy[:, None] + 1 + NEIGHBOURS[None, :, 0]
@@ -165,6 +170,42 @@ def descend(field: np.ndarray, start_iy: np.ndarray, start_ix: np.ndarray, steps
         rows.append(iy.copy())
         cols.append(ix.copy())
     return np.stack(rows, axis=1), np.stack(cols, axis=1)
+
+
+def descend_loops(padded, iy0, ix0, steps, nbr):
+    """:func:`descend` per start (a :func:`~swarmshape.accel.prange` loop over the starts).
+
+    ``padded`` is the field with a border of ``inf``. The move picks the
+    first of the 8 neighbours with the least cost, or the first NaN, as
+    ``np.argmin`` does, and is taken only when strictly cheaper.
+    """
+    p = iy0.shape[0]
+    rows = np.empty((p, steps + 1), dtype=np.int64)
+    cols = np.empty((p, steps + 1), dtype=np.int64)
+    for q in prange(p):
+        iy = iy0[q]
+        ix = ix0[q]
+        rows[q, 0] = iy
+        cols[q, 0] = ix
+        for s in range(steps):
+            k = 0
+            best = padded[iy + 1 + nbr[0, 0], ix + 1 + nbr[0, 1]]
+            if best == best:
+                for c in range(1, 8):
+                    v = padded[iy + 1 + nbr[c, 0], ix + 1 + nbr[c, 1]]
+                    if v != v:  # NaN: argmin's choice
+                        k = c
+                        best = v
+                        break
+                    if v < best:
+                        k = c
+                        best = v
+            if best < padded[iy + 1, ix + 1]:
+                iy += nbr[k, 0]
+                ix += nbr[k, 1]
+            rows[q, s + 1] = iy
+            cols[q, s + 1] = ix
+    return rows, cols
 
 
 def farthest_visible(spec: GridSpec, ok: np.ndarray, start: np.ndarray, path: np.ndarray, skip: float) -> np.ndarray:
@@ -239,3 +280,4 @@ def segment_clear_loops(a, b, length, s, passable, ox, oy, cell, ny, nx, skip):
     return out
 
 _clear_compiled = njit_parallel(segment_clear_loops)
+_descend_compiled = njit_parallel(descend_loops)
