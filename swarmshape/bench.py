@@ -9,15 +9,19 @@ obstacles with 8 sensor rays per agent. Agents start either **dense** (a
 disc packed at r^s, the way a formation starts) or **sparse** (random free
 points in a disc nine times its area). The figures are wall milliseconds per
 step of each phase (:data:`~swarmshape.runtime.PHASES`) and agent-steps per
-second.
+second, the thread count of the parallel kernels and the process's peak
+resident memory so far (one case per process gives each case's own peak).
 """
 
 from __future__ import annotations
 
 import math
+import sys
 import time
 
 import numpy as np
+
+from .accel import threads
 
 __all__ = ["bench_scenario", "bench_case", "bench_table", "STARTS", "OBSTACLES"]
 
@@ -102,17 +106,30 @@ def bench_case(strategy: str, n: int, start: str, steps: int, seed: int = 0) -> 
     for p in PHASES:
         row[f"{p}_ms"] = 1e3 * (after[p] - before[p]) / max(done, 1)
     row["agent_steps_per_s"] = n * done / wall if wall > 0 else float("nan")
+    row["threads"] = threads()
+    row["peak_rss_mib"] = peak_rss_mib()
     return row
+
+
+def peak_rss_mib() -> float:
+    """This process's peak resident memory so far [MiB] (``getrusage``; NaN where the platform has none)."""
+    try:
+        import resource
+    except ImportError:  # not on Windows
+        return float("nan")
+    kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return kib / 1024.0 if sys.platform != "darwin" else kib / 2**20  # macOS reports bytes
 
 
 def bench_table(rows: list[dict]) -> str:
     """The rows as a Markdown table."""
     from .runtime import PHASES
 
-    head = "| strategy | start | N | ms/step | " + " | ".join(PHASES) + " | agent-steps/s |"
-    lines = [head, "|---|---|---:|---:|" + "---:|" * len(PHASES) + "---:|"]
+    head = ("| strategy | start | N | ms/step | " + " | ".join(PHASES)
+            + " | agent-steps/s | threads | peak RSS MiB |")
+    lines = [head, "|---|---|---:|---:|" + "---:|" * len(PHASES) + "---:|---:|---:|"]
     for r in rows:
         phases = " | ".join(f"{r[f'{p}_ms']:.2f}" for p in PHASES)
         lines.append(f"| {r['strategy']} | {r['start']} | {r['agents']:,} | {r['ms_per_step']:.2f} | {phases} | "
-                     f"{r['agent_steps_per_s']:,.0f} |")
+                     f"{r['agent_steps_per_s']:,.0f} | {r['threads']} | {r['peak_rss_mib']:,.0f} |")
     return "\n".join(lines)

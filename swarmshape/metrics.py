@@ -109,32 +109,31 @@ def cell_list(x: np.ndarray, reach: float) -> tuple:
 def _cell_pair_counts(x: np.ndarray, radii: np.ndarray) -> np.ndarray:
     """:func:`pair_counts` by a cell list and a compiled, threaded count (integers: exact for any thread count)."""
     order, starts, lo, cell, nx, ny = cell_list(x, float(radii.max()))
-    counts = _pair_counts_compiled.parallel(np.ascontiguousarray(x), order, starts, float(lo[0]), float(lo[1]),
+    counts = _pair_counts_compiled.parallel(np.take(x, order, axis=0), starts, float(lo[0]), float(lo[1]),
                                             cell, nx, ny, radii * radii)
     return counts.sum(axis=0)
 
 
-def cell_pair_counts_loops(x, order, starts, ox, oy, cell, nx, ny, r2):
+def cell_pair_counts_loops(xs, starts, ox, oy, cell, nx, ny, r2):
     """Per agent ``i``, the agents ``j > i`` with ``|x_ij|² <= r2[k]`` for each ``k``: ``(N, K)`` (a prange loop).
 
-    The pairs are those of the 3 × 3 cells around ``i``'s cell of
-    :func:`cell_list`; each agent's row is its own iteration.
+    ``xs`` holds the positions in :func:`cell_list`'s order (cell by cell,
+    so that neighbours lie close in memory); the pairs are those of the
+    3 × 3 cells around ``i``'s cell, each counted at its lower index; each
+    agent's row is its own iteration.
     """
-    n = x.shape[0]
+    n = xs.shape[0]
     kk = r2.shape[0]
     out = np.zeros((n, kk), dtype=np.int64)
     for i in prange(n):
-        ci = min(int(np.floor((x[i, 0] - ox) / cell)), nx - 1)
-        cj = min(int(np.floor((x[i, 1] - oy) / cell)), ny - 1)
+        ci = min(int(np.floor((xs[i, 0] - ox) / cell)), nx - 1)
+        cj = min(int(np.floor((xs[i, 1] - oy) / cell)), ny - 1)
         for a in range(max(ci - 1, 0), min(ci + 2, nx)):
             for b in range(max(cj - 1, 0), min(cj + 2, ny)):
                 c = a * ny + b
-                for q in range(starts[c], starts[c + 1]):
-                    j = order[q]
-                    if j <= i:
-                        continue
-                    dx = x[i, 0] - x[j, 0]
-                    dy = x[i, 1] - x[j, 1]
+                for j in range(max(starts[c], i + 1), starts[c + 1]):
+                    dx = xs[i, 0] - xs[j, 0]
+                    dy = xs[i, 1] - xs[j, 1]
                     d2 = dx * dx + dy * dy
                     for k in range(kk):
                         if d2 <= r2[k]:
@@ -407,7 +406,7 @@ def min_pair_distance(positions: np.ndarray, upper: float = np.inf, tree: cKDTre
         return float("inf")
     if tree is None and math.isfinite(upper) and upper > 0 and have_numba() and np.all(np.isfinite(x)):
         order, starts, lo, cell, nx, ny = cell_list(x, float(upper))
-        near = _nearest_compiled.parallel(np.ascontiguousarray(x), order, starts, float(lo[0]), float(lo[1]), cell,
+        near = _nearest_compiled.parallel(np.take(x, order, axis=0), starts, float(lo[0]), float(lo[1]), cell,
                                           nx, ny, float(upper) * float(upper))
         return float(np.sqrt(near.min()))
     tree = tree if tree is not None else _tree(x)
@@ -415,27 +414,26 @@ def min_pair_distance(positions: np.ndarray, upper: float = np.inf, tree: cKDTre
     return float(d[:, 1].min())
 
 
-def cell_nearest_loops(x, order, starts, ox, oy, cell, nx, ny, upper2):
+def cell_nearest_loops(xs, starts, ox, oy, cell, nx, ny, upper2):
     """Per agent, the least ``|x_ij|²`` below ``upper2`` over the other agents (``inf`` if none): ``(N,)``.
 
-    A prange loop over the agents of :func:`cell_list`'s cells (each row its
-    own iteration; a minimum is exact in any order).
+    ``xs`` in :func:`cell_list`'s order; a prange loop over the agents (each
+    row its own iteration; a minimum is exact in any order).
     """
-    n = x.shape[0]
+    n = xs.shape[0]
     out = np.full(n, np.inf)
     for i in prange(n):
-        ci = min(int(np.floor((x[i, 0] - ox) / cell)), nx - 1)
-        cj = min(int(np.floor((x[i, 1] - oy) / cell)), ny - 1)
+        ci = min(int(np.floor((xs[i, 0] - ox) / cell)), nx - 1)
+        cj = min(int(np.floor((xs[i, 1] - oy) / cell)), ny - 1)
         best = np.inf
         for a in range(max(ci - 1, 0), min(ci + 2, nx)):
             for b in range(max(cj - 1, 0), min(cj + 2, ny)):
                 c = a * ny + b
-                for q in range(starts[c], starts[c + 1]):
-                    j = order[q]
+                for j in range(starts[c], starts[c + 1]):
                     if j == i:
                         continue
-                    dx = x[i, 0] - x[j, 0]
-                    dy = x[i, 1] - x[j, 1]
+                    dx = xs[i, 0] - xs[j, 0]
+                    dy = xs[i, 1] - xs[j, 1]
                     d2 = dx * dx + dy * dy
                     if d2 < upper2 and d2 < best:
                         best = d2

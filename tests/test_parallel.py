@@ -126,8 +126,10 @@ def test_cell_pair_counts_loops_by_hand():
     """Three agents on a line, 1 m apart: pairs within 1.0 and 2.0 m, each counted once at the lower index."""
     x = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])
     order, starts, lo, cell, nx, ny = M.cell_list(x, 2.0)
-    got = M.cell_pair_counts_loops(x, order, starts, lo[0], lo[1], cell, nx, ny, np.array([1.0, 4.0]))
-    assert got.tolist() == [[1, 2], [1, 1], [0, 0]]
+    got = M.cell_pair_counts_loops(x[order], starts, lo[0], lo[1], cell, nx, ny, np.array([1.0, 4.0]))
+    assert got.sum(axis=0).tolist() == [2, 3]
+    near = M.cell_nearest_loops(x[order], starts, lo[0], lo[1], cell, nx, ny, 4.0)
+    assert sorted(near.tolist()) == [1.0, 1.0, 1.0]
 
 
 @needs_numba
