@@ -35,7 +35,7 @@ from scipy.spatial import cKDTree
 from ..accel import have_numba, njit
 from ..events import Event, FailureDetected, FormationSwitched
 from ..nav import make_route, route_problems
-from ..neighbors import NeighborList, pair_sum
+from ..neighbors import NeighborList, decay_pair_sum, pair_sum
 from ..regions.ellipse import (
     average_distance,
     back_away,
@@ -237,9 +237,7 @@ def ellipse_local_control(
         # all agents repel (failed ones are obstacles to flow around); only
         # members are driven, so forces on the others are dropped below
         if neighbors is not None:  # None: the caller adds the cohesion term itself
-            i, j, diff, d2 = neighbors.pairs(x)
-            d = np.sqrt(d2)
-            u += pair_sum(n, i, j, (k_f * np.exp(-d / R_s))[:, None] * diff)  # Eq. 4.41
+            u += decay_pair_sum(x, neighbors, np.full(n, float(R_s)), k_f)  # Eq. 4.41, R_ij = R_s
     u[~members] = 0.0
     return u
 
