@@ -51,7 +51,23 @@ def test_the_bench_command_prints_a_row_per_case_and_names_bad_options(capsys):
     assert lines[0].startswith("| strategy | start | N | ms/step | sense") and len(lines) == 3
     assert lines[2].startswith("| apf | sparse | 30 |")
     for bad, field in ((["--strategies", "nope"], "--strategies"), (["--agents", "0"], "--agents"),
-                       (["--steps", "0"], "--steps")):
+                       (["--steps", "0"], "--steps"), (["--threads", "0"], "--threads")):
         assert main(["bench", *bad]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith(field)
+
+
+def test_threads_option_sets_the_kernels_thread_count(capsys):
+    from swarmshape import accel
+
+    before = accel.threads()
+    try:
+        assert main(["bench", "--strategies", "apf", "--agents", "20", "--start", "sparse", "--steps", "1",
+                     "--threads", "1"]) == 0
+        row = capsys.readouterr().out.strip().splitlines()[-1].split("|")
+        assert row[-3].strip() == "1" and accel.threads() == 1  # the threads column
+        assert main(["run", "ch3-open-40", "--threads", "0", "--out", "/nonexistent/never"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("--threads")
+    finally:
+        accel.set_threads(before)
