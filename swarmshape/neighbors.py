@@ -97,7 +97,7 @@ class NeighborList:
         i, j = self.candidates(x, mask)
         if self.kernel_ == "numba":
             if len(i) >= PARALLEL_MIN and have_numba():
-                return _filter_blocks.parallel(x, i, j, self.cutoff * self.cutoff)
+                return _kept_blocks.parallel(x, i, j, self.cutoff * self.cutoff, _NO_SCALE, False)
             return _filter_compiled(x, i, j, self.cutoff * self.cutoff)
         return filter_pairs(x, i, j, self.cutoff * self.cutoff)
 
@@ -169,12 +169,15 @@ _filter_compiled = njit(filter_pairs_loops)
 PAIR_BLOCK = 8192
 
 
-def filter_pairs_blocks(x, i, j, cutoff2):
-    """:func:`filter_pairs_loops` over blocks of :data:`PAIR_BLOCK` pairs, each block its own iteration.
+def kept_pairs_blocks(x, i, j, cutoff2, scale, exponent):
+    """The pairs within ``sqrt(cutoff2)`` over blocks of :data:`PAIR_BLOCK` pairs, each block its own iteration.
 
-    A first pass finds each block's kept pairs, a prefix sum places the
-    blocks, and a second pass writes them: the same pairs in the same order
-    as the one-pass loop, for any thread count.
+    Returns ``(i, j, diff, last)``: ``last`` is ``d2`` (:func:`filter_pairs_loops`)
+    or, with ``exponent``, ``-d / R_ij`` with ``R_ij = (scale_i + scale_j) / 2``
+    (:func:`decay_exponents_loops`). A first pass finds each block's kept
+    pairs, a prefix sum places the blocks, and a second pass writes them:
+    the same pairs in the same order and the same numbers as the one-pass
+    loops, for any thread count.
     """
     n = len(i)
     nb = (n + PAIR_BLOCK - 1) // PAIR_BLOCK
@@ -194,7 +197,7 @@ def filter_pairs_blocks(x, i, j, cutoff2):
     oi = np.empty(m, dtype=np.int64)
     oj = np.empty(m, dtype=np.int64)
     od = np.empty((m, 2))
-    o2 = np.empty(m)
+    last = np.empty(m)
     for blk in prange(nb):
         k = kept[blk]
         for p in range(blk * PAIR_BLOCK, min(n, (blk + 1) * PAIR_BLOCK)):
@@ -205,12 +208,14 @@ def filter_pairs_blocks(x, i, j, cutoff2):
                 oj[k] = b
                 od[k, 0] = x[a, 0] - x[b, 0]
                 od[k, 1] = x[a, 1] - x[b, 1]
-                o2[k] = d2[p]
+                last[k] = -np.sqrt(d2[p]) / (0.5 * (scale[a] + scale[b])) if exponent else d2[p]
                 k += 1
-    return oi, oj, od, o2
+    return oi, oj, od, last
 
 
-_filter_blocks = njit_parallel(filter_pairs_blocks)
+_kept_blocks = njit_parallel(kept_pairs_blocks)
+#: The ``scale`` of :func:`kept_pairs_blocks` when only distances are asked for.
+_NO_SCALE = np.zeros(0)
 
 
 def max_moved2_loops(x, ref):
@@ -247,8 +252,10 @@ def decay_pair_sum(
     c2 = neighbors.cutoff * neighbors.cutoff
     scale = np.asarray(scale, dtype=float)
     if neighbors.backend == "numba":
-        decay = _decay_blocks.parallel if len(i) >= PARALLEL_MIN and have_numba() else _decay_compiled
-        i, j, diff, s = decay(x, i, j, c2, scale)
+        if len(i) >= PARALLEL_MIN and have_numba():
+            i, j, diff, s = _kept_blocks.parallel(x, i, j, c2, scale, True)
+        else:
+            i, j, diff, s = _decay_compiled(x, i, j, c2, scale)
         return _sum_compiled(n, i, j, gain * np.exp(s), diff)
     i, j, diff, d2 = filter_pairs(x, i, j, c2)
     rp = 0.5 * (scale[i] + scale[j])
@@ -298,44 +305,7 @@ def weighted_pair_sum_loops(n, i, j, w, diff):
     return plus - minus
 
 
-def decay_exponents_blocks(x, i, j, cutoff2, scale):
-    """:func:`decay_exponents_loops` over blocks of :data:`PAIR_BLOCK` pairs (same output, any thread count)."""
-    n = len(i)
-    nb = (n + PAIR_BLOCK - 1) // PAIR_BLOCK
-    d2 = np.empty(n)
-    kept = np.zeros(nb + 1, dtype=np.int64)
-    for blk in prange(nb):
-        c = 0
-        for p in range(blk * PAIR_BLOCK, min(n, (blk + 1) * PAIR_BLOCK)):
-            dx = x[i[p], 0] - x[j[p], 0]
-            dy = x[i[p], 1] - x[j[p], 1]
-            d2[p] = dx * dx + dy * dy
-            c += 1 if d2[p] <= cutoff2 else 0
-        kept[blk + 1] = c
-    for blk in range(nb):
-        kept[blk + 1] += kept[blk]
-    m = kept[nb]
-    oi = np.empty(m, dtype=np.int64)
-    oj = np.empty(m, dtype=np.int64)
-    od = np.empty((m, 2))
-    os = np.empty(m)
-    for blk in prange(nb):
-        k = kept[blk]
-        for p in range(blk * PAIR_BLOCK, min(n, (blk + 1) * PAIR_BLOCK)):
-            if d2[p] <= cutoff2:
-                a = i[p]
-                b = j[p]
-                oi[k] = a
-                oj[k] = b
-                od[k, 0] = x[a, 0] - x[b, 0]
-                od[k, 1] = x[a, 1] - x[b, 1]
-                os[k] = -np.sqrt(d2[p]) / (0.5 * (scale[a] + scale[b]))
-                k += 1
-    return oi, oj, od, os
-
-
 _decay_compiled = njit(decay_exponents_loops)
-_decay_blocks = njit_parallel(decay_exponents_blocks)
 _sum_compiled = njit(weighted_pair_sum_loops)
 
 

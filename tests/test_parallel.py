@@ -99,7 +99,8 @@ def test_filter_pairs_blocks_agree_exactly(impl, thread_counts):
         pytest.skip("the fast extra (numba) is not installed")
     for t in thread_counts:
         accel.set_threads(t)
-        got = nb.filter_pairs_blocks(x, i, j, 2.25) if impl == "blocks" else nb._filter_blocks.parallel(x, i, j, 2.25)
+        run = nb.kept_pairs_blocks if impl == "blocks" else nb._kept_blocks.parallel
+        got = run(x, i, j, 2.25, nb._NO_SCALE, False)
         assert all(np.array_equal(a, b) for a, b in zip(got, ref, strict=True))
 
 
@@ -175,10 +176,10 @@ def test_decay_exponents_blocks_agree_exactly(impl, thread_counts):
     ref = nb.decay_exponents_loops(x, i, j, 1.5**2, scale)
     if impl == "parallel" and not accel.have_numba():
         pytest.skip("the fast extra (numba) is not installed")
-    run = nb.decay_exponents_blocks if impl == "blocks" else nb._decay_blocks.parallel
+    run = nb.kept_pairs_blocks if impl == "blocks" else nb._kept_blocks.parallel
     for t in thread_counts:
         accel.set_threads(t)
-        got = run(x, i, j, 2.25, scale)
+        got = run(x, i, j, 2.25, scale, True)
         assert all(np.array_equal(a, b) for a, b in zip(got, ref, strict=True))
 
 
