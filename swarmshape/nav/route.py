@@ -154,7 +154,7 @@ def descend(field: np.ndarray, start_iy: np.ndarray, start_ix: np.ndarray, steps
     """
     iy, ix = np.asarray(start_iy, dtype=np.int64).copy(), np.asarray(start_ix, dtype=np.int64).copy()
     padded = np.pad(field, 1, constant_values=np.inf)
-    if kernel != "numpy" and backend(kernel) == "numba":
+    if backend(kernel) == "numba":
         run = _descend_compiled.parallel if len(iy) * int(steps) >= PARALLEL_MIN else _descend_compiled
         return run(np.ascontiguousarray(padded, dtype=float), iy, ix, int(steps), NEIGHBOURS)
     rows, cols = [iy.copy()], [ix.copy()]
