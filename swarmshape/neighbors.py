@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .accel import PARALLEL_MIN, backend, forced_kernel, have_numba, njit, njit_parallel, prange
+from .accel import backend, forced_kernel, have_numba, njit, njit_parallel, prange
 from .arrays import rowdot, rows, where_rows
 
 __all__ = ["NeighborList", "decay_pair_sum", "neighbor_pairs", "pair_sum", "scatter_add"]
@@ -96,7 +96,7 @@ class NeighborList:
         x = np.asarray(positions, dtype=float)
         i, j = self.candidates(x, mask)
         if self.kernel_ == "numba":
-            if len(i) >= PARALLEL_MIN and have_numba():
+            if len(i) >= PAIRS_PARALLEL_MIN and have_numba():
                 return _kept_blocks.parallel(x, i, j, self.cutoff * self.cutoff, _NO_SCALE, False)
             return _filter_compiled(x, i, j, self.cutoff * self.cutoff)
         return filter_pairs(x, i, j, self.cutoff * self.cutoff)
@@ -167,6 +167,10 @@ _filter_compiled = njit(filter_pairs_loops)
 #: Pairs per block of the parallel filters: fixed, so that the blocks (and the output's order) do not depend on
 #: the thread count.
 PAIR_BLOCK = 8192
+#: Candidate pairs from which the filters run threaded in blocks. The blocked kernel's two passes cost about
+#: 1.6 times the one-pass loop on one thread; on this project's 2-core machine the two threads beat the one-pass
+#: loop only from about 1.5·10⁵ pairs (1.2× at 2·10⁵, 1.3× at 6·10⁵; slower at 2·10⁴).
+PAIRS_PARALLEL_MIN = 150_000
 
 
 def kept_pairs_blocks(x, i, j, cutoff2, scale, exponent):
@@ -252,7 +256,7 @@ def decay_pair_sum(
     c2 = neighbors.cutoff * neighbors.cutoff
     scale = np.asarray(scale, dtype=float)
     if neighbors.backend == "numba":
-        if len(i) >= PARALLEL_MIN and have_numba():
+        if len(i) >= PAIRS_PARALLEL_MIN and have_numba():
             i, j, diff, s = _kept_blocks.parallel(x, i, j, c2, scale, True)
         else:
             i, j, diff, s = _decay_compiled(x, i, j, c2, scale)
