@@ -102,9 +102,6 @@ def _check_ranges(args) -> None:
     max_time = getattr(args, "max_time", None)
     if max_time is not None and not (math.isfinite(max_time) and max_time > 0):
         problems.append(f"--max-time: must be a finite number > 0, got {max_time}")
-    threads = getattr(args, "threads", None)
-    if threads is not None and not 1 <= threads <= MAX_THREADS:
-        problems.append(f"--threads: must be an integer in 1..{MAX_THREADS}, got {threads}")
     if problems:
         raise ScenarioError(problems)
     _apply_threads(args)

@@ -19,10 +19,11 @@ def thread_counts():
     accel.set_threads(before)
 
 
-def test_set_threads_checks_its_argument():
+def test_set_threads_checks_its_argument(thread_counts):
     with pytest.raises(ValueError, match="threads"):
         accel.set_threads(0)
-    assert accel.set_threads(1) == 1 or not accel.have_numba()
+    assert accel.set_threads(1) == 1
+    assert accel.threads() == 1
 
 
 def test_repulsion_and_velocity_sums_agree_exactly():
@@ -135,7 +136,7 @@ def test_cell_pair_counts_loops_by_hand():
 
 @needs_numba
 def test_a_mission_is_the_same_on_one_and_two_threads(thread_counts):
-    """A dense 600-agent apf swarm (pair lists past PARALLEL_MIN: the threaded kernels run) for 15 steps."""
+    """A dense 600-agent apf swarm for 15 steps: the threaded cell-list metrics and map marking run."""
     from swarmshape.config import parse_scenario
     from swarmshape.runtime import Mission
     from swarmshape.sim import make_strategy
