@@ -20,8 +20,13 @@ A configuration ``NxB`` is ``B`` independent worlds of ``N`` agents each.
   over the shared map), stepped as ``swarmshape run`` steps it: sensing,
   planning, acting, the plant, the monitors and the recorder at its
   default cadence. ``B`` worlds are ``B`` :class:`~swarmshape.runtime.Mission`
-  objects stepped in turn (there is no batched runtime yet). One step is
-  0.05 s of simulated time.
+  objects stepped in turn. One step is 0.05 s of simulated time.
+* **swarmshape batched**: the same ``B`` worlds as one
+  :class:`~swarmshape.batch.BatchMission` (one array of ``N·B`` agents on
+  tiles of one plane), strategy ``apf`` with ``route: false`` (a batch has
+  no shared map per world) and the batch's per-world monitors (contacts,
+  minimum distance, arrival, paths; no recorded frames). When every world
+  has arrived the batch starts its next episode.
 
 The two are timed alternately (``--rounds`` rounds of ``--seconds`` each,
 the median reported), so that load on the machine hits both alike. The
@@ -113,6 +118,30 @@ class OursCase:
             m.step()
 
 
+class BatchCase:
+    """The ``B`` worlds of :class:`OursCase` as one :class:`~swarmshape.batch.BatchMission`."""
+
+    def __init__(self, n: int, b: int, seed: int = 0):
+        from swarmshape.batch import BatchMission
+        from swarmshape.control import strategies
+        from swarmshape.scenarios import load_scenario
+        from swarmshape.start import with_agent_count
+
+        scenario = with_agent_count(load_scenario(OURS, OVERRIDES), n)
+        self.batch = BatchMission([scenario] * b, strategies.make("apf", {"route": False}))
+        self.seed = seed
+        self.episodes = 0
+        self.batch.reset([seed + w for w in range(b)])
+        self.batch.step()
+
+    def step(self) -> None:
+        if self.batch.done:
+            self.episodes += 1
+            b = self.batch.size
+            self.batch.reset([self.seed + b * self.episodes + w for w in range(b)])
+        self.batch.step()
+
+
 def timed(case, seconds: float, min_steps: int = 1) -> tuple[int, float]:
     """Steps of ``case`` for about ``seconds`` of wall time: ``(steps, wall)``."""
     t0 = time.perf_counter()
@@ -125,11 +154,11 @@ def timed(case, seconds: float, min_steps: int = 1) -> tuple[int, float]:
 
 def measure(n: int, b: int, seconds: float, rounds: int) -> dict:
     """Both simulators on one configuration, alternately; the medians of agent-steps/s and ms per step."""
-    vm, ours = VmasCase(n, b), OursCase(n, b)
-    rates = {"vmas": [], "ours": []}
-    ms = {"vmas": [], "ours": []}
+    cases = {"vmas": VmasCase(n, b), "ours": OursCase(n, b), "batch": BatchCase(n, b)}
+    rates = {name: [] for name in cases}
+    ms = {name: [] for name in cases}
     for _ in range(rounds):
-        for name, case in (("vmas", vm), ("ours", ours)):
+        for name, case in cases.items():
             k, wall = timed(case, seconds)
             rates[name].append(n * b * k / wall)
             ms[name].append(1e3 * wall / k)
@@ -138,6 +167,7 @@ def measure(n: int, b: int, seconds: float, rounds: int) -> dict:
         row[f"{name}_agent_steps_per_s"] = float(np.median(rates[name]))
         row[f"{name}_ms_per_step"] = float(np.median(ms[name]))
     row["ratio"] = row["ours_agent_steps_per_s"] / row["vmas_agent_steps_per_s"]
+    row["batch_ratio"] = row["batch_agent_steps_per_s"] / row["vmas_agent_steps_per_s"]
     return row
 
 
@@ -148,14 +178,16 @@ def main(argv=None) -> int:
     ap.add_argument("--rounds", type=int, default=3)
     args = ap.parse_args(argv)
     configs = [parse_config(c) for c in args.configs]
-    print("| agents × worlds | total | VMAS ms/step | VMAS agent-steps/s | swarmshape ms/step | "
-          "swarmshape agent-steps/s | ratio | ratio per simulated s |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    print("| agents × worlds | total | VMAS ms/step | VMAS agent-steps/s | missions ms/step | "
+          "missions agent-steps/s | ratio | batched ms/step | batched agent-steps/s | ratio | "
+          "batched ratio per simulated s |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for n, b in configs:
         r = measure(n, b, args.seconds, args.rounds)
         print(f"| {n} × {b} | {n * b:,} | {r['vmas_ms_per_step']:,.1f} | {r['vmas_agent_steps_per_s']:,.0f} | "
               f"{r['ours_ms_per_step']:,.1f} | {r['ours_agent_steps_per_s']:,.0f} | {r['ratio']:.2f}× | "
-              f"{r['ratio'] / 2:.2f}× |", flush=True)
+              f"{r['batch_ms_per_step']:,.1f} | {r['batch_agent_steps_per_s']:,.0f} | {r['batch_ratio']:.2f}× | "
+              f"{r['batch_ratio'] / 2:.2f}× |", flush=True)
     return 0
 
 

@@ -490,7 +490,7 @@ class RecorderMonitor(Monitor):
 
 
 @dataclass
-class _Clock:
+class ReplanClock:
     """The controller clock: the next replan instant [s]."""
 
     period: float
@@ -577,7 +577,7 @@ class Mission:
         self.strategy.reset(self.context, rng_strategy)
         for m in self.monitors:
             m.reset(self.context)
-        self.clock_ = _Clock(self.context.replan_period)
+        self.clock_ = ReplanClock(self.context.replan_period)
         self.phase_s_ = dict.fromkeys(PHASES, 0.0)
         self.believed_alive_ = np.ones(self.context.count, dtype=bool)
         self.events_: list[Event] = []

@@ -54,6 +54,7 @@ def apf_terms(
     oa_range: float,
     neighbors: NeighborList | None = None,
     apart: np.ndarray | None = None,
+    groups: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
     """The unit-gain terms of Eqs. 3.3, 3.4 and 3.21 and the goal term, each ``(N, 2)``.
 
@@ -65,6 +66,9 @@ def apf_terms(
     ``apart`` ``(N,)`` bool marks agents cut off from the swarm by a known
     obstacle (the route's map): they neither feel the attraction nor count
     in ``x̄``, and follow their goal term (their route) back; None: nobody.
+    ``groups`` ``(N,)`` int gives each agent the swarm it coheres with
+    (``x̄`` per swarm: the worlds of a batch, :mod:`swarmshape.batch`);
+    None: one swarm.
     """
     n = len(positions)
     zero = np.zeros((n, 2))
@@ -75,7 +79,7 @@ def apf_terms(
     x = positions
     v = velocities
     together = idx if apart is None or apart[idx].all() else idx[~apart[idx]]
-    xbar = x[together].mean(axis=0)
+    xbar = x[together].mean(axis=0) if groups is None else group_centroids(x, together, groups)
 
     # neighbour pairs within the cutoff (KD-tree), repulsion (3.4) and v̄_i
     if neighbors is None:
@@ -108,11 +112,20 @@ def apf_terms(
         into = np.einsum("ij,ij->i", v_des[who], normal)
         slide = into < 0
         v_des[who[slide]] -= into[slide, None] * normal[slide]
-    attract = x - xbar
+    attract = x - (xbar if groups is None else xbar[groups])
     if apart is not None:
         attract[apart] = 0.0
     return {"A": attract, "W": v - vbar, "R": rep, "O": avoid, "G": k_g * (v_des - v), "vbar": vbar,
             "xbar": xbar}
+
+
+def group_centroids(x: np.ndarray, members: np.ndarray, groups: np.ndarray) -> np.ndarray:
+    """``(G, 2)`` centroid of each group's ``members`` (``x̄`` of Eq. 3.3 per swarm); a group without members: 0."""
+    g = groups[members]
+    size = max(int(groups.max(initial=-1)) + 1, 0)
+    count = np.bincount(g, minlength=size).astype(float)
+    sums = np.stack([np.bincount(g, weights=x[members, k], minlength=size) for k in (0, 1)], axis=1)
+    return sums / np.maximum(count, 1.0)[:, None]
 
 
 def repulsion_and_velocity_sums(n: int, i: np.ndarray, j: np.ndarray, diff: np.ndarray, w: np.ndarray,
@@ -515,6 +528,19 @@ class APFStrategy(Strategy):
             info=info,
         )
 
+    def batch_problems(self) -> list[str]:
+        """A batch runs the fixed gains straight at each world's target (no shared map, no tuner per world)."""
+        problems = []
+        if self.route is not False and self.route is not None:
+            problems.append("params.route: a batch of worlds has no shared map per world; set route: false")
+        if self.tuner != "none":
+            problems.append("params.tuner: a batch of worlds runs fixed gains; set tuner: none")
+        return problems
+
+    def batch_plan(self, obs: Observation, goals: np.ndarray, worlds: np.ndarray) -> Plan:
+        return Plan(regions=[], group=np.asarray(worlds, dtype=np.int64), goals=np.asarray(goals, dtype=float),
+                    leaders=np.array([-1]), stuck=None)
+
     def _goals(self, obs: Observation, centre: np.ndarray) -> np.ndarray:
         """``(N, 2)`` point each agent's goal term heads for: the target, or its waypoint along the route."""
         goals = np.repeat(self.target_[None], obs.n, axis=0)
@@ -593,6 +619,7 @@ class APFStrategy(Strategy):
             oa_range=self.oa_range_,
             neighbors=self.neighbors_,
             apart=plan.stuck,
+            groups=plan.group if plan.group.max(initial=0) > 0 else None,
         )
         if self.tuner_ is not None:
             # an agent that has hardly moved for a while away from its target has stalled (psoabg)

@@ -158,6 +158,22 @@ class Strategy(Parameters):
         nav = self.navigator()
         return nav.arrays() if nav is not None else None
 
+    def batch_problems(self) -> list[str]:
+        """Why this strategy, with these parameters, cannot plan a batch of worlds (:mod:`swarmshape.batch`).
+
+        Empty when it can: its ``act`` then serves every world's agents at
+        once and :meth:`batch_plan` plans them. The default: it cannot.
+        """
+        return [f"strategy: {self.name!r} does not plan a batch of worlds (batched: apf with route: false, "
+                "tuner: none)"]
+
+    def batch_plan(self, obs: Observation, goals: np.ndarray, worlds: np.ndarray) -> Plan:  # pragma: no cover
+        """The Plan of a batch: agent ``i`` of world ``worlds[i]`` heads for ``goals[i]``, its world's target.
+
+        Each world's agents form their own swarm (a group of the Plan).
+        """
+        raise NotImplementedError
+
     def plan(self, obs: Observation) -> Plan:  # pragma: no cover - interface
         raise NotImplementedError
 

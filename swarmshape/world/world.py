@@ -49,7 +49,7 @@ def shape_vertices(kind: str, spec, sides: int = 32) -> np.ndarray:
 class MovingObstacle:
     """A rigid obstacle translating with constant velocity or along waypoints.
 
-    Constant-velocity obstacles bounce off the arena border; waypoint
+    Constant-velocity obstacles bounce off the arena border (or ``bounds``); waypoint
     obstacles move at ``speed`` along the polyline, looping back to the first
     waypoint when ``loop`` is true and stopping at the last otherwise.
     """
@@ -62,7 +62,11 @@ class MovingObstacle:
     loop: bool = True
     is_circle: bool = False
     radius: float = 0.0
-    _next: int = field(default=1, repr=False)
+    #: ``(xmin, ymin, xmax, ymax)`` a velocity-driven obstacle bounces in; None: the arena's
+    bounds: tuple[float, float, float, float] | None = None
+    #: index of the waypoint it heads for
+    next_index: int = field(default=1, repr=False)
+    _radius: float | None = field(default=None, repr=False)
 
     @property
     def vertices(self) -> np.ndarray:
@@ -70,14 +74,17 @@ class MovingObstacle:
 
     @property
     def bound_radius(self) -> float:
-        return float(np.max(np.linalg.norm(self.base, axis=1)))
+        """Radius of the circle about ``ref`` that holds the shape [m]."""
+        if self._radius is None:
+            self._radius = float(np.max(np.linalg.norm(self.base, axis=1)))
+        return self._radius
 
     def current_velocity(self) -> np.ndarray:
         if self.velocity is not None:
             return self.velocity.copy()
-        if self.waypoints is None or self._next >= len(self.waypoints):
+        if self.waypoints is None or self.next_index >= len(self.waypoints):
             return np.zeros(2)
-        d = self.waypoints[self._next] - self.ref
+        d = self.waypoints[self.next_index] - self.ref
         n = np.linalg.norm(d)
         return d / n * self.speed if n > 0 else np.zeros(2)
 
@@ -97,16 +104,16 @@ class MovingObstacle:
             return
         budget = self.speed * dt
         while budget > 1e-12 and self.waypoints is not None:
-            if self._next >= len(self.waypoints):
+            if self.next_index >= len(self.waypoints):
                 if not self.loop:
                     return
-                self._next = 0
-            d = self.waypoints[self._next] - self.ref
+                self.next_index = 0
+            d = self.waypoints[self.next_index] - self.ref
             n = float(np.linalg.norm(d))
             if n <= budget:
-                self.ref = self.waypoints[self._next].astype(float).copy()
+                self.ref = self.waypoints[self.next_index].astype(float).copy()
                 budget -= n
-                self._next += 1
+                self.next_index += 1
             else:
                 self.ref = self.ref + d / n * budget
                 budget = 0.0
@@ -179,22 +186,40 @@ class World:
         self._fine_grid: SegmentGrid | None = None
         self._verlet: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._moving_segments_cache: tuple[np.ndarray, np.ndarray] | None = None
+        self._moving_velocity_cache: np.ndarray | None = None
         self._components_cache: tuple[np.ndarray, ...] | None = None
+        self._mover_tables()
+
+    def _mover_tables(self) -> None:
+        """Each moving obstacle's edges about its reference point, which mover owns each edge, its first edge."""
+        rel = [polygon_segments(m.base) for m in self.moving]
+        sizes = np.array([len(r) for r in rel], dtype=np.int64)
+        self._mover_edges = np.concatenate(rel) if rel else np.zeros((0, 2, 2))
+        self._edge_mover = np.repeat(np.arange(len(rel)), sizes)
+        self._mover_first = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64) if rel else sizes
+        self._mover_sizes = sizes
+        self._waypoints = waypoint_table(self.moving)
 
     # ------------------------------------------------------------------ state
     def step(self, dt: float) -> None:
         """Advance the moving obstacles by ``dt`` seconds."""
-        for mv in self.moving:
-            mv.step(dt, self.bounds)
+        if len(self.moving) >= self.MANY_MOVERS:
+            step_movers(self.moving, dt, self.bounds, self._waypoints)
+        else:
+            for mv in self.moving:
+                mv.step(dt, mv.bounds if mv.bounds is not None else self.bounds)
         if self.moving:
-            self._moving_segments_cache = None
-            self._components_cache = None
+            self._forget_moving()
+
+    def _forget_moving(self) -> None:
+        self._moving_segments_cache = None
+        self._moving_velocity_cache = None
+        self._components_cache = None
 
     def clear_caches(self) -> None:
         """Forget the cached Verlet lists and moving-obstacle geometry (the next query rebuilds them)."""
         self._verlet.clear()
-        self._moving_segments_cache = None
-        self._components_cache = None
+        self._forget_moving()
 
     def move_obstacle(self, k: int, position) -> None:
         """Place moving obstacle ``k`` (0-based among the moving ones) with its reference point at ``position``.
@@ -205,18 +230,20 @@ class World:
         if not 0 <= k < len(self.moving):
             raise IndexError(f"no moving obstacle {k} (the world has {len(self.moving)})")
         self.moving[k].ref = np.asarray(position, dtype=float).reshape(2).copy()
-        self._moving_segments_cache = None
-        self._components_cache = None
+        self._forget_moving()
+
+    def moving_refs(self) -> np.ndarray:
+        """``(K, 2)`` reference point of each moving obstacle now."""
+        return np.array([m.ref for m in self.moving], dtype=float).reshape(-1, 2)
 
     def moving_segments(self) -> tuple[np.ndarray, np.ndarray]:
         """Current moving-obstacle segments ``(Sm, 2, 2)`` and their owner ids."""
         if self._moving_segments_cache is None:
             if self.moving:
-                segs = [polygon_segments(m.vertices) for m in self.moving]
-                owner = np.concatenate(
-                    [np.full(len(s), self.moving_ids[k]) for k, s in enumerate(segs)]
-                )
-                self._moving_segments_cache = (np.concatenate(segs), owner)
+                # each edge is its shape's edge about the reference point, moved with it (= the vertex ring's edges)
+                at = self.moving_refs()[self._edge_mover]
+                segs = self._mover_edges + at[:, None, :]
+                self._moving_segments_cache = (segs, self.moving_ids[self._edge_mover])
             else:
                 self._moving_segments_cache = (np.zeros((0, 2, 2)), np.zeros(0, np.int64))
         return self._moving_segments_cache
@@ -225,9 +252,11 @@ class World:
         """Velocity ``(Sm, 2)`` of each moving segment."""
         if not self.moving:
             return np.zeros((0, 2))
-        return np.concatenate(
-            [np.repeat(m.current_velocity()[None], len(m.base), axis=0) for m in self.moving]
-        )
+        if self._moving_velocity_cache is None:
+            per = (mover_velocities(self.moving, self._waypoints) if len(self.moving) >= self.MANY_MOVERS
+                   else np.array([m.current_velocity() for m in self.moving], dtype=float))
+            self._moving_velocity_cache = per[self._edge_mover]
+        return self._moving_velocity_cache.copy()
 
     def segment_components(self) -> tuple[np.ndarray, ...]:
         """Current segments as flat arrays ``(ax, ay, ex, ey, owner)``, ``e = b - a``.
@@ -292,29 +321,46 @@ class World:
             pi, si = self._static_superset(points, radius)
         if not self.moving:
             return pi, si
-        ms, _ = self.moving_segments()
-        rows_all, segs_all = [pi], [si]
-        offset = len(self.static_segments)
-        start = 0
-        for mv in self.moving:
-            nv = len(mv.base)
-            dx = points[:, 0] - mv.ref[0]
-            dy = points[:, 1] - mv.ref[1]
-            near = np.flatnonzero(dx * dx + dy * dy <= (mv.bound_radius + radius) ** 2)
-            if len(near):
-                rows = np.repeat(near, nv)
-                segs = np.tile(np.arange(start, start + nv), len(near))
-                if exact:
-                    d = point_segment_distance(points[rows], ms[segs, 0], ms[segs, 1])
-                    rows, segs = rows[d <= radius], segs[d <= radius]
-                rows_all.append(rows)
-                segs_all.append(segs + offset)
-            start += nv
-        if len(rows_all) == 1:
+        rows, segs = self._moving_pairs(points, radius, exact)
+        if len(rows) == 0:
             return pi, si
-        rows = np.concatenate(rows_all)
-        segs = np.concatenate(segs_all)
+        rows = np.concatenate([pi, rows])
+        segs = np.concatenate([si, segs + len(self.static_segments)])
         order = np.argsort(rows, kind="stable")
+        return rows[order], segs[order]
+
+    #: From this many moving obstacles on, their candidate points come from a
+    #: grid of their reference points instead of one test of every point per
+    #: obstacle, and they are stepped as arrays (:func:`step_movers`).
+    MANY_MOVERS = 16
+
+    def _moving_pairs(self, points: np.ndarray, radius: float, exact: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Pairs ``(point, moving segment)`` within ``radius``, ordered by point then segment.
+
+        An obstacle's segments are tested for the points within its bounding
+        circle grown by ``radius``; with ``exact`` only the segments within
+        ``radius`` are kept.
+        """
+        ms, _ = self.moving_segments()
+        refs = self.moving_refs()
+        reach = np.array([m.bound_radius for m in self.moving]) + radius
+        if len(self.moving) >= self.MANY_MOVERS:
+            p, mv = near_refs(points, refs, float(reach.max()))
+        else:
+            p = np.concatenate([np.arange(len(points))] * len(self.moving)).astype(np.int64)
+            mv = np.repeat(np.arange(len(self.moving)), len(points))
+        dx = points[p, 0] - refs[mv, 0]
+        dy = points[p, 1] - refs[mv, 1]
+        near = dx * dx + dy * dy <= reach[mv] ** 2
+        p, mv = p[near], mv[near]
+        nv = self._mover_sizes[mv]
+        rows = np.repeat(p, nv)
+        within = np.arange(int(nv.sum())) - np.repeat(np.cumsum(nv) - nv, nv)
+        segs = np.repeat(self._mover_first[mv], nv) + within
+        if exact and len(rows):
+            d = point_segment_distance(points[rows], ms[segs, 0], ms[segs, 1])
+            rows, segs = rows[d <= radius], segs[d <= radius]
+        order = np.lexsort((segs, rows))
         return rows[order], segs[order]
 
     #: Verlet skin of the cached static-segment pair lists, in arena units
@@ -394,3 +440,120 @@ class World:
         """Points whose body of radius ``clearance`` is clear of every obstacle."""
         d = self.clearance(points, clearance)
         return (d >= clearance) & ~self.inside_obstacle(points)
+
+
+#: Largest dense cell table :func:`near_refs` builds; beyond, it looks cells up by binary search.
+MAX_REF_CELLS = 4_000_000
+
+
+def near_refs(points: np.ndarray, refs: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
+    """A superset of the pairs ``(point, ref)`` within ``reach``: the refs in the point's cell and the 8 adjacent.
+
+    Cells of side ``reach`` over the refs' bounding box (one ring of empty
+    cells around it); the refs sorted by cell, each cell's first ref and
+    count in a dense table, or found by binary search when the table would
+    exceed :data:`MAX_REF_CELLS`.
+    """
+    cell = max(float(reach), 1e-9)
+    lo = refs.min(axis=0) - cell
+    rc = np.floor((refs - lo) / cell).astype(np.int64)
+    nx, ny = int(rc[:, 0].max()) + 2, int(rc[:, 1].max()) + 2
+    key = rc[:, 1] * nx + rc[:, 0]
+    order = np.argsort(key, kind="stable")
+    dense = nx * ny <= MAX_REF_CELLS
+    if dense:
+        count = np.bincount(key, minlength=nx * ny)
+        first = np.cumsum(count) - count
+    else:
+        sorted_keys = key[order]
+    pc = np.floor((points - lo) / cell).astype(np.int64)
+    rows, cols = [], []
+    for ox in (-1, 0, 1):
+        for oy in (-1, 0, 1):
+            cx, cy = pc[:, 0] + ox, pc[:, 1] + oy
+            ok = (cx >= 0) & (cx < nx) & (cy >= 0) & (cy < ny)
+            k = np.where(ok, cy * nx + cx, 0)
+            if dense:
+                a, n = first[k], np.where(ok, count[k], 0)
+            else:
+                a = np.searchsorted(sorted_keys, k, side="left")
+                n = np.where(ok, np.searchsorted(sorted_keys, k, side="right") - a, 0)
+            total = int(n.sum())
+            if total:
+                rows.append(np.repeat(np.arange(len(points)), n))
+                cols.append(order[np.repeat(a - (np.cumsum(n) - n), n) + np.arange(total)])
+    if not rows:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    return np.concatenate(rows), np.concatenate(cols)
+
+
+def waypoint_table(movers) -> tuple[np.ndarray, np.ndarray]:
+    """``(K, W, 2)`` waypoints of each mover (nan padded) and ``(K,)`` how many it has."""
+    counts = np.array([len(m.waypoints) if m.waypoints is not None else 0 for m in movers], dtype=np.int64)
+    table = np.full((len(movers), max(1, int(counts.max(initial=0))), 2), np.nan)
+    for k, m in enumerate(movers):
+        if counts[k]:
+            table[k, :counts[k]] = m.waypoints
+    return table, counts
+
+
+def step_movers(movers, dt: float, bounds: tuple[float, float, float, float],
+                waypoints: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+    """:meth:`MovingObstacle.step` of many movers at once: the waypoint followers as arrays, the others one by one.
+
+    The same rule as the method, written over arrays (the distances' last
+    bits may differ from the method's scalar norm). ``waypoints`` is
+    :func:`waypoint_table` of ``movers``, when the caller keeps it.
+    """
+    wp_all, count_all = waypoints if waypoints is not None else waypoint_table(movers)
+    idx = []
+    for k, m in enumerate(movers):
+        if m.velocity is not None:
+            m.step(dt, m.bounds if m.bounds is not None else bounds)
+        elif m.waypoints is not None:
+            idx.append(k)
+    if not idx:
+        return
+    follow = [movers[k] for k in idx]
+    wp, count = wp_all[idx], count_all[idx]
+    ref = np.array([m.ref for m in follow], dtype=float)
+    nxt = np.array([m.next_index for m in follow], dtype=np.int64)
+    loop = np.array([m.loop for m in follow], dtype=bool)
+    budget = np.array([m.speed for m in follow], dtype=float) * dt
+    active = budget > 1e-12
+    rows = np.arange(len(follow))
+    while active.any():
+        wrap = active & (nxt >= count)
+        active &= ~(wrap & ~loop)
+        nxt[wrap & loop] = 0
+        d = wp[rows, np.minimum(nxt, count - 1)] - ref
+        n = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
+        arrive = active & (n <= budget)
+        part = active & ~arrive
+        ref[arrive] = wp[rows[arrive], nxt[arrive]]
+        budget[arrive] -= n[arrive]
+        nxt[arrive] += 1
+        ref[part] += d[part] / n[part, None] * budget[part, None]
+        budget[part] = 0.0
+        active &= budget > 1e-12
+    for k, m in enumerate(follow):
+        m.ref = ref[k].copy()
+        m.next_index = int(nxt[k])
+
+
+def mover_velocities(movers, waypoints: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """``(K, 2)`` :meth:`MovingObstacle.current_velocity` of many movers at once (``waypoints``: as in :func:`step_movers`)."""
+    out = np.zeros((len(movers), 2))
+    wp, count = waypoints if waypoints is not None else waypoint_table(movers)
+    ref = np.array([m.ref for m in movers], dtype=float).reshape(-1, 2)
+    nxt = np.array([m.next_index for m in movers], dtype=np.int64)
+    speed = np.array([m.speed for m in movers], dtype=float)
+    going = (count > 0) & (nxt < count)
+    rows = np.flatnonzero(going)
+    d = wp[rows, nxt[rows]] - ref[rows]
+    n = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
+    out[rows] = np.where(n[:, None] > 0, d / np.maximum(n, 1e-300)[:, None] * speed[rows, None], 0.0)
+    for k, m in enumerate(movers):
+        if m.velocity is not None:
+            out[k] = m.velocity
+    return out

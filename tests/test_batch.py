@@ -1,0 +1,206 @@
+"""The batched runtime: B worlds stepped as one array agree with B missions stepped alone."""
+
+import numpy as np
+import pytest
+
+from swarmshape.batch import BatchMission, batch_problems, tile_scenarios
+from swarmshape.control import strategies
+from swarmshape.errors import ScenarioError
+from swarmshape.maps import generate
+from swarmshape.runtime import Mission, SimulationError
+from swarmshape.world.world import World, mover_velocities, near_refs, step_movers
+
+#: Steps over which a batched world and the same world alone are compared: short enough that rounding
+#: (positions carry the tile's offset) has not grown; the two agree to about 1e-13 m there.
+SHORT = 120
+#: What "the same" means over SHORT steps [m].
+CLOSE = 1e-7
+
+KEYS = ("success", "mission_time", "steps", "targets_reached", "obstacle_collisions", "agent_collisions")
+
+
+def apf():
+    return strategies.make("apf", {"route": False})
+
+
+def short(scenario, seconds):
+    return scenario.model_copy(update={"run": scenario.run.model_copy(update={"max_time": float(seconds)})})
+
+
+def alone(scenario, seed, steps):
+    m = Mission.from_scenario(scenario, apf())
+    m.reset(seed)
+    out = []
+    for _ in range(steps):
+        if m.done:
+            break
+        m.step()
+        out.append(m.plant.state().positions.copy())
+    return m, out
+
+
+def world_positions(batch, w):
+    lay = batch.layout
+    return batch.plant.state().positions[lay.starts[w]:lay.starts[w + 1]] - lay.offsets[w]
+
+
+@pytest.fixture(scope="module")
+def maps():
+    """Three generated worlds of one swarm design: a funnel, a field of obstacles, crossing movers."""
+    return [short(generate(f, seed=s, agents=12, strategy="apf").scenario, SHORT * 0.05)
+            for f, s in (("funnel", 0), ("field", 1), ("crossing", 2))]
+
+
+def test_each_world_of_a_batch_moves_as_it_would_alone(maps):
+    batch = BatchMission(maps, apf())
+    batch.reset([3, 4, 5])
+    runs = [alone(sc, seed, SHORT) for sc, seed in zip(maps, (3, 4, 5), strict=True)]
+    worst = np.zeros(len(maps))
+    for k in range(SHORT):
+        batch.step()
+        for w, (_, traj) in enumerate(runs):
+            if k < len(traj):
+                worst[w] = max(worst[w], np.abs(world_positions(batch, w) - traj[k]).max())
+    assert np.all(worst < CLOSE), worst
+    assert batch.done
+    for w, row in enumerate(batch.results()):
+        ref = runs[w][0].result().summary
+        for key in KEYS:
+            assert row[key] == ref[key], (w, key)
+        for key in ("path_length_mean", "tvi", "min_agent_distance", "reached_fraction"):
+            assert row[key] == pytest.approx(ref[key], abs=1e-6), (w, key)
+        assert row["batch_size"] == 3 and row["seed"] == 3 + w and row["scenario"] == maps[w].name
+
+
+def test_a_world_does_not_feel_the_others(maps):
+    a = BatchMission([maps[0], maps[1]], apf())
+    b = BatchMission([maps[0], maps[2], maps[2]], apf())
+    a.reset([0, 1])
+    b.reset([0, 7, 8])
+    for _ in range(60):
+        a.step()
+        b.step()
+        assert np.abs(world_positions(a, 0) - world_positions(b, 0)).max() < 1e-9
+
+
+def test_tiles_do_not_overlap_and_keep_each_world_walled(maps):
+    combined, lay = tile_scenarios(maps)
+    assert lay.size == 3 and lay.counts.tolist() == [12, 12, 12] and len(lay.world_of) == 36
+    lo = lay.offsets
+    hi = lo + np.array([[sc.arena.width, sc.arena.height] for sc in maps])
+    for i in range(3):
+        for j in range(i + 1, 3):
+            apart = np.maximum(lo[j] - hi[i], lo[i] - hi[j]).max()
+            assert apart >= 10.0  # the gap between two tiles' walls
+    world = World(combined)
+    # every world's own walls are there: a point just outside an arena is inside an obstacle
+    outside = np.array([[lo[w, 0] - 0.5, lo[w, 1] + 1.0] for w in range(3)])
+    assert world.inside_obstacle(outside).all()
+    assert len(combined.targets) == sum(len(sc.targets) for sc in maps)
+
+
+def test_monitors_count_contacts_and_arrivals_per_world():
+    """External commands: world 0's two agents are driven into each other, world 1's stand still."""
+    from swarmshape.config import parse_scenario
+
+    data = {"name": "two", "arena": {"width": 40, "height": 40}, "targets": [[35, 35]],
+            "swarm": {"count": 2, "start": {"positions": [[10, 30], [12, 30]]}, "body_radius": 0.25},
+            "run": {"max_time": 3}}
+    sc = parse_scenario(data)
+    at_goal = parse_scenario({**data, "targets": [[11, 30]]})
+    batch = BatchMission([sc, sc, at_goal], None, command_kind="velocity")
+    batch.reset([0, 0, 0])
+    lay = batch.layout
+    toward = np.zeros((6, 2))
+    toward[0] = [1.0, 0.0]
+    toward[1] = [-1.0, 0.0]
+    infos = []
+    while not batch.done:
+        infos.append(batch.step(toward))
+    rows = batch.results()
+    assert rows[0]["agent_collisions"] > 0 and rows[0]["min_agent_distance"] < 2 * sc.swarm.body_radius
+    assert rows[1]["agent_collisions"] == 0 and rows[1]["min_agent_distance"] == pytest.approx(2.0)
+    assert rows[2]["success"] and rows[2]["mission_time"] == pytest.approx(0.05) and rows[2]["steps"] == 1
+    assert not rows[0]["success"] and rows[0]["steps"] == 60
+    assert not infos[0].running[2] and infos[0].running[:2].all()
+    assert rows[1]["path_length_mean"] == 0.0 and rows[1]["tvi"] == 1.0
+    assert lay.local(batch.plant.state().positions)[2:4].tolist() == [[10.0, 30.0], [12.0, 30.0]]
+
+
+def test_bad_batches_are_refused_naming_the_field(maps):
+    faster = maps[1].model_copy(update={"swarm": maps[1].swarm.model_copy(update={"max_speed": 2.0})})
+    assert batch_problems([maps[0], faster]) == [
+        "world[1].swarm.max_speed: differs from world[0]'s (a batch shares one swarm design)"]
+    open_field = maps[0].model_copy(update={"arena": maps[0].arena.model_copy(update={"walls": False})})
+    with pytest.raises(ScenarioError, match=r"world\[0\]\.arena\.walls"):
+        BatchMission([open_field], apf())
+    with pytest.raises(ScenarioError, match="params.route"):
+        BatchMission(maps, strategies.make("apf"))
+    with pytest.raises(ScenarioError, match="params.tuner"):
+        BatchMission(maps, strategies.make("apf", {"route": False, "tuner": "bat"}))
+    with pytest.raises(ScenarioError, match="strategy: 'ellipse'"):
+        BatchMission(maps, strategies.make("ellipse"))
+    with pytest.raises(ScenarioError, match="scenarios"):
+        BatchMission([], apf())
+    batch = BatchMission(maps, None, command_kind="velocity")
+    with pytest.raises(ScenarioError, match="seeds"):
+        batch.reset([0, 1])
+    batch.reset([0, 1, 2])
+    with pytest.raises(SimulationError, match=r"commands: need \(36, 2\)"):
+        batch.step(np.zeros((35, 2)))
+    with pytest.raises(ValueError, match="commands"):
+        batch.step()
+
+
+# ----------------------------------------------------------------------------- many movers
+
+
+def _movers_world(k, rng):
+    obstacles = []
+    for q in range(k):
+        c = rng.uniform(5, 95, 2).tolist()
+        if q % 3 == 0:
+            obstacles.append({"moving": {"circle": {"center": c, "radius": 1.0},
+                                         "velocity": rng.uniform(-1, 1, 2).tolist()}})
+        else:
+            way = [c, rng.uniform(5, 95, 2).tolist(), rng.uniform(5, 95, 2).tolist()]
+            obstacles.append({"moving": {"rectangle": {"min": c, "max": [c[0] + 1.5, c[1] + 0.8]},
+                                         "waypoints": way, "speed": float(rng.uniform(0.3, 3.0)),
+                                         "loop": bool(q % 2)}})
+    from swarmshape.config import parse_scenario
+
+    return World(parse_scenario({"name": "movers", "arena": {"width": 100, "height": 100},
+                                 "obstacles": obstacles, "targets": [[50, 50]],
+                                 "swarm": {"count": 1, "start": {"positions": [[1, 1]]}}}))
+
+
+def test_movers_stepped_as_arrays_follow_the_scalar_rule():
+    rng = np.random.default_rng(5)
+    a, b = _movers_world(20, rng), _movers_world(20, np.random.default_rng(5))
+    for _ in range(400):
+        va = mover_velocities(a.moving)
+        vb = np.array([m.current_velocity() for m in b.moving])
+        assert np.abs(va - vb).max() < 1e-12
+        step_movers(a.moving, 0.05, a.bounds)
+        for m in b.moving:
+            m.step(0.05, b.bounds)
+        ra = np.array([m.ref for m in a.moving])
+        rb = np.array([m.ref for m in b.moving])
+        assert np.abs(ra - rb).max() < 1e-9
+        assert [m.next_index for m in a.moving] == [m.next_index for m in b.moving]
+
+
+def test_moving_pairs_from_the_grid_are_the_pairs_of_every_point_and_mover():
+    world = _movers_world(40, np.random.default_rng(2))
+    points = np.random.default_rng(3).uniform(0, 100, (3000, 2))
+    for radius in (0.3, 2.0, 6.0):
+        got = world.query_segments(points, radius)
+        world.MANY_MOVERS = 10_000  # the same world, every point tested against every mover
+        want = world.query_segments(points, radius)
+        del world.MANY_MOVERS
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+    refs = np.random.default_rng(4).uniform(0, 50, (60, 2))
+    p, r = near_refs(points[:500] / 2, refs, 3.0)
+    d = np.linalg.norm(points[:500, None] / 2 - refs[None], axis=-1)
+    close = set(zip(*np.nonzero(d <= 3.0), strict=True))
+    assert close <= set(zip(p.tolist(), r.tolist(), strict=True))
