@@ -345,8 +345,8 @@ class BatchMonitor:
             return inside
         import shapely
 
-        refs = np.array([mv.ref for mv in world.moving])
-        reach = np.array([mv.bound_radius for mv in world.moving])
+        refs = world.moving_refs()
+        reach = world.moving_radii()
         cand = self.movers_[self.layout.world_of]  # (M, k)
         d = np.linalg.norm(positions[:, None, :] - refs[np.maximum(cand, 0)], axis=-1)
         agent, col = np.nonzero((cand >= 0) & (d <= reach[np.maximum(cand, 0)]))

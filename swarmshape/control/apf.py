@@ -105,9 +105,7 @@ def apf_terms(
     gdir = to_goal / np.maximum(gdist, 1e-9)[:, None]
     v_des = gdir * (goal_speed * np.minimum(1.0, gdist / goal_slow_radius))[:, None]
     if len(ag):
-        order = np.lexsort((dist, ag))
-        first = order[np.r_[True, ag[order][1:] != ag[order][:-1]]]
-        who = ag[first]
+        who, first = nearest_reading(n, hit_points.shape[1], ag, ray[keep], dist)
         normal = rel[first] / dsafe[first][:, None]
         into = np.einsum("ij,ij->i", v_des[who], normal)
         slide = into < 0
@@ -117,6 +115,20 @@ def apf_terms(
         attract[apart] = 0.0
     return {"A": attract, "W": v - vbar, "R": rep, "O": avoid, "G": k_g * (v_des - v), "vbar": vbar,
             "xbar": xbar}
+
+
+def nearest_reading(n: int, m: int, ag: np.ndarray, ray: np.ndarray, dist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each reading agent's nearest reading: ``(who, first)``, agents ascending, ``first`` indexing ``ag``.
+
+    ``ag``, ``ray`` and ``dist`` list readings in row-major order of an
+    ``(n, m)`` agent × ray table; of equal distances the lower ray wins.
+    """
+    table = np.full((n, m), np.inf)
+    table[ag, ray] = dist
+    where = np.full((n, m), -1, dtype=np.int64)
+    where[ag, ray] = np.arange(len(ag))
+    who = np.flatnonzero(np.isfinite(table).any(axis=1))
+    return who, where[who, np.argmin(table[who], axis=1)]
 
 
 def group_centroids(x: np.ndarray, members: np.ndarray, groups: np.ndarray) -> np.ndarray:

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..accel import backend, njit
 from ..config import Scenario
 from ..limits import MAX_GRID_CELLS
 from ..resources import grid_shape
@@ -188,6 +189,11 @@ class World:
         self._moving_segments_cache: tuple[np.ndarray, np.ndarray] | None = None
         self._moving_velocity_cache: np.ndarray | None = None
         self._components_cache: tuple[np.ndarray, ...] | None = None
+        self._refs_cache: np.ndarray | None = None
+        self._ref_cells: RefCells | None = None
+        self._all_segments_cache: tuple[np.ndarray, np.ndarray] | None = None
+        self._segments_buffer: tuple[np.ndarray, np.ndarray] | None = None
+        self._static_components: tuple[np.ndarray, ...] | None = None
         self._mover_tables()
 
     def _mover_tables(self) -> None:
@@ -198,13 +204,14 @@ class World:
         self._edge_mover = np.repeat(np.arange(len(rel)), sizes)
         self._mover_first = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64) if rel else sizes
         self._mover_sizes = sizes
-        self._waypoints = waypoint_table(self.moving)
+        self._mover_table = MoverTable.of(self.moving)
+        self._mover_radii = np.array([m.bound_radius for m in self.moving], dtype=float)
 
     # ------------------------------------------------------------------ state
     def step(self, dt: float) -> None:
         """Advance the moving obstacles by ``dt`` seconds."""
         if len(self.moving) >= self.MANY_MOVERS:
-            step_movers(self.moving, dt, self.bounds, self._waypoints)
+            step_movers(self.moving, dt, self.bounds, self._mover_table)
         else:
             for mv in self.moving:
                 mv.step(dt, mv.bounds if mv.bounds is not None else self.bounds)
@@ -212,6 +219,9 @@ class World:
             self._forget_moving()
 
     def _forget_moving(self) -> None:
+        self._refs_cache = None
+        self._ref_cells = None
+        self._all_segments_cache = None
         self._moving_segments_cache = None
         self._moving_velocity_cache = None
         self._components_cache = None
@@ -233,8 +243,14 @@ class World:
         self._forget_moving()
 
     def moving_refs(self) -> np.ndarray:
-        """``(K, 2)`` reference point of each moving obstacle now."""
-        return np.array([m.ref for m in self.moving], dtype=float).reshape(-1, 2)
+        """``(K, 2)`` reference point of each moving obstacle now (cached until they move)."""
+        if self._refs_cache is None:
+            self._refs_cache = np.array([m.ref for m in self.moving], dtype=float).reshape(-1, 2)
+        return self._refs_cache
+
+    def moving_radii(self) -> np.ndarray:
+        """``(K,)`` radius of the circle about its reference point that holds each moving obstacle [m]."""
+        return self._mover_radii
 
     def moving_segments(self) -> tuple[np.ndarray, np.ndarray]:
         """Current moving-obstacle segments ``(Sm, 2, 2)`` and their owner ids."""
@@ -253,7 +269,7 @@ class World:
         if not self.moving:
             return np.zeros((0, 2))
         if self._moving_velocity_cache is None:
-            per = (mover_velocities(self.moving, self._waypoints) if len(self.moving) >= self.MANY_MOVERS
+            per = (mover_velocities(self.moving, self._mover_table, self.moving_refs()) if len(self.moving) >= self.MANY_MOVERS
                    else np.array([m.current_velocity() for m in self.moving], dtype=float))
             self._moving_velocity_cache = per[self._edge_mover]
         return self._moving_velocity_cache.copy()
@@ -266,26 +282,40 @@ class World:
         """
         if self._components_cache is None:
             segs, owner = self.segments()
-            a = segs[:, 0]
-            e = segs[:, 1] - segs[:, 0]
-            self._components_cache = (
-                np.ascontiguousarray(a[:, 0]),
-                np.ascontiguousarray(a[:, 1]),
-                np.ascontiguousarray(e[:, 0]),
-                np.ascontiguousarray(e[:, 1]),
-                owner,
-            )
+            n_static = len(self.static_segments)
+            if not self.moving or self._static_components is None:
+                a = segs[:, 0]
+                e = segs[:, 1] - segs[:, 0]
+                comps = tuple(np.ascontiguousarray(c) for c in (a[:, 0], a[:, 1], e[:, 0], e[:, 1])) + (owner,)
+                if self.moving:
+                    self._static_components = comps  # the static part stays; the movers' tail is rewritten
+            else:
+                comps = self._static_components
+                tail = segs[n_static:]
+                a = tail[:, 0]
+                e = tail[:, 1] - tail[:, 0]
+                for buf, part in zip(comps[:4], (a[:, 0], a[:, 1], e[:, 0], e[:, 1]), strict=True):
+                    buf[n_static:] = part
+            self._components_cache = comps
         return self._components_cache
 
     def segments(self) -> tuple[np.ndarray, np.ndarray]:
-        """All current segments ``(S, 2, 2)``: static first, then moving; and owners."""
+        """All current segments ``(S, 2, 2)``: static first, then moving; and owners.
+
+        With moving obstacles the arrays are rewritten in place when they
+        move: read them before the next :meth:`step`.
+        """
         ms, mo = self.moving_segments()
         if len(ms) == 0:
             return self.static_segments, self.static_owner
-        return (
-            np.concatenate([self.static_segments, ms]),
-            np.concatenate([self.static_owner, mo]),
-        )
+        if self._all_segments_cache is None:
+            if self._segments_buffer is None:
+                self._segments_buffer = (np.concatenate([self.static_segments, ms]),
+                                         np.concatenate([self.static_owner, mo]))
+            else:
+                self._segments_buffer[0][len(self.static_segments):] = ms
+            self._all_segments_cache = self._segments_buffer
+        return self._all_segments_cache
 
     # ---------------------------------------------------------------- queries
     FINE_REACH = 1.0
@@ -343,9 +373,13 @@ class World:
         """
         ms, _ = self.moving_segments()
         refs = self.moving_refs()
-        reach = np.array([m.bound_radius for m in self.moving]) + radius
+        reach = self._mover_radii + radius
         if len(self.moving) >= self.MANY_MOVERS:
-            p, mv = near_refs(points, refs, float(reach.max()))
+            if self._ref_cells is None or self._ref_cells.cell < float(reach.max()):
+                # one table a step serves every query up to the world's reach
+                side = max(float(reach.max()), float(reach.max()) - radius + self.reach)
+                self._ref_cells = RefCells.build(refs, side)
+            p, mv = near_refs(points, refs, reach, cells=self._ref_cells)
         else:
             p = np.concatenate([np.arange(len(points))] * len(self.moving)).astype(np.int64)
             mv = np.repeat(np.arange(len(self.moving)), len(points))
@@ -446,38 +480,91 @@ class World:
 MAX_REF_CELLS = 4_000_000
 
 
-def near_refs(points: np.ndarray, refs: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
-    """A superset of the pairs ``(point, ref)`` within ``reach``: the refs in the point's cell and the 8 adjacent.
+@dataclass(frozen=True)
+class RefCells:
+    """Reference points binned in square cells, for :func:`near_refs`.
 
-    Cells of side ``reach`` over the refs' bounding box (one ring of empty
-    cells around it); the refs sorted by cell, each cell's first ref and
-    count in a dense table, or found by binary search when the table would
-    exceed :data:`MAX_REF_CELLS`.
+    Attributes
+    ----------
+    refs
+        ``(K, 2)`` the points.
+    lo, cell, nx, ny
+        Corner of cell ``(0, 0)`` (one empty ring below the points), cell side, cells along x and y.
+    key, order
+        Each point's cell ``y * nx + x`` and the points sorted by it.
+    first, count
+        Each cell's first position in ``order`` and its number of points (None beyond :data:`MAX_REF_CELLS`).
     """
-    cell = max(float(reach), 1e-9)
-    lo = refs.min(axis=0) - cell
-    rc = np.floor((refs - lo) / cell).astype(np.int64)
-    nx, ny = int(rc[:, 0].max()) + 2, int(rc[:, 1].max()) + 2
-    key = rc[:, 1] * nx + rc[:, 0]
-    order = np.argsort(key, kind="stable")
-    dense = nx * ny <= MAX_REF_CELLS
-    if dense:
-        count = np.bincount(key, minlength=nx * ny)
-        first = np.cumsum(count) - count
-    else:
-        sorted_keys = key[order]
+
+    refs: np.ndarray
+    lo: np.ndarray
+    cell: float
+    nx: int
+    ny: int
+    key: np.ndarray
+    order: np.ndarray
+    first: np.ndarray | None
+    count: np.ndarray | None
+
+    @classmethod
+    def build(cls, refs: np.ndarray, cell: float) -> RefCells:
+        refs = np.ascontiguousarray(refs, dtype=float).reshape(-1, 2)
+        cell = max(float(cell), 1e-9)
+        lo = refs.min(axis=0) - cell
+        rc = np.floor((refs - lo) / cell).astype(np.int64)
+        nx, ny = int(rc[:, 0].max()) + 2, int(rc[:, 1].max()) + 2
+        key = rc[:, 1] * nx + rc[:, 0]
+        order = np.argsort(key, kind="stable")
+        first = count = None
+        if nx * ny <= MAX_REF_CELLS:
+            count = np.bincount(key, minlength=nx * ny)
+            first = np.cumsum(count) - count
+        return cls(refs, lo, cell, nx, ny, key, order, first, count)
+
+
+def near_refs(points: np.ndarray, refs: np.ndarray, reach, kernel: str = "auto",
+              cells: RefCells | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs ``(point, ref)`` within ``reach`` of each other (``reach``: a number or one per ref).
+
+    The refs binned in cells of side ``max(reach)`` (:class:`RefCells`; or
+    ``cells``, built for these refs with a side at least ``max(reach)``);
+    each point tests the refs of its cell and the 8 adjacent,
+    ``dx² + dy² <= reach²``. Compiled (:func:`near_refs_loops`) when numba
+    is installed and the cell table is dense; the pairs are the same,
+    ordered by point.
+    """
+    points = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
+    refs = np.ascontiguousarray(refs, dtype=float).reshape(-1, 2)
+    reach = np.broadcast_to(np.asarray(reach, dtype=float), (len(refs),))
+    if len(points) == 0 or len(refs) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    if cells is None or cells.cell < float(reach.max()):
+        cells = RefCells.build(refs, float(reach.max()))
+    reach2 = np.ascontiguousarray(reach * reach)
+    if cells.first is not None and backend(kernel) == "numba":
+        return _near_refs_compiled(points, refs, reach2, float(cells.lo[0]), float(cells.lo[1]), cells.cell,
+                                   cells.nx, cells.ny, cells.first, cells.count, cells.order)
+    p, r = _cell_candidates(points, cells.lo, cells.cell, cells.nx, cells.ny, cells.key, cells.order)
+    dx = points[p, 0] - refs[r, 0]
+    dy = points[p, 1] - refs[r, 1]
+    keep = dx * dx + dy * dy <= reach2[r]
+    p, r = p[keep], r[keep]
+    by_point = np.argsort(p, kind="stable")
+    return p[by_point], r[by_point]
+
+
+def _cell_candidates(points, lo, cell, nx, ny, key, order) -> tuple[np.ndarray, np.ndarray]:
+    """``(point, ref)`` pairs of the refs in each point's cell and the 8 adjacent (binary search on the keys)."""
+    sorted_keys = key[order]
     pc = np.floor((points - lo) / cell).astype(np.int64)
     rows, cols = [], []
     for ox in (-1, 0, 1):
         for oy in (-1, 0, 1):
             cx, cy = pc[:, 0] + ox, pc[:, 1] + oy
             ok = (cx >= 0) & (cx < nx) & (cy >= 0) & (cy < ny)
-            k = np.where(ok, cy * nx + cx, 0)
-            if dense:
-                a, n = first[k], np.where(ok, count[k], 0)
-            else:
-                a = np.searchsorted(sorted_keys, k, side="left")
-                n = np.where(ok, np.searchsorted(sorted_keys, k, side="right") - a, 0)
+            k = np.where(ok, cy * nx + cx, -1)
+            a = np.searchsorted(sorted_keys, k, side="left")
+            n = np.where(ok, np.searchsorted(sorted_keys, k, side="right") - a, 0)
             total = int(n.sum())
             if total:
                 rows.append(np.repeat(np.arange(len(points)), n))
@@ -487,39 +574,97 @@ def near_refs(points: np.ndarray, refs: np.ndarray, reach: float) -> tuple[np.nd
     return np.concatenate(rows), np.concatenate(cols)
 
 
-def waypoint_table(movers) -> tuple[np.ndarray, np.ndarray]:
-    """``(K, W, 2)`` waypoints of each mover (nan padded) and ``(K,)`` how many it has."""
-    counts = np.array([len(m.waypoints) if m.waypoints is not None else 0 for m in movers], dtype=np.int64)
-    table = np.full((len(movers), max(1, int(counts.max(initial=0))), 2), np.nan)
-    for k, m in enumerate(movers):
-        if counts[k]:
-            table[k, :counts[k]] = m.waypoints
-    return table, counts
+def near_refs_loops(points, refs, reach2, lo0, lo1, cell, nx, ny, first, count, order):
+    """:func:`near_refs` over a dense cell table as loops: count each point's pairs, then write them."""
+    n = points.shape[0]
+    found = np.zeros(n + 1, dtype=np.int64)
+    rows = np.empty(0, dtype=np.int64)
+    cols = np.empty(0, dtype=np.int64)
+    for write in range(2):
+        for i in range(n):
+            cx = int(np.floor((points[i, 0] - lo0) / cell))
+            cy = int(np.floor((points[i, 1] - lo1) / cell))
+            k = 0
+            for x in range(cx - 1, cx + 2):
+                for y in range(cy - 1, cy + 2):
+                    if x < 0 or x >= nx or y < 0 or y >= ny:
+                        continue
+                    c = y * nx + x
+                    for q in range(first[c], first[c] + count[c]):
+                        m = order[q]
+                        dx = points[i, 0] - refs[m, 0]
+                        dy = points[i, 1] - refs[m, 1]
+                        if dx * dx + dy * dy <= reach2[m]:
+                            if write:
+                                rows[found[i] + k] = i
+                                cols[found[i] + k] = m
+                            k += 1
+            if not write:
+                found[i + 1] = k
+        if not write:
+            for i in range(n):
+                found[i + 1] += found[i]
+            rows = np.empty(found[n], dtype=np.int64)
+            cols = np.empty(found[n], dtype=np.int64)
+    return rows, cols
+
+
+_near_refs_compiled = njit(near_refs_loops)
+
+
+@dataclass(frozen=True)
+class MoverTable:
+    """What does not change of many movers, as arrays (:func:`step_movers`, :func:`mover_velocities`).
+
+    Attributes
+    ----------
+    waypoints
+        ``(K, W, 2)`` each mover's waypoints, nan padded; ``count`` ``(K,)`` how many.
+    speed, loop
+        ``(K,)`` waypoint speed [m/s] and whether it loops.
+    follows
+        ``(K,)`` indices of the movers that follow waypoints (no constant velocity).
+    """
+
+    waypoints: np.ndarray
+    count: np.ndarray
+    speed: np.ndarray
+    loop: np.ndarray
+    follows: np.ndarray
+
+    @classmethod
+    def of(cls, movers) -> MoverTable:
+        count = np.array([len(m.waypoints) if m.waypoints is not None else 0 for m in movers], dtype=np.int64)
+        table = np.full((len(movers), max(1, int(count.max(initial=0))), 2), np.nan)
+        for k, m in enumerate(movers):
+            if count[k]:
+                table[k, :count[k]] = m.waypoints
+        follows = np.array([k for k, m in enumerate(movers) if m.velocity is None and m.waypoints is not None],
+                           dtype=np.int64)
+        return cls(table, count, np.array([m.speed for m in movers], dtype=float),
+                   np.array([m.loop for m in movers], dtype=bool), follows)
 
 
 def step_movers(movers, dt: float, bounds: tuple[float, float, float, float],
-                waypoints: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+                table: MoverTable | None = None) -> None:
     """:meth:`MovingObstacle.step` of many movers at once: the waypoint followers as arrays, the others one by one.
 
     The same rule as the method, written over arrays (the distances' last
-    bits may differ from the method's scalar norm). ``waypoints`` is
-    :func:`waypoint_table` of ``movers``, when the caller keeps it.
+    bits may differ from the method's scalar norm). ``table`` is
+    :meth:`MoverTable.of` of ``movers``, when the caller keeps it.
     """
-    wp_all, count_all = waypoints if waypoints is not None else waypoint_table(movers)
-    idx = []
-    for k, m in enumerate(movers):
+    table = table if table is not None else MoverTable.of(movers)
+    for m in movers:
         if m.velocity is not None:
             m.step(dt, m.bounds if m.bounds is not None else bounds)
-        elif m.waypoints is not None:
-            idx.append(k)
-    if not idx:
+    idx = table.follows
+    if not len(idx):
         return
     follow = [movers[k] for k in idx]
-    wp, count = wp_all[idx], count_all[idx]
+    wp, count, loop = table.waypoints[idx], table.count[idx], table.loop[idx]
     ref = np.array([m.ref for m in follow], dtype=float)
     nxt = np.array([m.next_index for m in follow], dtype=np.int64)
-    loop = np.array([m.loop for m in follow], dtype=bool)
-    budget = np.array([m.speed for m in follow], dtype=float) * dt
+    budget = table.speed[idx] * dt
     active = budget > 1e-12
     rows = np.arange(len(follow))
     while active.any():
@@ -537,22 +682,21 @@ def step_movers(movers, dt: float, bounds: tuple[float, float, float, float],
         budget[part] = 0.0
         active &= budget > 1e-12
     for k, m in enumerate(follow):
-        m.ref = ref[k].copy()
+        m.ref = ref[k]
         m.next_index = int(nxt[k])
 
 
-def mover_velocities(movers, waypoints: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
-    """``(K, 2)`` :meth:`MovingObstacle.current_velocity` of many movers at once (``waypoints``: as in :func:`step_movers`)."""
+def mover_velocities(movers, table: MoverTable | None = None, refs: np.ndarray | None = None) -> np.ndarray:
+    """``(K, 2)`` :meth:`MovingObstacle.current_velocity` of many movers at once (``table``: as in :func:`step_movers`)."""
+    table = table if table is not None else MoverTable.of(movers)
     out = np.zeros((len(movers), 2))
-    wp, count = waypoints if waypoints is not None else waypoint_table(movers)
-    ref = np.array([m.ref for m in movers], dtype=float).reshape(-1, 2)
+    ref = refs if refs is not None else np.array([m.ref for m in movers], dtype=float).reshape(-1, 2)
     nxt = np.array([m.next_index for m in movers], dtype=np.int64)
-    speed = np.array([m.speed for m in movers], dtype=float)
-    going = (count > 0) & (nxt < count)
-    rows = np.flatnonzero(going)
-    d = wp[rows, nxt[rows]] - ref[rows]
+    count = table.count
+    rows = np.flatnonzero((count > 0) & (nxt < count))
+    d = table.waypoints[rows, nxt[rows]] - ref[rows]
     n = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
-    out[rows] = np.where(n[:, None] > 0, d / np.maximum(n, 1e-300)[:, None] * speed[rows, None], 0.0)
+    out[rows] = np.where(n[:, None] > 0, d / np.maximum(n, 1e-300)[:, None] * table.speed[rows, None], 0.0)
     for k, m in enumerate(movers):
         if m.velocity is not None:
             out[k] = m.velocity
