@@ -316,6 +316,14 @@ def cmd_sweep(args) -> int:
         spec = replace(spec, out=check_table_path(Path(args.out), "--out"))
     if args.param:
         spec = _with_params(spec, args)
+    if args.batch is not None:
+        from dataclasses import replace
+
+        from .experiments import MAX_BATCH
+
+        if not 1 <= args.batch <= MAX_BATCH:
+            raise ScenarioError(f"--batch: must be in 1..{MAX_BATCH}, got {args.batch}")
+        spec = replace(spec, batch=args.batch)
 
     started = time.monotonic()
     failed_so_far = []
@@ -325,6 +333,8 @@ def cmd_sweep(args) -> int:
             failed_so_far.append(k)
         if not args.quiet:
             state = "ok" if row["status"] == "ok" else f"ERROR {row['error']}"
+            if row.get("batch_refused"):
+                state += f" (alone: {row['batch_refused']})"
             bar = progress_bar(k, total, time.monotonic() - started, len(failed_so_far))
             print(f"{bar} {row['scenario']} {row['strategy']} N={row['agents']} seed={row['seed']}: {state}",
                   flush=True)
@@ -510,6 +520,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--backend", choices=("local", "ray"), default="local",
                    help="local processes (default) or a Ray cluster (the distributed extra)")
     s.add_argument("--address", help="with --backend ray: the cluster (auto, or HOST:PORT); default a local Ray")
+    s.add_argument("--batch", type=int, metavar="K",
+                   help="step up to K cells of one strategy and swarm size as one batch of worlds (apf, route: false)")
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=cmd_sweep)
 

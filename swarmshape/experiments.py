@@ -46,12 +46,14 @@ from .limits import MAX_AGENTS, MAX_INT, MAX_SWEEP_CELLS, short_repr
 
 __all__ = [
     "SweepSpec", "load_sweep_spec", "run_sweep", "run_cell", "describe", "stats_table", "KEY_COLUMNS",
-    "check_table_path", "read_table", "check_strategy_params",
+    "check_table_path", "read_table", "check_strategy_params", "run_cells", "work_units", "MAX_BATCH",
 ]
 
 KEY_COLUMNS = ["scenario", "strategy", "agents", "seed"]
 _SPEC_KEYS = {"scenarios", "strategies", "agents", "seeds", "set", "workers", "out", "max_time", "scale_world",
-              "maps", "params"}
+              "maps", "params", "batch"}
+#: Largest ``batch`` (worlds stepped as one array, :mod:`swarmshape.batch`).
+MAX_BATCH = 10_000
 
 
 @dataclass(frozen=True)
@@ -68,6 +70,7 @@ class SweepSpec:
     scale_world: bool = False
     maps: dict[str, str] | None = None  # label -> {"family", "params"} as JSON
     params: dict[str, Any] | None = None  # strategy parameters of every cell (over controller.params)
+    batch: int = 1  # cells of one strategy and swarm size stepped together as one batch of worlds
 
     def cells(self) -> list[dict[str, Any]]:
         named = [
@@ -194,6 +197,10 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
     if not isinstance(scale, bool):
         problems.append(f"scale_world: must be true or false, got {short_repr(scale)}")
         scale = False
+    batch = data.get("batch", 1)
+    if not _is_int(batch) or not 1 <= batch <= MAX_BATCH:
+        problems.append(f"batch: must be an integer in 1..{MAX_BATCH}, got {short_repr(batch)}")
+        batch = 1
     n_cells = (len(scenarios) + len(maps)) * len(strategies) * len(agents) * len(seeds)
     if n_cells > MAX_SWEEP_CELLS:
         problems.append(f"(root): {n_cells:,} cells (scenarios x strategies x agents x seeds) exceed {MAX_SWEEP_CELLS:,}")
@@ -209,7 +216,7 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
     if problems:
         raise ScenarioError(problems)
     return SweepSpec(scenarios, strategies, agents, seeds, overrides, workers, out_path, scale, maps or None,
-                     params)
+                     params, batch)
 
 
 def _strategy_params(data: dict, names: list[str | None], problems: list[str]) -> dict[str, Any] | None:
@@ -387,6 +394,69 @@ def run_cell(cell: dict[str, Any], overrides: list[str], scale_world: bool = Fal
     return row
 
 
+def work_units(todo: list[dict[str, Any]], batch: int) -> list[list[dict[str, Any]]]:
+    """The cells grouped into units of work: one cell each, or up to ``batch`` of one strategy and swarm size."""
+    if batch <= 1:
+        return [[c] for c in todo]
+    groups: dict[tuple, list[dict[str, Any]]] = {}
+    for c in todo:
+        groups.setdefault((str(c["strategy"]), str(c["agents"])), []).append(c)
+    return [g[k:k + batch] for g in groups.values() for k in range(0, len(g), batch)]
+
+
+def run_cells(cells: list[dict[str, Any]], overrides: list[str], scale_world: bool = False,
+              params: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+    """The rows of a unit of work: its cells as one batch of worlds (:class:`~swarmshape.batch.BatchMission`).
+
+    One cell runs alone (:func:`run_cell`). A batch's rows carry the keys a
+    batch computes and ``batch_size``; cells the batch cannot take (their
+    strategy does not plan a batch, their worlds differ in the swarm's
+    design) run alone, their rows giving why in ``batch_refused``.
+    """
+    if len(cells) == 1:
+        return [run_cell(cells[0], overrides, scale_world, params)]
+    from .batch import BatchMission
+    from .control import strategies as registry
+
+    rows, ready = [], []
+    for cell in cells:
+        try:
+            scenario, extra = cell_scenario(cell, overrides, scale_world)
+            ready.append((cell, scenario, extra))
+        except SwarmshapeError as err:
+            rows.append(dict(cell, error=str(err).replace("\n", "; "), status="error"))
+    if not ready:
+        return rows
+    first = ready[0][1]
+    try:
+        strategy = _cell_strategy(first, ready[0][0]["strategy"], params)
+        if isinstance(strategy, str):
+            kind = strategy
+            strategy = registry.make(kind, first.controller.params if kind == first.controller.kind else {},
+                                     where="params")
+        batch = BatchMission([sc for _, sc, _ in ready], strategy)
+    except SwarmshapeError as err:
+        reason = str(err).replace("\n", "; ")
+        return rows + [dict(run_cell(c, overrides, scale_world, params), batch_refused=reason) for c, _, _ in ready]
+    return rows + _batch_rows(batch, ready)
+
+
+def _batch_rows(batch, ready: list[tuple]) -> list[dict[str, Any]]:
+    """Step ``batch`` to its end; each cell's row (a run-time failure is every cell's recorded error)."""
+    try:
+        batch.reset([int(c["seed"]) for c, _, _ in ready])
+        while not batch.done:
+            batch.step()
+        results = batch.results()
+    except (SwarmshapeError, FloatingPointError, ValueError) as err:
+        error = f"{type(err).__name__}: {err}".replace("\n", "; ")
+        return [dict(c, **extra, error=error, status="error") for c, _, extra in ready]
+    rows = []
+    for (cell, _, extra), res in zip(ready, results, strict=True):
+        rows.append({**cell, **extra, **res, "scenario": cell["scenario"], "error": None, "status": "ok"})
+    return rows
+
+
 def _cell_strategy(scenario, name: str | None, params: dict[str, Any] | None):
     """The cell's strategy: a name (the scenario's params apply), or an instance with ``params`` added."""
     if not params:
@@ -445,14 +515,15 @@ BACKENDS = ("local", "ray")
 
 def _local_rows(todo: list[dict[str, Any]], spec: SweepSpec) -> Iterator[dict[str, Any]]:
     """Rows of ``todo`` as they finish: in this process, or a pool of ``spec.workers`` single-threaded ones."""
+    units = work_units(todo, spec.batch)
     if spec.workers <= 1:
-        for cell in todo:
-            yield run_cell(cell, spec.overrides, spec.scale_world, spec.params)
+        for unit in units:
+            yield from run_cells(unit, spec.overrides, spec.scale_world, spec.params)
         return
     with _single_threaded_workers() as ctx, ProcessPoolExecutor(max_workers=spec.workers, mp_context=ctx) as pool:
-        futures = [pool.submit(run_cell, cell, spec.overrides, spec.scale_world, spec.params) for cell in todo]
+        futures = [pool.submit(run_cells, unit, spec.overrides, spec.scale_world, spec.params) for unit in units]
         for fut in as_completed(futures):
-            yield fut.result()
+            yield from fut.result()
 
 
 def _ray_rows(todo: list[dict[str, Any]], spec: SweepSpec, address: str | None) -> Iterator[dict[str, Any]]:
@@ -476,12 +547,13 @@ def _ray_rows(todo: list[dict[str, Any]], spec: SweepSpec, address: str | None) 
             raise ScenarioError(f"--address: cannot join a Ray cluster at {address or 'a local one'} "
                                 f"({type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''})") from None
     try:
-        task = ray.remote(num_cpus=1)(run_cell)
-        pending = [task.remote(cell, spec.overrides, spec.scale_world, spec.params) for cell in todo]
-        cells = dict(zip(pending, todo, strict=True))
+        task = ray.remote(num_cpus=1)(run_cells)
+        units = work_units(todo, spec.batch)
+        pending = [task.remote(unit, spec.overrides, spec.scale_world, spec.params) for unit in units]
+        cells = dict(zip(pending, units, strict=True))
         while pending:
             ready, pending = ray.wait(pending, num_returns=1)
-            yield _ray_result(ray, ready[0], cells[ready[0]])
+            yield from _ray_result(ray, ready[0], cells[ready[0]])
     finally:
         if started:
             ray.shutdown()
@@ -507,15 +579,13 @@ def _check_reachable(address: str) -> None:
                             "start the cluster's head (ray start --head) or give its address") from None
 
 
-def _ray_result(ray, ref, cell: dict[str, Any]) -> dict[str, Any]:
-    """A finished task's row; a task Ray itself lost (a worker or node died) is the cell's recorded error."""
+def _ray_result(ray, ref, cells: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """A finished task's rows; a task Ray itself lost (a worker or node died) is its cells' recorded error."""
     try:
         return ray.get(ref)
     except ray.exceptions.RayError as err:
-        row = dict(cell)
-        row["error"] = f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"
-        row["status"] = "error"
-        return row
+        error = f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"
+        return [dict(cell, error=error, status="error") for cell in cells]
 
 
 def run_sweep(

@@ -204,3 +204,61 @@ def test_moving_pairs_from_the_grid_are_the_pairs_of_every_point_and_mover():
     d = np.linalg.norm(points[:500, None] / 2 - refs[None], axis=-1)
     close = set(zip(*np.nonzero(d <= 3.0), strict=True))
     assert close <= set(zip(p.tolist(), r.tolist(), strict=True))
+
+
+# ----------------------------------------------------------------------------- sweeps
+
+
+def _spec(tmp_path, name, **extra):
+    import yaml
+
+    from swarmshape.experiments import load_sweep_spec
+
+    body = {"maps": {"funnel": {}, "field": {}}, "strategies": ["apf"], "agents": [12], "seeds": 2, "workers": 1,
+            "set": {"run.max_time": SHORT * 0.05}, "params": {"route": False}, "out": f"{name}.parquet", **extra}
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(body))
+    return load_sweep_spec(path)
+
+
+def test_a_batched_sweep_gives_the_rows_of_cells_run_alone(tmp_path):
+    from swarmshape.experiments import run_sweep
+
+    alone_df = run_sweep(_spec(tmp_path, "alone"))
+    batched = run_sweep(_spec(tmp_path, "batched", batch=4))
+    assert (batched["status"] == "ok").all() and (batched["batch_size"] == 4).all()
+    assert len(batched) == len(alone_df) == 4
+    key = ["scenario", "seed"]
+    a = alone_df.sort_values(key).reset_index(drop=True)
+    b = batched.sort_values(key).reset_index(drop=True)
+    for col in (*KEYS, "scenario", "seed", "agents", "strategy", "route_length"):
+        assert a[col].tolist() == b[col].tolist(), col
+    assert np.allclose(a["path_length_mean"], b["path_length_mean"], atol=1e-6)
+
+
+def test_cells_a_batch_refuses_run_alone_and_say_why(tmp_path):
+    from swarmshape.experiments import run_sweep
+
+    df = run_sweep(_spec(tmp_path, "routed", batch=4, params={"route": True}))
+    assert (df["status"] == "ok").all()
+    assert df["batch_refused"].str.contains("params.route").all()
+    assert "batch_size" not in df.columns
+
+
+def test_batch_is_checked_in_the_spec(tmp_path):
+    with pytest.raises(ScenarioError, match="batch: must be an integer"):
+        _spec(tmp_path, "bad", batch=0)
+
+
+def test_sweep_command_takes_batch(tmp_path, capsys):
+    from swarmshape.cli import main
+
+    spec = _spec(tmp_path, "cli")
+    path = tmp_path / "cli.yaml"
+    assert main(["sweep", str(path), "--batch", "0", "--quiet"]) == 2
+    assert "--batch: must be in 1.." in capsys.readouterr().err
+    assert main(["sweep", str(path), "--batch", "4", "--quiet", "--out", str(tmp_path / "t.parquet")]) == 0
+    import pandas as pd
+
+    df = pd.read_parquet(tmp_path / "t.parquet")
+    assert len(df) == 4 and (df["batch_size"] == 4).all() and spec.batch == 1
