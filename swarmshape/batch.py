@@ -212,31 +212,48 @@ class BatchPlant(SimulatedPlant):
         self._bound_movers()
 
     def _bound_movers(self) -> None:
-        """A mover driven by a velocity bounces off its own world's walls, not the plane's."""
+        """A mover driven by a velocity bounces off its own world's walls, not the plane's; which movers each world has."""
         k = 0
+        self.movers_of_ = []
         for sc, off in zip(self.scenarios, self.layout.offsets, strict=True):
             bounds = (float(off[0]), float(off[1]), float(off[0] + sc.arena.width), float(off[1] + sc.arena.height))
+            first = k
             for item in sc.obstacles:
                 if item.moving is not None:
                     self.world.moving[k].bounds = bounds
                     k += 1
+            self.movers_of_.append(list(range(first, k)))
 
     def reset_worlds(self, rngs_start: list[np.random.Generator], rng_sense: np.random.Generator) -> None:
         """Place every world's agents with its own start generator; one sensing stream for all."""
-        pos, heading = [], []
-        for sc, world, rng, off in zip(self.scenarios, self.own_worlds_, rngs_start, self.layout.offsets,
-                                       strict=True):
-            p = start_positions(sc, world, rng)
-            aim = np.asarray(sc.targets[0], dtype=float) - p.mean(axis=0)
-            pos.append(p + off)
-            heading.append(np.full(len(p), np.arctan2(aim[1], aim[0])))
-        positions = np.concatenate(pos)
+        parts = [self._start_of(w, rng) for w, rng in enumerate(rngs_start)]
+        positions = np.concatenate([p for p, _ in parts])
         n = len(positions)
-        self.state_ = AgentState(positions, np.zeros((n, 2)), np.concatenate(heading))
+        self.state_ = AgentState(positions, np.zeros((n, 2)), np.concatenate([h for _, h in parts]))
+        self.world.restart_movers()
         self.rng_sense_ = rng_sense
         self.faults_ = FaultInjector([], n, rng_sense)
         self.step_ = 0
         self.displacement_ = np.zeros((n, 2))
+
+    def reset_world(self, w: int, rng_start: np.random.Generator) -> None:
+        """Start world ``w`` again (its agents placed anew, its moving obstacles back at their start)."""
+        rows = slice(self.layout.starts[w], self.layout.starts[w + 1])
+        pos, heading = self._start_of(w, rng_start)
+        s = self.state_
+        p, v, h = s.positions.copy(), s.velocities.copy(), s.headings.copy()
+        p[rows], v[rows], h[rows] = pos, 0.0, heading
+        self.state_ = AgentState(p, v, h)
+        self.displacement_ = self.displacement_.copy()
+        self.displacement_[rows] = 0.0
+        self.world.restart_movers(self.movers_of_[w])
+
+    def _start_of(self, w: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """World ``w``'s start positions on the plane and headings (facing its first target, as ``SimulatedPlant``)."""
+        sc = self.scenarios[w]
+        p = start_positions(sc, self.own_worlds_[w], rng)
+        aim = np.asarray(sc.targets[0], dtype=float) - p.mean(axis=0)
+        return p + self.layout.offsets[w], np.full(len(p), np.arctan2(aim[1], aim[0]))
 
     def reset(self, rng_start, rng_sense, rng_fault) -> None:  # pragma: no cover - use reset_worlds
         raise RuntimeError("a BatchPlant is reset with reset_worlds (one start generator per world)")
@@ -267,8 +284,10 @@ class BatchMonitor:
             self.targets_[w, :len(sc.targets)] = np.asarray(sc.targets, dtype=float) + layout.offsets[w]
         self.n_targets_ = np.array([len(s.targets) for s in scenarios])
         self.tol_ = float(scenarios[0].goal_tolerance)
+        self.dt_ = float(dt)
         self.rule_ = scenarios[0].targets_rule
         self.movers_ = self._mover_table(scenarios)
+        self.sizes_ = np.array([[float(s.arena.width), float(s.arena.height)] for s in scenarios])
 
     def _mover_table(self, scenarios) -> np.ndarray:
         """``(B, k)`` indices of each world's moving obstacles, -1 padded."""
@@ -293,27 +312,44 @@ class BatchMonitor:
         self.done_ = np.zeros(b, dtype=bool)
         self.mission_time_ = np.full(b, np.nan)
         self.end_step_ = np.zeros(b, dtype=np.int64)
+        self.t0_ = np.zeros(b, dtype=np.int64)  # the plant step each world's episode began at
+        self.fresh_ = np.zeros(b, dtype=bool)  # worlds restarted: their minimum distance not measured yet
 
-    def update(self, step: int, t: float, positions: np.ndarray, displacement: np.ndarray, world) -> None:
-        """Figures of the step just taken (``step`` 0-based, ``t`` after it) for the worlds still running."""
+    def reset_world(self, w: int, step: int) -> None:
+        """World ``w`` starts again at plant step ``step``: its figures from zero."""
+        rows = slice(self.layout.starts[w], self.layout.starts[w + 1])
+        self.path_[rows] = 0.0
+        self.reached_[rows] = False
+        self.obstacle_[w] = self.agent_[w] = 0
+        self.min_dist_[w] = np.inf
+        self.fresh_[w] = self.close_nl_ is not None
+        self.targets_reached_[w] = ~(np.arange(self.targets_.shape[1]) < self.n_targets_[w])
+        self.active_[w], self.done_[w] = True, False
+        self.mission_time_[w] = np.nan
+        self.end_step_[w], self.t0_[w] = 0, step
+
+    def update(self, step: int, positions: np.ndarray, displacement: np.ndarray, world) -> None:
+        """Figures of the plant step just taken (``step``, 0-based) for the worlds still running."""
         lay = self.layout
         running = self.active_[lay.world_of]
         moved = np.sqrt(np.einsum("ij,ij->i", displacement, displacement))
         self.path_ += np.where(running, moved, 0.0)
         self._contacts(positions, world, running)
-        self._arrivals(positions, t)
-        self.end_step_[self.active_] = step + 1
-        finished = self.active_ & (self.done_ | (step + 1 >= self.max_steps_))
+        self._arrivals(positions, step)
+        taken = step + 1 - self.t0_
+        self.end_step_[self.active_] = taken[self.active_]
+        finished = self.active_ & (self.done_ | (taken >= self.max_steps_))
         self.active_ &= ~finished
 
     def _contacts(self, positions: np.ndarray, world, running: np.ndarray) -> None:
         """Obstacle overlaps and close pairs per world (``CollisionMonitor``'s rules)."""
         lay, r = self.layout, self.body_
-        near = world.clearance(positions, r) < r - 1e-9
-        hit = (near | self._inside_movers(positions, world)) & running
+        hit = self.overlapping(positions, world) & running
         self.obstacle_ += np.bincount(lay.world_of[hit], minlength=lay.size)
         if self.close_nl_ is None:
             self._first_distances(positions)
+        elif self.fresh_.any():
+            self._fresh_distances(positions)
         i, _, _, d2 = self.close_nl_.pairs(positions)
         if not len(i):
             return
@@ -338,6 +374,42 @@ class BatchMonitor:
         bound = float(np.max(np.maximum(np.where(np.isfinite(self.min_dist_), self.min_dist_, 0.0), 2 * self.body_)))
         self.close_nl_ = NeighborList(bound, skin=max(bound, 0.2))
 
+    def _fresh_distances(self, positions: np.ndarray) -> None:
+        """The first minimum distance of restarted worlds; a wider list of close pairs if one needs it."""
+        from .metrics import min_pair_distance
+
+        lay = self.layout
+        for w in np.flatnonzero(self.fresh_):
+            self.min_dist_[w] = min_pair_distance(positions[lay.starts[w]:lay.starts[w + 1]])
+        self.fresh_[:] = False
+        bound = float(np.max(np.maximum(np.where(np.isfinite(self.min_dist_), self.min_dist_, 0.0), 2 * self.body_)))
+        if bound > self.close_nl_.cutoff:
+            self.close_nl_ = NeighborList(bound, skin=max(bound, 0.2))
+
+    def overlapping(self, positions: np.ndarray, world) -> np.ndarray:
+        """``(M,)`` bool: bodies overlapping an obstacle, inside a moving one or outside their world's walls.
+
+        ``World.overlap(..., static=False)`` of each world alone: the
+        no-tunnelling integrator keeps bodies out of static obstacles, so the
+        moving ones and the walls are what a body can end up inside.
+        """
+        r = self.body_
+        near = world.clearance(positions, r) < r - 1e-9
+        local = self.layout.local(positions)
+        size = self.sizes_[self.layout.world_of]
+        outside = np.any((local < 0) | (local > size), axis=1)
+        return near | outside | self._inside_movers(positions, world)
+
+    def agent_contacts(self, positions: np.ndarray, world) -> np.ndarray:
+        """``(M,)`` bool: each body overlaps an obstacle (:meth:`overlapping`) or another agent's body."""
+        from scipy.spatial import cKDTree
+
+        touching = np.zeros(len(positions), dtype=bool)
+        pairs = cKDTree(positions).query_pairs(2.0 * self.body_, output_type="ndarray")
+        if len(pairs):
+            touching[pairs.ravel()] = True
+        return touching | self.overlapping(positions, world)
+
     def _inside_movers(self, positions: np.ndarray, world) -> np.ndarray:
         """``(M,)`` bool: agent centres inside a moving obstacle of their own world."""
         inside = np.zeros(len(positions), dtype=bool)
@@ -354,7 +426,7 @@ class BatchMonitor:
             inside[a] |= bool(shapely.contains_xy(shapely.Polygon(world.moving[k].vertices), *positions[a]))
         return inside
 
-    def _arrivals(self, positions: np.ndarray, t: float) -> None:
+    def _arrivals(self, positions: np.ndarray, step: int) -> None:
         """``GoalMonitor``'s arrival rule per world (every agent of a world works: a batch has no faults)."""
         lay = self.layout
         tg = self.targets_[lay.world_of]  # (M, k, 2)
@@ -369,7 +441,7 @@ class BatchMonitor:
         arrived = np.bincount(lay.world_of[self.reached_], minlength=lay.size) == lay.counts
         done = arrived if self.rule_ == "any" else arrived & self.targets_reached_.all(axis=1)
         newly = done & live & ~self.done_
-        self.mission_time_[newly] = t
+        self.mission_time_[newly] = (step + 1 - self.t0_[newly]) * self.dt_
         self.done_ |= done & live
 
     @property
@@ -486,6 +558,21 @@ class BatchMission:
         self.done_ = False
         return self.observation
 
+    def reset_world(self, w: int, seed: int) -> None:
+        """Start world ``w`` again with ``seed`` (its start drawn as :meth:`reset` draws it) while the others go on.
+
+        Its figures start from zero and its time from now; for a learning
+        loop that restarts each world when its episode ends.
+        """
+        if not 0 <= w < self.size:
+            raise IndexError(f"no world {w} (the batch has {self.size})")
+        seed = int(seed)
+        self.seeds_[w] = seed
+        self.plant.reset_world(w, np.random.default_rng(np.random.SeedSequence(seed).spawn(4)[0]))
+        self.monitor.reset_world(w, self.plant.steps)
+        self.obs_ = None
+        self.done_ = False
+
     @property
     def done(self) -> bool:
         """True once every world has arrived or reached its time limit."""
@@ -517,7 +604,7 @@ class BatchMission:
         self.plant.apply(cmd, self.command_kind)
         truth = self.plant.truth()
         self.obs_ = None
-        self.monitor.update(truth.step, truth.t, truth.positions, truth.displacement, self.plant.world)
+        self.monitor.update(truth.step, truth.positions, truth.displacement, self.plant.world)
         self.done_ = not self.monitor.running.any()
         return BatchStepInfo(truth.step, truth.t, replanned, self.done_, self.monitor.running.copy(),
                              self.monitor.reached_fraction())

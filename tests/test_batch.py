@@ -262,3 +262,21 @@ def test_sweep_command_takes_batch(tmp_path, capsys):
 
     df = pd.read_parquet(tmp_path / "t.parquet")
     assert len(df) == 4 and (df["batch_size"] == 4).all() and spec.batch == 1
+
+
+def test_a_world_started_again_runs_as_a_fresh_mission(maps):
+    """World 1 (crossing movers) restarts mid-batch: its agents and its movers begin as a new mission's."""
+    batch = BatchMission([maps[0], maps[2]], apf())
+    batch.reset([0, 1])
+    for _ in range(30):
+        batch.step()
+    batch.reset_world(1, 9)
+    mission, traj = alone(maps[2], 9, 60)
+    for k in range(60):
+        info = batch.step()
+        assert np.abs(world_positions(batch, 1) - traj[k]).max() < CLOSE
+    row = batch.results()[1]
+    assert row["seed"] == 9 and row["steps"] == 60 and info.running[1]
+    assert row["path_length_mean"] == pytest.approx(mission.paths.path.mean(), abs=1e-6)
+    with pytest.raises(IndexError):
+        batch.reset_world(2, 0)

@@ -120,3 +120,56 @@ def test_bad_options_are_named():
         SwarmParallelEnv("ch7-case1-open", rewards={"speed": 1.0})
     with pytest.raises(ValueError, match="agents"):
         SwarmEnv("ch7-case1-open", agents=0)
+
+
+def _same_step(a, b, close=1e-5):
+    """Two vector steps agree: observations to float32 rounding, rewards, terminations, truncations, infos."""
+    assert np.abs(a[0] - b[0]).max() < close
+    assert np.allclose(a[1], b[1], atol=1e-6)
+    assert (a[2] == b[2]).all() and (a[3] == b[3]).all()
+    assert sorted(a[4]) == sorted(b[4])
+    for k in ("arrived", "_arrived", "_final_obs"):
+        if k in b[4]:
+            assert (a[4][k] == b[4][k]).all(), k
+    if "final_obs" in b[4]:
+        for x, y in zip(a[4]["final_obs"], b[4]["final_obs"], strict=True):
+            assert (x is None and y is None) or np.abs(x - y).max() < close
+
+
+@pytest.mark.parametrize("scenario", ["ch3-open-40", "ch7-case1-open"])
+def test_the_vector_env_steps_its_worlds_as_copies_of_the_centralised_env_would(scenario):
+    """Against Gymnasium's SyncVectorEnv of SwarmEnv (same-step autoreset), over a time limit and past it."""
+    from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+    from swarmshape.envs import SwarmVectorEnv
+
+    kw = {"scenario": scenario, "overrides": ["run.max_time=1.5"]}
+    vec = SwarmVectorEnv(num_envs=3, **kw)
+    ref = SyncVectorEnv([lambda: SwarmEnv(**kw) for _ in range(3)], autoreset_mode=AutoresetMode.SAME_STEP)
+    assert vec.observation_space == ref.observation_space and vec.action_space == ref.action_space
+    o1, _ = vec.reset(seed=11)
+    o2, _ = ref.reset(seed=11)
+    assert np.abs(o1 - o2).max() < 1e-6
+    rng = np.random.default_rng(0)
+    ended = 0
+    for _ in range(45):  # 30 steps to the limit, then the next episodes
+        act = rng.uniform(-1, 1, vec.action_space.shape).astype(np.float32)
+        a, b = vec.step(act), ref.step(act)
+        _same_step(a, b)
+        ended += int(a[3].sum())
+    assert ended == 3
+
+
+def test_the_vector_env_is_the_registered_ids_vector_entry_point():
+    env = gymnasium.make_vec("swarmshape/ch3-open-40", num_envs=2, vectorization_mode="vector_entry_point")
+    from swarmshape.envs import SwarmVectorEnv
+
+    assert isinstance(env, SwarmVectorEnv) and env.observation_space.shape[0] == 2
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space.contains(obs)
+    obs, rew, term, trunc, info = env.step(env.action_space.sample())
+    assert obs.shape == env.observation_space.shape and rew.shape == (2,) and info["arrived"].shape == (2,)
+    with pytest.raises(ValueError, match="num_envs"):
+        SwarmVectorEnv(num_envs=0)
+    with pytest.raises(ValueError, match="seed"):
+        env.reset(seed=[1, 2, 3])

@@ -4,7 +4,10 @@
 * :class:`SwarmEnv` — a Gymnasium ``Env`` for a centralised controller,
   registered as ``swarmshape/<scenario>`` for every built-in scenario when
   this package is imported (Gymnasium's registry convention: nothing else in
-  swarmshape imports it).
+  swarmshape imports it);
+* :class:`SwarmVectorEnv` — ``B`` of them stepped as one batch of worlds, the
+  same ids' vector entry point (``gymnasium.make_vec(id, num_envs=B,
+  vectorization_mode="vector_entry_point")``).
 """
 
 from __future__ import annotations
@@ -18,8 +21,9 @@ except ImportError as err:  # pragma: no cover - the extra is missing
 from .core import ExternalCommands, RewardWeights, SwarmCore, agent_observations, agent_rewards
 from .gym import SwarmEnv, register_envs
 from .parallel import SwarmParallelEnv
+from .vector import SwarmVectorEnv
 
-__all__ = ["SwarmParallelEnv", "SwarmEnv", "SwarmCore", "ExternalCommands", "RewardWeights", "register_envs",
+__all__ = ["SwarmParallelEnv", "SwarmEnv", "SwarmVectorEnv", "SwarmCore", "ExternalCommands", "RewardWeights", "register_envs",
            "agent_observations", "agent_rewards"]
 
 register_envs()

@@ -24,7 +24,7 @@ from ..control.base import Observation, Plan, Strategy
 from ..runtime import Mission
 
 __all__ = ["ExternalCommands", "RewardWeights", "ObservationLayout", "SwarmCore", "agent_observations",
-           "agent_rewards", "agent_contacts", "COMMAND_KINDS"]
+           "agent_rewards", "agent_contacts", "apart_by_world", "nearest_target", "COMMAND_KINDS"]
 
 #: Command kinds a learner may send (the strategies' ``command_kind``).
 COMMAND_KINDS = ("velocity", "acceleration")
@@ -125,25 +125,54 @@ class ObservationLayout:
         return self.rays + 5 * self.neighbours + 3 + 2
 
 
-def agent_observations(obs: Observation, layout: ObservationLayout, range_max: float) -> np.ndarray:
-    """``(N, layout.size)`` float32 observations of every agent from the runtime's :class:`Observation`."""
+def agent_observations(obs: Observation, layout: ObservationLayout, range_max: float, *,
+                       worlds: np.ndarray | None = None, world_targets: np.ndarray | None = None,
+                       goal_scale: np.ndarray | None = None) -> np.ndarray:
+    """``(N, layout.size)`` float32 observations of every agent from the runtime's :class:`Observation`.
+
+    For the agents of a batch of worlds (:mod:`swarmshape.batch`):
+    ``worlds`` ``(N,)`` each agent's world (its neighbours come from it
+    alone), ``world_targets`` ``(B, K, 2)`` each world's targets (nan
+    padded) and ``goal_scale`` ``(N,)`` each agent's distance scale
+    (default ``layout.goal_scale``).
+    """
     n = obs.n
     pos, vel = obs.positions, obs.velocities
     rays = np.where(np.isfinite(obs.ranges), obs.ranges / range_max, 1.0)[:, : layout.rays]
     k = min(layout.neighbours, n - 1)
     nb = np.zeros((n, layout.neighbours, 5))
     if k > 0:
-        _, idx = cKDTree(pos).query(pos, k=k + 1)
+        where = pos if worlds is None else apart_by_world(pos, worlds)
+        _, idx = cKDTree(where).query(where, k=k + 1)
         idx = idx[:, 1:]  # the nearest is the agent itself
-        nb[:, :k, 0] = 1.0
+        present = np.ones(idx.shape, dtype=bool) if worlds is None else worlds[idx] == worlds[:, None]
+        idx = np.where(present, idx, np.arange(n)[:, None])
+        nb[:, :k, 0] = present
         nb[:, :k, 1:3] = (pos[idx] - pos[:, None, :]) / layout.neighbour_range
         nb[:, :k, 3:5] = (vel[idx] - vel[:, None, :]) / (2.0 * layout.max_speed)
-    to_goal = obs.targets[nearest_target(pos, obs.targets)] - pos
+    if worlds is None:
+        to_goal = obs.targets[nearest_target(pos, obs.targets)] - pos
+    else:
+        own = world_targets[worlds]  # (N, K, 2)
+        d2 = np.nan_to_num(np.einsum("ijk,ijk->ij", own - pos[:, None], own - pos[:, None]), nan=np.inf)
+        to_goal = own[np.arange(n), np.argmin(d2, axis=1)] - pos
     dist = np.hypot(to_goal[:, 0], to_goal[:, 1])
     unit = to_goal / np.maximum(dist, 1e-12)[:, None]
-    goal = np.column_stack([unit, dist / layout.goal_scale])
+    goal = np.column_stack([unit, dist / (layout.goal_scale if goal_scale is None else goal_scale)])
     out = np.concatenate([rays, nb.reshape(n, -1), goal, vel / layout.max_speed], axis=1)
     return np.clip(out, -1.0, 1.0).astype(np.float32)
+
+
+def apart_by_world(positions: np.ndarray, worlds: np.ndarray) -> np.ndarray:
+    """Positions shifted along x by their world index times more than the plane's extent.
+
+    A nearest-neighbour search over them finds each agent's own world's
+    agents first (the ranking only: distances are taken from the positions).
+    """
+    span = 2.0 * float(np.ptp(positions, axis=0).max(initial=0.0)) + 1.0
+    out = np.array(positions, dtype=float)
+    out[:, 0] += worlds * span
+    return out
 
 
 def agent_contacts(positions: np.ndarray, body_radius: float, world) -> np.ndarray:

@@ -77,6 +77,7 @@ def register_envs() -> list[str]:
     for name in builtin_names():
         env_id = f"{ENV_NAMESPACE}/{name}"
         if env_id not in registry:
-            register(id=env_id, entry_point="swarmshape.envs.gym:SwarmEnv", kwargs={"scenario": name})
+            register(id=env_id, entry_point="swarmshape.envs.gym:SwarmEnv",
+                     vector_entry_point="swarmshape.envs.vector:SwarmVectorEnv", kwargs={"scenario": name})
         ids.append(env_id)
     return ids

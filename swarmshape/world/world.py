@@ -205,6 +205,7 @@ class World:
         self._mover_first = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64) if rel else sizes
         self._mover_sizes = sizes
         self._mover_table = MoverTable.of(self.moving)
+        self._mover_start = [(m.ref.copy(), None if m.velocity is None else m.velocity.copy()) for m in self.moving]
         self._mover_radii = np.array([m.bound_radius for m in self.moving], dtype=float)
 
     # ------------------------------------------------------------------ state
@@ -240,6 +241,16 @@ class World:
         if not 0 <= k < len(self.moving):
             raise IndexError(f"no moving obstacle {k} (the world has {len(self.moving)})")
         self.moving[k].ref = np.asarray(position, dtype=float).reshape(2).copy()
+        self._forget_moving()
+
+    def restart_movers(self, indices=None) -> None:
+        """Put moving obstacles ``indices`` (all by default) back where and as the scenario starts them."""
+        for k in range(len(self.moving)) if indices is None else indices:
+            ref, velocity = self._mover_start[k]
+            mv = self.moving[k]
+            mv.ref = ref.copy()
+            mv.velocity = None if velocity is None else velocity.copy()
+            mv.next_index = 1
         self._forget_moving()
 
     def moving_refs(self) -> np.ndarray:
