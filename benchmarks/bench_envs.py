@@ -14,6 +14,11 @@ actions; its dicts are PettingZoo's API) and the bare
 env step is one plant step (``run.dt`` of simulated time) plus the
 observations and rewards of every agent (vectorised). The table gives env
 steps per second and agent-steps per second (the median of ``--repeats``).
+
+A second table sets ``B`` worlds of ``N`` agents (``--vector NxB``) as
+Gymnasium's ``SyncVectorEnv`` of ``B`` :class:`~swarmshape.envs.SwarmEnv`
+beside :class:`~swarmshape.envs.SwarmVectorEnv` (the same worlds stepped as
+one batch), alternately: world-steps per second and agent-steps per second.
 """
 
 from __future__ import annotations
@@ -68,11 +73,53 @@ def time_mission(n: int, steps: int, rng) -> float:
     return time.perf_counter() - t
 
 
+def time_sync(n: int, b: int, steps: int, rng) -> float:
+    from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+    env = SyncVectorEnv([lambda: SwarmEnv(SCENARIO, agents=n, overrides=OVERRIDES) for _ in range(b)],
+                        autoreset_mode=AutoresetMode.SAME_STEP)
+    return _time_vector(env, steps, rng)
+
+
+def time_vector(n: int, b: int, steps: int, rng) -> float:
+    from swarmshape.envs import SwarmVectorEnv
+
+    return _time_vector(SwarmVectorEnv(SCENARIO, num_envs=b, agents=n, overrides=OVERRIDES), steps, rng)
+
+
+def _time_vector(env, steps: int, rng) -> float:
+    env.reset(seed=0)
+    hi = env.single_action_space.high.max()
+    acts = rng.uniform(-hi, hi, (steps, *env.action_space.shape)).astype(np.float32)
+    t = time.perf_counter()
+    for a in acts:
+        env.step(a)
+    return time.perf_counter() - t
+
+
+def vector_table(configs: list[str], steps: int, repeats: int) -> None:
+    print("| N × B | SyncVectorEnv world-steps/s | SwarmVectorEnv world-steps/s | SwarmVectorEnv agent-steps/s | "
+          "speed-up |")
+    print("|---|---:|---:|---:|---:|")
+    for text in configs:
+        n, b = (int(v) for v in text.lower().split("x"))
+        rng = np.random.default_rng(n * b)
+        runs = {"sync": [], "vec": []}
+        for _ in range(repeats):
+            runs["sync"].append(time_sync(n, b, steps, rng))
+            runs["vec"].append(time_vector(n, b, steps, rng))
+        rate = {k: b * steps / float(np.median(v)) for k, v in runs.items()}
+        print(f"| {n} × {b} | {rate['sync']:,.0f} | {rate['vec']:,.0f} | {rate['vec'] * n:,.0f} | "
+              f"{rate['vec'] / rate['sync']:.1f}× |", flush=True)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--agents", type=int, nargs="+", default=[10, 100, 1000])
     ap.add_argument("--steps", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--vector", nargs="*", default=["10x10", "10x100"], metavar="NxB",
+                    help="B worlds of N agents: SyncVectorEnv beside SwarmVectorEnv (none: skip)")
     args = ap.parse_args(argv)
     print("| N | gymnasium env steps/s | pettingzoo env steps/s | mission alone steps/s | "
           "gymnasium agent-steps/s | env cost over the mission |")
@@ -87,6 +134,9 @@ def main(argv=None) -> int:
         rate = {k: args.steps / float(np.median(v)) for k, v in runs.items()}
         print(f"| {n} | {rate['gym']:,.0f} | {rate['par']:,.0f} | {rate['mis']:,.0f} | {rate['gym'] * n:,.0f} | "
               f"{rate['mis'] / rate['gym']:.2f}× |")
+    if args.vector:
+        print()
+        vector_table(args.vector, args.steps, args.repeats)
     return 0
 
 
