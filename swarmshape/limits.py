@@ -25,6 +25,7 @@ __all__ = [
     "MAX_VERTICES",
     "MAX_LIST_ITEMS",
     "MAX_GRID_CELLS",
+    "MAX_FINE_GRID_CELLS",
     "MAX_START_LATTICE",
     "MAX_STEPS",
     "MAX_COORDINATE",
@@ -53,9 +54,12 @@ MAX_OBSTACLES = 5_000
 MAX_VERTICES = 10_000
 #: Targets, faults and other short lists.
 MAX_LIST_ITEMS = 10_000
-#: Cells of the world's segment grid (one Python list each while built):
-#: about 100 MB at the cap.
+#: Cells of the world's segment grid (the coarse one, sized by the sensor
+#: range): a scenario needing more is refused.
 MAX_GRID_CELLS = 1_000_000
+#: Cells of the fine segment grid of short queries (two int64 per cell: 64 MB
+#: at the cap); beyond, those queries use the coarse grid.
+MAX_FINE_GRID_CELLS = 4_000_000
 #: Candidate points of the start lattice (three float64 arrays of this size).
 MAX_START_LATTICE = 4_000_000
 #: Steps of one run (``max_time / dt``): at the default dt, 50,000 s.

@@ -280,3 +280,22 @@ def test_a_world_started_again_runs_as_a_fresh_mission(maps):
     assert row["path_length_mean"] == pytest.approx(mission.paths.path.mean(), abs=1e-6)
     with pytest.raises(IndexError):
         batch.reset_world(2, 0)
+
+
+def test_cell_lists_hold_every_segment_whose_grown_box_touches_the_cell():
+    from swarmshape.world.grid import cell_lists
+
+    rng = np.random.default_rng(6)
+    a = rng.uniform(0, 20, (60, 2))
+    segs = np.stack([a, a + rng.normal(0, 3, (60, 2))], axis=1)
+    origin, cell, nx, ny, reach = np.array([-2.0, -2.0]), 1.5, 17, 16, 1.0
+    counts, flat = cell_lists(segs, reach, origin, cell, nx, ny)
+    starts = np.cumsum(counts) - counts
+    lo, hi = segs.min(axis=1) - reach - origin, segs.max(axis=1) + reach - origin
+    for i in range(nx):
+        for j in range(ny):
+            want = [s for s in range(60)
+                    if min(max(int(np.floor(lo[s, 0] / cell)), 0), nx - 1) <= i <= min(int(np.floor(hi[s, 0] / cell)), nx - 1)
+                    and min(max(int(np.floor(lo[s, 1] / cell)), 0), ny - 1) <= j <= min(int(np.floor(hi[s, 1] / cell)), ny - 1)]
+            c = i * ny + j
+            assert flat[starts[c]:starts[c] + counts[c]].tolist() == want

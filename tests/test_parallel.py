@@ -226,3 +226,49 @@ def test_ray_cells_compiled_marks_the_same_cells(monkeypatch, thread_counts):
         for t in thread_counts:
             accel.set_threads(t)
             assert all(np.array_equal(a, b) for a, b in zip(occ.ray_cells(*args), ref, strict=True))
+
+
+@needs_numba
+@pytest.mark.parametrize("exact", [True, False])
+def test_grid_query_blocks_give_the_serial_pairs_in_order(exact, thread_counts):
+    from swarmshape.world import grid as G
+
+    rng = np.random.default_rng(8)
+    a, b = _segments(rng, 3000)
+    g = G.SegmentGrid(np.stack([a, b], axis=1), 3.0, (0.0, 0.0, 100.0, 100.0), cell=1.5)
+    points = rng.uniform(-5, 105, (9000, 2))
+    args = g.loop_args(points, 2.5, exact)
+    want = G._query_compiled(*args)
+    for t in thread_counts:
+        accel.set_threads(t)
+        got = G._query_blocks.parallel(*args)
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+    assert G.grid_query_blocks(*g.loop_args(points[:300], 2.5, exact))[0].tolist() == \
+        G.grid_query_loops(*g.loop_args(points[:300], 2.5, exact))[0].tolist()
+
+
+@needs_numba
+def test_ray_cast_groups_read_what_the_serial_cast_reads(thread_counts):
+    from swarmshape.config import parse_scenario
+    from swarmshape.world import sensing as S
+    from swarmshape.world.world import World
+
+    rng = np.random.default_rng(4)
+    boxes = [{"rectangle": {"min": c.tolist(), "max": (c + rng.uniform(0.5, 3, 2)).tolist()}}
+             for c in rng.uniform(2, 95, (150, 2))]
+    world = World(parse_scenario({"name": "boxes", "arena": {"width": 100, "height": 100}, "obstacles": boxes,
+                                  "targets": [[50, 50]], "swarm": {"count": 1, "start": {"positions": [[1, 1]]}}}))
+    origins = rng.uniform(1, 99, (6000, 2))
+    angles = S.ray_angles(rng.uniform(-np.pi, np.pi, 6000), 8, np.pi / 4)
+    before = S.CAST_PARALLEL_MIN
+    try:
+        S.CAST_PARALLEL_MIN = 10**12
+        want = S._cast_rays(world, origins, angles, 5.0, None, True, "numba")
+        for t in thread_counts:
+            accel.set_threads(t)
+            S.CAST_PARALLEL_MIN = 0
+            got = S._cast_rays(world, origins, angles, 5.0, None, True, "numba")
+            assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+    finally:
+        S.CAST_PARALLEL_MIN = before
+    assert np.isfinite(want[0]).any() and (want[1] >= 0).any()

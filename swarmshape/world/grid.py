@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..accel import have_numba, njit
+from ..accel import PARALLEL_MIN, have_numba, njit, njit_parallel, prange
 from ..arrays import rows as take_rows
 from ..resources import grid_shape
 from .geometry import point_segment_distance
 
-__all__ = ["SegmentGrid", "expand_csr"]
+__all__ = ["SegmentGrid", "cell_lists", "expand_csr"]
 
 
 def expand_csr(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -33,6 +33,31 @@ def expand_csr(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.n
     offsets = np.cumsum(counts) - counts
     within = np.arange(total) - np.repeat(offsets, counts)
     return rows, np.repeat(np.asarray(starts, dtype=np.int64), counts) + within
+
+
+def cell_lists(segments: np.ndarray, reach: float, origin: np.ndarray, cell: float, nx: int,
+               ny: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each cell's segments: ``(counts, flat)``, cell ``i * ny + j`` holding ``flat[starts:starts + counts]``.
+
+    A segment is listed in every cell its bounding box grown by ``reach``
+    touches (clipped to the grid), in increasing segment order within a
+    cell. Vectorised: one entry per (segment, cell) pair, sorted by cell.
+    """
+    if len(segments) == 0:
+        return np.zeros(nx * ny, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    top = np.array([nx - 1, ny - 1])
+    lo = np.clip(np.floor((segments.min(axis=1) - reach - origin) / cell).astype(np.int64), 0, top)
+    hi = np.clip(np.floor((segments.max(axis=1) + reach - origin) / cell).astype(np.int64), 0, top)
+    wide = hi[:, 0] - lo[:, 0] + 1
+    tall = hi[:, 1] - lo[:, 1] + 1
+    per = wide * tall
+    seg = np.repeat(np.arange(len(segments)), per)
+    k = np.arange(int(per.sum())) - np.repeat(np.cumsum(per) - per, per)  # the entry's place in its box
+    i = lo[seg, 0] + k // tall[seg]
+    j = lo[seg, 1] + k % tall[seg]
+    key = i * ny + j
+    order = np.argsort(key, kind="stable")  # segments stay in increasing order within a cell
+    return np.bincount(key, minlength=nx * ny).astype(np.int64), seg[order].astype(np.int64)
 
 
 class SegmentGrid:
@@ -62,19 +87,8 @@ class SegmentGrid:
         self.shape = grid_shape(xmax - xmin, ymax - ymin, pad, self.cell)
         nx, ny = self.shape
         self._max_ij = np.array([nx - 1, ny - 1], dtype=np.int64)
-        per_cell: list[list[int]] = [[] for _ in range(nx * ny)]
-        for s, seg in enumerate(self.segments):
-            lo = seg.min(axis=0) - self.reach - self.origin
-            hi = seg.max(axis=0) + self.reach - self.origin
-            i0, j0 = np.clip(np.floor(lo / self.cell).astype(int), 0, [nx - 1, ny - 1])
-            i1, j1 = np.clip(np.floor(hi / self.cell).astype(int), 0, [nx - 1, ny - 1])
-            for i in range(i0, i1 + 1):
-                for j in range(j0, j1 + 1):
-                    per_cell[i * ny + j].append(s)
-        self.counts = np.array([len(c) for c in per_cell], dtype=np.int64)
+        self.counts, self.flat = cell_lists(self.segments, self.reach, self.origin, self.cell, nx, ny)
         self.starts = np.cumsum(self.counts) - self.counts
-        flat = [s for c in per_cell for s in c]
-        self.flat = np.array(flat, dtype=np.int64)
         self.lo = self.segments.min(axis=1) if len(self.segments) else np.zeros((0, 2))
         self.hi = self.segments.max(axis=1) if len(self.segments) else np.zeros((0, 2))
         self._boxes: dict[float, tuple[np.ndarray, ...]] = {}
@@ -132,7 +146,9 @@ class SegmentGrid:
             rows = np.repeat(np.arange(len(points)), len(self.segments))
             segs = np.tile(np.arange(len(self.segments)), len(points))
         elif have_numba():
-            # the same pairs in the same order, in one compiled pass
+            # the same pairs in the same order, in one compiled pass (threaded for many points)
+            if len(points) >= PARALLEL_MIN:
+                return _query_blocks.parallel(*self.loop_args(points, radius, exact))
             return _query_compiled(*self.loop_args(points, radius, exact))
         else:
             rows, segs = self.candidates(points)
@@ -200,3 +216,57 @@ def grid_query_loops(points, ox, oy, inv_cell, max_i, max_j, ny, starts, counts,
 
 
 _query_compiled = njit(grid_query_loops)
+
+
+def grid_query_blocks(points, ox, oy, inv_cell, max_i, max_j, ny, starts, counts, flat,
+                      x0, y0, x1, y1, ends, radius, exact):
+    """:func:`grid_query_loops` with the points shared among threads: the same pairs in the same order.
+
+    Each point's pairs are counted first, then written from the point's
+    offset, so that no two threads write the same place.
+    """
+    n = points.shape[0]
+    found = np.zeros(n + 1, dtype=np.int64)
+    rows = np.empty(0, dtype=np.int64)
+    segs = np.empty(0, dtype=np.int64)
+    for write in range(2):
+        for k in prange(n):
+            px = points[k, 0]
+            py = points[k, 1]
+            i = min(max(int((px - ox) * inv_cell), 0), max_i)
+            j = min(max(int((py - oy) * inv_cell), 0), max_j)
+            c = i * ny + j
+            m = 0
+            for q in range(starts[c], starts[c] + counts[c]):
+                s = flat[q]
+                if not (px >= x0[s] and px <= x1[s] and py >= y0[s] and py <= y1[s]):
+                    continue
+                if exact:
+                    ax = ends[s, 0]
+                    ay = ends[s, 1]
+                    abx = ends[s, 2] - ax
+                    aby = ends[s, 3] - ay
+                    apx = px - ax
+                    apy = py - ay
+                    denom = abx * abx + aby * aby
+                    t = (apx * abx + apy * aby) / (denom if denom > 0 else 1.0)
+                    t = min(max(t, 0.0), 1.0)
+                    dx = px - (ax + t * abx)
+                    dy = py - (ay + t * aby)
+                    if not np.sqrt(dx * dx + dy * dy) <= radius:
+                        continue
+                if write:
+                    rows[found[k] + m] = k
+                    segs[found[k] + m] = s
+                m += 1
+            if not write:
+                found[k + 1] = m
+        if not write:
+            for k in range(n):
+                found[k + 1] += found[k]
+            rows = np.empty(found[n], dtype=np.int64)
+            segs = np.empty(found[n], dtype=np.int64)
+    return rows, segs
+
+
+_query_blocks = njit_parallel(grid_query_blocks)

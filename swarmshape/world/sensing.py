@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..accel import backend, njit
+from ..accel import backend, njit, njit_parallel, prange
 from ..arrays import rows
 
 __all__ = ["ray_angles", "cast_rays", "SensorModel", "Reading"]
@@ -111,8 +111,14 @@ def _cast_rays(world, origins, angles, range_max, directions, with_ids, kernel):
     dirs = (cos, sin, row_of)
     if backend(kernel) == "numba":
         ids = hit_ids if with_ids else np.empty((0, m), dtype=np.int64)
-        _cast_compiled(np.ascontiguousarray(origins), np.ascontiguousarray(cos), np.ascontiguousarray(sin), crow,
-                       pi, si, sax, say, sex, sey, owner, float(range_max), ranges, ids, bool(with_ids))
+        args = (np.ascontiguousarray(origins), np.ascontiguousarray(cos), np.ascontiguousarray(sin), crow,
+                pi, si, sax, say, sex, sey, owner, float(range_max), ranges, ids, bool(with_ids))
+        if len(pi) >= CAST_PARALLEL_MIN:
+            # pairs come grouped by agent: each thread casts whole agents' rays
+            groups = np.flatnonzero(np.r_[True, pi[1:] != pi[:-1], True])
+            _cast_groups.parallel(*args, groups)
+        else:
+            _cast_compiled(*args)
         return ranges, hit_ids, dirs
     # back-face culling: obstacle rings are counter-clockwise (walls clockwise),
     # so a ray from outside first meets an edge whose right side holds the origin
@@ -187,6 +193,52 @@ def cast_rays_loops(origins, cos, sin, crow, pi, si, sax, say, sex, sey, owner, 
 
 
 _cast_compiled = njit(cast_rays_loops)
+
+#: (agent, segment) pairs from which the ray cast is shared among threads
+CAST_PARALLEL_MIN = 4096
+
+
+def cast_rays_groups(origins, cos, sin, crow, pi, si, sax, say, sex, sey, owner, range_max, ranges, ids, with_ids,
+                     groups):
+    """:func:`cast_rays_loops` with the agents shared among threads: the same numbers.
+
+    ``groups[g]:groups[g + 1]`` are the pairs of one agent (pairs come
+    grouped by agent), cast in their order by one thread, which alone
+    writes that agent's row of ``ranges`` and ``ids``.
+    """
+    m = cos.shape[1]
+    for g in prange(len(groups) - 1):
+        for p in range(groups[g], groups[g + 1]):
+            a = pi[p]
+            s = si[p]
+            c = crow[p]
+            ox = origins[a, 0]
+            oy = origins[a, 1]
+            ex = sex[s]
+            ey = sey[s]
+            if not ex * (oy - say[s]) - ey * (ox - sax[s]) <= 0:
+                continue  # back face
+            wx = sax[s] - ox
+            wy = say[s] - oy
+            for r in range(m):
+                dx = cos[c, r]
+                dy = sin[c, r]
+                den = dx * ey - dy * ex
+                if not abs(den) > 1e-12:
+                    continue
+                t = (wx * ey - wy * ex) / den
+                u = (wx * dy - wy * dx) / den
+                if t >= 0.0 and t <= range_max and u >= -1e-12 and u <= 1.0 + 1e-12:
+                    cur = ranges[a, r]
+                    if t < cur:
+                        ranges[a, r] = t
+                        if with_ids:
+                            ids[a, r] = owner[s]
+                    elif t == cur and with_ids and owner[s] > ids[a, r]:
+                        ids[a, r] = owner[s]
+
+
+_cast_groups = njit_parallel(cast_rays_groups)
 
 
 def hit_points_loops(positions, ranges, cos, sin, row_of):

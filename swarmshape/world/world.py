@@ -14,7 +14,7 @@ import numpy as np
 
 from ..accel import backend, njit
 from ..config import Scenario
-from ..limits import MAX_GRID_CELLS
+from ..limits import MAX_FINE_GRID_CELLS
 from ..resources import grid_shape
 from .geometry import circle_polygon, point_segment_distance, polygon_segments
 from .grid import SegmentGrid
@@ -335,7 +335,7 @@ class World:
         """Whether the fine grid stays within the grid-cell cap (else the coarse grid serves)."""
         xmin, ymin, xmax, ymax = self.bounds
         nx, ny = grid_shape(xmax - xmin, ymax - ymin, self.FINE_REACH, self.FINE_REACH)
-        return nx * ny <= MAX_GRID_CELLS
+        return nx * ny <= MAX_FINE_GRID_CELLS
 
     def _grid_for(self, radius: float) -> SegmentGrid:
         """The coarse grid (sensing range) or, for short queries, a finer one."""
