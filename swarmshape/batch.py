@@ -35,7 +35,7 @@ from .neighbors import NeighborList
 from .runtime import SUB_SWARM_SHARE, MissionContext, ReplanClock, SimulatedPlant, SimulationError
 from .start import start_positions
 from .world.dynamics import AgentState
-from .world.world import World
+from .world.world import OVERLAP_SLACK, World
 
 __all__ = ["BatchLayout", "BatchMission", "BatchMonitor", "BatchPlant", "BatchStepInfo", "SAME_FIELDS", "WALL_THICKNESS",
            "batch_problems", "tile_gap", "tile_scenarios"]
@@ -394,7 +394,7 @@ class BatchMonitor:
         moving ones and the walls are what a body can end up inside.
         """
         r = self.body_
-        near = world.clearance(positions, r) < r - 1e-9
+        near = world.touching(positions, r - OVERLAP_SLACK)
         local = self.layout.local(positions)
         size = self.sizes_[self.layout.world_of]
         outside = np.any((local < 0) | (local > size), axis=1)

@@ -272,3 +272,35 @@ def test_ray_cast_groups_read_what_the_serial_cast_reads(thread_counts):
     finally:
         S.CAST_PARALLEL_MIN = before
     assert np.isfinite(want[0]).any() and (want[1] >= 0).any()
+
+
+def test_apf_obstacle_terms_compiled_and_loops_agree_exactly():
+    from swarmshape.control import apf
+    from swarmshape.neighbors import NeighborList
+
+    rng = np.random.default_rng(2)
+    n, m = 1500, 8
+    x = rng.uniform(0, 60, (n, 2))
+    v = rng.normal(size=(n, 2))
+    hp = x[:, None, :] + rng.normal(0, 2, (n, m, 2))
+    hp[rng.random((n, m)) < 0.5] = np.nan
+    hp[5, 3] = hp[5, 2]  # two readings at one distance: the lower ray is the nearest
+    want = apf.sensed_readings(x, hp, 2.5)
+    got = apf.sensed_readings_loops(x, hp, 2.5)
+    assert all(np.array_equal(a, b) for a, b in zip(want, got, strict=True))
+    ag, ray, rel, dist = want
+    weight = np.exp(-dist**2) / dist
+    avoid, who, first = apf.readings_sums_loops(n, ag, weight, rel, dist)
+    from swarmshape.neighbors import scatter_add
+
+    assert np.array_equal(avoid, scatter_add(n, ag, weight[:, None] * rel))
+    w2, f2 = apf.nearest_reading(n, m, ag, ray, dist)
+    assert np.array_equal(who, w2) and np.array_equal(first, f2)
+    if accel.have_numba():
+        kw = dict(k_g=2.0, delta=4.0, r_s=1.0, goal_speed=0.7, goal_slow_radius=3.0, neighbor_radius=5.0,
+                  oa_range=2.5)
+        a = apf.apf_terms(x, v, np.ones(n, bool), hp, np.array([50.0, 50.0]),
+                          neighbors=NeighborList(5.0, kernel="numpy"), **kw)
+        b = apf.apf_terms(x, v, np.ones(n, bool), hp, np.array([50.0, 50.0]),
+                          neighbors=NeighborList(5.0, kernel="numba"), **kw)
+        assert all(np.array_equal(a[k], b[k]) for k in a)

@@ -90,14 +90,14 @@ def apf_terms(
     vbar = np.where(deg[:, None] > 0, vsum / np.maximum(deg, 1)[:, None], v)
 
     # obstacle avoidance (3.21) from each sensed point (3.20), over the finite hits only
-    ag, ray = np.nonzero(np.isfinite(hit_points[..., 0]))
-    rel = x[ag] - hit_points[ag, ray]
-    dist = np.sqrt(np.einsum("ij,ij->i", rel, rel))
-    keep = dist <= oa_range
-    ag, rel, dist = ag[keep], rel[keep], dist[keep]
+    compiled = neighbors.backend == "numba"
+    ag, ray, rel, dist = sensed_readings(x, hit_points, oa_range, compiled)
     dsafe = np.maximum(dist, 1e-9)
     weight = np.exp(-(dsafe**2) / (r_s * r_s)) / dsafe
-    avoid = scatter_add(n, ag, weight[:, None] * rel)
+    if compiled:
+        avoid, who, first = _readings_compiled(n, ag, weight, rel, dist)
+    else:
+        avoid = scatter_add(n, ag, weight[:, None] * rel)
 
     # goal term with sliding along the nearest sensed obstacle
     to_goal = np.broadcast_to(target, x.shape) - x
@@ -105,7 +105,8 @@ def apf_terms(
     gdir = to_goal / np.maximum(gdist, 1e-9)[:, None]
     v_des = gdir * (goal_speed * np.minimum(1.0, gdist / goal_slow_radius))[:, None]
     if len(ag):
-        who, first = nearest_reading(n, hit_points.shape[1], ag, ray[keep], dist)
+        if not compiled:
+            who, first = nearest_reading(n, hit_points.shape[1], ag, ray, dist)
         normal = rel[first] / dsafe[first][:, None]
         into = np.einsum("ij,ij->i", v_des[who], normal)
         slide = into < 0
@@ -115,6 +116,92 @@ def apf_terms(
         attract[apart] = 0.0
     return {"A": attract, "W": v - vbar, "R": rep, "O": avoid, "G": k_g * (v_des - v), "vbar": vbar,
             "xbar": xbar}
+
+
+def sensed_readings(x: np.ndarray, hit_points: np.ndarray, oa_range: float,
+                    compiled: bool = False) -> tuple[np.ndarray, ...]:
+    """The sensed points within ``oa_range`` (Eq. 3.20): ``(agent, ray, x_i − O, |x_i − O|)``, row-major.
+
+    ``compiled``: one pass of :func:`sensed_readings_loops` (the same numbers).
+    """
+    if compiled:
+        return _sensed_compiled(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(hit_points, dtype=float),
+                                float(oa_range))
+    ag, ray = np.nonzero(np.isfinite(hit_points[..., 0]))
+    rel = x[ag] - hit_points[ag, ray]
+    dist = np.sqrt(np.einsum("ij,ij->i", rel, rel))
+    keep = dist <= oa_range
+    return ag[keep], ray[keep], rel[keep], dist[keep]
+
+
+def sensed_readings_loops(x, hit_points, oa_range):
+    """:func:`sensed_readings` as loops: count the kept readings, then write them."""
+    n, m = hit_points.shape[0], hit_points.shape[1]
+    total = 0
+    for write in range(2):
+        if write:
+            ag = np.empty(total, dtype=np.int64)
+            ray = np.empty(total, dtype=np.int64)
+            rel = np.empty((total, 2))
+            dist = np.empty(total)
+        k = 0
+        for a in range(n):
+            for r in range(m):
+                hx = hit_points[a, r, 0]
+                if not np.isfinite(hx):
+                    continue
+                dx = x[a, 0] - hx
+                dy = x[a, 1] - hit_points[a, r, 1]
+                d = np.sqrt(dx * dx + dy * dy)
+                if not d <= oa_range:
+                    continue
+                if write:
+                    ag[k] = a
+                    ray[k] = r
+                    rel[k, 0] = dx
+                    rel[k, 1] = dy
+                    dist[k] = d
+                k += 1
+        total = k
+    return ag, ray, rel, dist
+
+
+_sensed_compiled = njit(sensed_readings_loops)
+
+
+def readings_sums_loops(n, ag, weight, rel, dist):
+    """Eq. 3.21's sum per agent and each reading agent's nearest reading, in one pass over the readings.
+
+    The sums add in the readings' order (as ``scatter_add``); the nearest
+    reading is the first of the least distance (as :func:`nearest_reading`).
+    Returns ``(avoid (n, 2), who, first)``.
+    """
+    avoid = np.zeros((n, 2))
+    best = np.full(n, np.inf)
+    at = np.full(n, -1, dtype=np.int64)
+    for k in range(len(ag)):
+        a = ag[k]
+        avoid[a, 0] += weight[k] * rel[k, 0]
+        avoid[a, 1] += weight[k] * rel[k, 1]
+        if dist[k] < best[a]:
+            best[a] = dist[k]
+            at[a] = k
+    count = 0
+    for a in range(n):
+        if at[a] >= 0:
+            count += 1
+    who = np.empty(count, dtype=np.int64)
+    first = np.empty(count, dtype=np.int64)
+    c = 0
+    for a in range(n):
+        if at[a] >= 0:
+            who[c] = a
+            first[c] = at[a]
+            c += 1
+    return avoid, who, first
+
+
+_readings_compiled = njit(readings_sums_loops)
 
 
 def nearest_reading(n: int, m: int, ag: np.ndarray, ray: np.ndarray, dist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -120,6 +120,11 @@ class MovingObstacle:
                 budget = 0.0
 
 
+#: A body overlaps an obstacle when its centre is closer to an edge than its radius less this [m]:
+#: one that rests on a surface (the resolver backs it off by a hair) does not count.
+OVERLAP_SLACK = 1e-9
+
+
 class World:
     """Arena, static obstacles and moving obstacles of a scenario.
 
@@ -478,8 +483,21 @@ class World:
 
     def overlap(self, points: np.ndarray, body_radius: float, static: bool = True) -> np.ndarray:
         """Whether a body of ``body_radius`` at each point overlaps an obstacle ``(N,)``."""
-        d = self.clearance(points, body_radius)
-        return (d < body_radius - 1e-9) | self.inside_obstacle(points, static=static)
+        return self.touching(points, body_radius - OVERLAP_SLACK) | self.inside_obstacle(points, static=static)
+
+    def touching(self, points: np.ndarray, radius: float) -> np.ndarray:
+        """``(N,)`` bool: some obstacle edge lies closer than ``radius`` to the point (``clearance < radius``).
+
+        The segment query's own distances decide (its pairs within the float
+        just below ``radius``): no distance is computed twice.
+        """
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        out = np.zeros(len(points), dtype=bool)
+        if radius <= 0:
+            return out
+        pi, _ = self.query_segments(points, float(np.nextafter(radius, -np.inf)))
+        out[pi] = True
+        return out
 
     def free_mask(self, points: np.ndarray, clearance: float) -> np.ndarray:
         """Points whose body of radius ``clearance`` is clear of every obstacle."""
