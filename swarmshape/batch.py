@@ -32,7 +32,14 @@ from .errors import ScenarioError
 from .faults import FaultInjector
 from .metrics import travel_variance_index
 from .neighbors import NeighborList
-from .runtime import SUB_SWARM_SHARE, MissionContext, ReplanClock, SimulatedPlant, SimulationError
+from .runtime import (
+    PHASES,
+    SUB_SWARM_SHARE,
+    MissionContext,
+    ReplanClock,
+    SimulatedPlant,
+    SimulationError,
+)
 from .start import start_positions
 from .world.dynamics import AgentState
 from .world.world import OVERLAP_SLACK, World
@@ -552,6 +559,7 @@ class BatchMission:
             self.strategy.reset(self.context, rng_strategy)
         self.monitor.reset(self.plant.state().positions)
         self.clock_ = ReplanClock(self.context.replan_period)
+        self.phase_s_ = dict.fromkeys(PHASES, 0.0)
         self.alive_ = np.ones(self.context.count, dtype=bool)
         self.plan_ = None
         self.obs_ = None
@@ -574,6 +582,12 @@ class BatchMission:
         self.done_ = False
 
     @property
+    def phase_times(self) -> dict[str, float]:
+        """Wall seconds spent in each phase of :meth:`step` since :meth:`reset` (``runtime.PHASES``; a batch
+        records nothing, so ``record`` stays 0)."""
+        return dict(self.phase_s_)
+
+    @property
     def done(self) -> bool:
         """True once every world has arrived or reached its time limit."""
         return self.done_
@@ -594,18 +608,26 @@ class BatchMission:
         """One plant step of every world; ``commands`` ``(M, 2)`` replace the strategy's."""
         if self.done_:
             raise RuntimeError("BatchMission.step() after every world has ended; call reset()")
+        clock, spent = time.perf_counter, self.phase_s_
+        t0 = clock()
         obs = self.observation
+        t1 = clock()
         replanned = False
         if self.strategy is not None and self.clock_.due(obs.t, self.plan_ is None):
             self.plan_ = self.strategy.batch_plan(obs, self.goals_, self.layout.world_of)
             self.clock_.advance()
             replanned = True
+        t2 = clock()
         cmd = self._commands(obs, commands)
+        t3 = clock()
         self.plant.apply(cmd, self.command_kind)
         truth = self.plant.truth()
         self.obs_ = None
+        t4 = clock()
         self.monitor.update(truth.step, truth.positions, truth.displacement, self.plant.world)
         self.done_ = not self.monitor.running.any()
+        for phase, dt in zip(PHASES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, clock() - t4), strict=False):
+            spent[phase] += dt
         return BatchStepInfo(truth.step, truth.t, replanned, self.done_, self.monitor.running.copy(),
                              self.monitor.reached_fraction())
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from .accel import threads
 
-__all__ = ["bench_scenario", "bench_case", "bench_table", "STARTS", "OBSTACLES"]
+__all__ = ["bench_scenario", "bench_case", "bench_batch_case", "bench_table", "STARTS", "OBSTACLES"]
 
 #: Polygon obstacles of every bench world (half rectangles, half 32-sided circles) and a moving one.
 OBSTACLES = 60
@@ -106,6 +106,42 @@ def bench_case(strategy: str, n: int, start: str, steps: int, seed: int = 0) -> 
     for p in PHASES:
         row[f"{p}_ms"] = 1e3 * (after[p] - before[p]) / max(done, 1)
     row["agent_steps_per_s"] = n * done / wall if wall > 0 else float("nan")
+    row["threads"] = threads()
+    row["peak_rss_mib"] = peak_rss_mib()
+    return row
+
+
+def bench_batch_case(strategy: str, n: int, start: str, steps: int, worlds: int, seed: int = 0) -> dict:
+    """``worlds`` bench worlds of ``n`` agents (world ``b`` drawn from ``seed + b``) as one
+    :class:`~swarmshape.batch.BatchMission`; the figures of :func:`bench_case` for all of them.
+
+    The strategy runs with ``route: false`` (a batch has no shared map per
+    world); ``agent_steps_per_s`` counts every world's agents.
+    """
+    from .batch import BatchMission
+    from .config import parse_scenario
+    from .control import strategies
+    from .runtime import PHASES
+
+    scenarios = [parse_scenario(bench_scenario(n, start, seed + b)) for b in range(worlds)]
+    batch = BatchMission(scenarios, strategies.make(strategy, {"route": False}, where="--strategies"))
+    batch.reset([seed + b for b in range(worlds)])
+    for _ in range(WARMUP):
+        if not batch.done:
+            batch.step()
+    before = batch.phase_times
+    t0 = time.perf_counter()
+    done = 0
+    while done < steps and not batch.done:
+        batch.step()
+        done += 1
+    wall = time.perf_counter() - t0
+    after = batch.phase_times
+    row = {"strategy": f"{strategy} × {worlds} worlds", "start": start, "agents": n, "steps": done,
+           "ms_per_step": 1e3 * wall / max(done, 1)}
+    for p in PHASES:
+        row[f"{p}_ms"] = 1e3 * (after[p] - before[p]) / max(done, 1)
+    row["agent_steps_per_s"] = n * worlds * done / wall if wall > 0 else float("nan")
     row["threads"] = threads()
     row["peak_rss_mib"] = peak_rss_mib()
     return row

@@ -389,11 +389,13 @@ THREADS_HELP = "threads of the parallel kernels (numba; default: every core numb
 BENCH_STRATEGIES = ("apf", "ellipse", "polygon", "split_merge")
 #: Most timed steps per bench case.
 MAX_BENCH_STEPS = 10_000
+#: Most worlds of a batched bench case.
+MAX_BENCH_WORLDS = 10_000
 
 
 def cmd_bench(args) -> int:
     """``swarmshape bench``: print one table row per case as it finishes (:mod:`swarmshape.bench`)."""
-    from .bench import bench_case, bench_table
+    from .bench import bench_batch_case, bench_case, bench_table
     from .control import strategies as registry
 
     names = list(args.strategies or BENCH_STRATEGIES)
@@ -405,13 +407,20 @@ def cmd_bench(args) -> int:
         raise ScenarioError(f"--agents: each must be in 1..{MAX_AGENTS:,}, got {bad}")
     if not 1 <= args.steps <= MAX_BENCH_STEPS:
         raise ScenarioError(f"--steps: must be in 1..{MAX_BENCH_STEPS}, got {args.steps}")
+    if not 1 <= args.worlds <= MAX_BENCH_WORLDS:
+        raise ScenarioError(f"--worlds: must be in 1..{MAX_BENCH_WORLDS}, got {args.worlds}")
+    if args.worlds > 1:
+        refused = [s for s in names if registry.make(s, {"route": False}).batch_problems()]
+        if refused:
+            raise ScenarioError(f"--worlds: {', '.join(refused)} cannot run as a batch of worlds (apf can)")
     _apply_threads(args)
     header = bench_table([]).splitlines()
     print("\n".join(header), flush=True)
     for name in names:
         for n in args.agents:
             for start in args.start:
-                row = bench_case(name, n, start, args.steps, seed=args.seed)
+                row = (bench_case(name, n, start, args.steps, seed=args.seed) if args.worlds == 1 else
+                       bench_batch_case(name, n, start, args.steps, args.worlds, seed=args.seed))
                 print(bench_table([row]).splitlines()[-1], flush=True)
     return 0
 
@@ -532,6 +541,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="packed disc at r^s, or random free points in a wider disc")
     bn.add_argument("--steps", type=int, default=40, help="timed steps per case (default 40)")
     bn.add_argument("--seed", type=int, default=0)
+    bn.add_argument("--worlds", type=int, default=1,
+                    help="B bench worlds of each size stepped as one batch (apf, route: false; default 1)")
     bn.add_argument("--threads", type=int, help=THREADS_HELP)
     bn.set_defaults(func=cmd_bench)
 

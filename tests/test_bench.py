@@ -71,3 +71,13 @@ def test_threads_option_sets_the_kernels_thread_count(capsys):
         assert len(err) == 1 and err[0].startswith("--threads")
     finally:
         accel.set_threads(before)
+
+
+def test_bench_worlds_step_as_one_batch(capsys):
+    assert main(["bench", "--strategies", "apf", "--agents", "8", "--start", "sparse", "--steps", "3",
+                 "--worlds", "3"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[2].startswith("| apf × 3 worlds | sparse | 8 |")
+    assert main(["bench", "--strategies", "ellipse", "--worlds", "2"]) == 2
+    assert capsys.readouterr().err.strip().startswith("--worlds: ellipse cannot run as a batch")
+    assert main(["bench", "--worlds", "0"]) == 2

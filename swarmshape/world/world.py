@@ -8,7 +8,7 @@ walls ``K`` (when present), then moving obstacles.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -46,28 +46,70 @@ def shape_vertices(kind: str, spec, sides: int = 32) -> np.ndarray:
     return verts if signed_area(verts) > 0 else verts[::-1].copy()
 
 
-@dataclass
 class MovingObstacle:
     """A rigid obstacle translating with constant velocity or along waypoints.
 
     Constant-velocity obstacles bounce off the arena border (or ``bounds``); waypoint
     obstacles move at ``speed`` along the polyline, looping back to the first
     waypoint when ``loop`` is true and stopping at the last otherwise.
+
+    Parameters
+    ----------
+    base
+        ``(V, 2)`` vertices relative to the reference point.
+    ref
+        ``(2,)`` reference point (the shape's centroid).
+    velocity, waypoints, speed, loop
+        Its motion: a constant velocity, or waypoints at ``speed`` [m/s].
+    is_circle, radius
+        Whether the shape is a circle, and its radius [m].
+    bounds
+        ``(xmin, ymin, xmax, ymax)`` a velocity-driven obstacle bounces in; None: the arena's.
+
+    Its reference point and next waypoint live in arrays that a
+    :class:`World` shares among all its movers (:meth:`share`), so that they
+    can be stepped as arrays (:func:`step_movers`).
     """
 
-    base: np.ndarray  # (V, 2) vertices relative to the reference point
-    ref: np.ndarray  # (2,) reference point (shape centroid)
-    velocity: np.ndarray | None = None
-    waypoints: np.ndarray | None = None
-    speed: float = 0.0
-    loop: bool = True
-    is_circle: bool = False
-    radius: float = 0.0
-    #: ``(xmin, ymin, xmax, ymax)`` a velocity-driven obstacle bounces in; None: the arena's
-    bounds: tuple[float, float, float, float] | None = None
-    #: index of the waypoint it heads for
-    next_index: int = field(default=1, repr=False)
-    _radius: float | None = field(default=None, repr=False)
+    def __init__(self, base: np.ndarray, ref: np.ndarray, velocity: np.ndarray | None = None,
+                 waypoints: np.ndarray | None = None, speed: float = 0.0, loop: bool = True, is_circle: bool = False,
+                 radius: float = 0.0, bounds: tuple[float, float, float, float] | None = None):
+        self.base = base
+        self.velocity = velocity
+        self.waypoints = waypoints
+        self.speed = speed
+        self.loop = loop
+        self.is_circle = is_circle
+        self.radius = radius
+        self.bounds = bounds
+        self._refs = np.asarray(ref, dtype=float).reshape(1, 2).copy()
+        self._nexts = np.ones(1, dtype=np.int64)
+        self._row = 0
+        self._radius: float | None = None
+
+    def share(self, refs: np.ndarray, nexts: np.ndarray, row: int) -> None:
+        """Keep the reference point in ``refs[row]`` and the next waypoint in ``nexts[row]`` from now on."""
+        refs[row] = self.ref
+        nexts[row] = self.next_index
+        self._refs, self._nexts, self._row = refs, nexts, row
+
+    @property
+    def ref(self) -> np.ndarray:
+        """``(2,)`` reference point now (a view of the shared array: copy it to keep it)."""
+        return self._refs[self._row]
+
+    @ref.setter
+    def ref(self, value) -> None:
+        self._refs[self._row] = np.asarray(value, dtype=float).reshape(2)
+
+    @property
+    def next_index(self) -> int:
+        """Index of the waypoint it heads for."""
+        return int(self._nexts[self._row])
+
+    @next_index.setter
+    def next_index(self, value: int) -> None:
+        self._nexts[self._row] = value
 
     @property
     def vertices(self) -> np.ndarray:
@@ -194,7 +236,6 @@ class World:
         self._moving_segments_cache: tuple[np.ndarray, np.ndarray] | None = None
         self._moving_velocity_cache: np.ndarray | None = None
         self._components_cache: tuple[np.ndarray, ...] | None = None
-        self._refs_cache: np.ndarray | None = None
         self._ref_cells: RefCells | None = None
         self._all_segments_cache: tuple[np.ndarray, np.ndarray] | None = None
         self._segments_buffer: tuple[np.ndarray, np.ndarray] | None = None
@@ -202,7 +243,15 @@ class World:
         self._mover_tables()
 
     def _mover_tables(self) -> None:
-        """Each moving obstacle's edges about its reference point, which mover owns each edge, its first edge."""
+        """Each moving obstacle's edges about its reference point, which mover owns each edge, its first edge.
+
+        The movers' reference points and next waypoints move into two arrays
+        of the world (:meth:`MovingObstacle.share`).
+        """
+        self._mover_refs = np.zeros((len(self.moving), 2))
+        self._mover_nexts = np.ones(len(self.moving), dtype=np.int64)
+        for k, m in enumerate(self.moving):
+            m.share(self._mover_refs, self._mover_nexts, k)
         rel = [polygon_segments(m.base) for m in self.moving]
         sizes = np.array([len(r) for r in rel], dtype=np.int64)
         self._mover_edges = np.concatenate(rel) if rel else np.zeros((0, 2, 2))
@@ -217,7 +266,7 @@ class World:
     def step(self, dt: float) -> None:
         """Advance the moving obstacles by ``dt`` seconds."""
         if len(self.moving) >= self.MANY_MOVERS:
-            step_movers(self.moving, dt, self.bounds, self._mover_table)
+            step_movers(self.moving, dt, self.bounds, self._mover_table, self._mover_refs, self._mover_nexts)
         else:
             for mv in self.moving:
                 mv.step(dt, mv.bounds if mv.bounds is not None else self.bounds)
@@ -225,7 +274,6 @@ class World:
             self._forget_moving()
 
     def _forget_moving(self) -> None:
-        self._refs_cache = None
         self._ref_cells = None
         self._all_segments_cache = None
         self._moving_segments_cache = None
@@ -259,10 +307,8 @@ class World:
         self._forget_moving()
 
     def moving_refs(self) -> np.ndarray:
-        """``(K, 2)`` reference point of each moving obstacle now (cached until they move)."""
-        if self._refs_cache is None:
-            self._refs_cache = np.array([m.ref for m in self.moving], dtype=float).reshape(-1, 2)
-        return self._refs_cache
+        """``(K, 2)`` reference point of each moving obstacle now (the live array: read it before the next step)."""
+        return self._mover_refs
 
     def moving_radii(self) -> np.ndarray:
         """``(K,)`` radius of the circle about its reference point that holds each moving obstacle [m]."""
@@ -285,7 +331,7 @@ class World:
         if not self.moving:
             return np.zeros((0, 2))
         if self._moving_velocity_cache is None:
-            per = (mover_velocities(self.moving, self._mover_table, self.moving_refs()) if len(self.moving) >= self.MANY_MOVERS
+            per = (mover_velocities(self.moving, self._mover_table, self._mover_refs, self._mover_nexts) if len(self.moving) >= self.MANY_MOVERS
                    else np.array([m.current_velocity() for m in self.moving], dtype=float))
             self._moving_velocity_cache = per[self._edge_mover]
         return self._moving_velocity_cache.copy()
@@ -336,17 +382,25 @@ class World:
     # ---------------------------------------------------------------- queries
     FINE_REACH = 1.0
 
-    def _fine_grid_fits(self) -> bool:
-        """Whether the fine grid stays within the grid-cell cap (else the coarse grid serves)."""
+    def _fine_cell(self) -> float | None:
+        """The fine grid's cell: :attr:`FINE_REACH`, doubled until the grid fits the cell cap; None if the
+        coarse grid's cells are no larger."""
         xmin, ymin, xmax, ymax = self.bounds
-        nx, ny = grid_shape(xmax - xmin, ymax - ymin, self.FINE_REACH, self.FINE_REACH)
-        return nx * ny <= MAX_FINE_GRID_CELLS
+        cell = self.FINE_REACH
+        while cell < self.grid.cell:
+            nx, ny = grid_shape(xmax - xmin, ymax - ymin, self.FINE_REACH, cell)
+            if nx * ny <= MAX_FINE_GRID_CELLS:
+                return cell
+            cell *= 2.0
+        return None
 
     def _grid_for(self, radius: float) -> SegmentGrid:
         """The coarse grid (sensing range) or, for short queries, a finer one."""
-        if radius <= self.FINE_REACH < self.grid.reach and self._fine_grid_fits():
+        if radius <= self.FINE_REACH < self.grid.reach:
             if self._fine_grid is None:
-                self._fine_grid = SegmentGrid(self.static_segments, self.FINE_REACH, self.bounds)
+                cell = self._fine_cell()
+                self._fine_grid = (SegmentGrid(self.static_segments, self.FINE_REACH, self.bounds, cell=cell)
+                                   if cell is not None else self.grid)
             return self._fine_grid
         return self.grid
 
@@ -537,7 +591,7 @@ class RefCells:
 
     @classmethod
     def build(cls, refs: np.ndarray, cell: float) -> RefCells:
-        refs = np.ascontiguousarray(refs, dtype=float).reshape(-1, 2)
+        refs = np.array(refs, dtype=float).reshape(-1, 2)  # a copy: the world's refs move on
         cell = max(float(cell), 1e-9)
         lo = refs.min(axis=0) - cell
         rc = np.floor((refs - lo) / cell).astype(np.int64)
@@ -651,8 +705,8 @@ class MoverTable:
         ``(K, W, 2)`` each mover's waypoints, nan padded; ``count`` ``(K,)`` how many.
     speed, loop
         ``(K,)`` waypoint speed [m/s] and whether it loops.
-    follows
-        ``(K,)`` indices of the movers that follow waypoints (no constant velocity).
+    follows, velocity_rows
+        Indices of the movers that follow waypoints, and of those driven by a constant velocity.
     """
 
     waypoints: np.ndarray
@@ -660,6 +714,7 @@ class MoverTable:
     speed: np.ndarray
     loop: np.ndarray
     follows: np.ndarray
+    velocity_rows: np.ndarray
 
     @classmethod
     def of(cls, movers) -> MoverTable:
@@ -670,17 +725,19 @@ class MoverTable:
                 table[k, :count[k]] = m.waypoints
         follows = np.array([k for k, m in enumerate(movers) if m.velocity is None and m.waypoints is not None],
                            dtype=np.int64)
+        moved = np.array([k for k, m in enumerate(movers) if m.velocity is not None], dtype=np.int64)
         return cls(table, count, np.array([m.speed for m in movers], dtype=float),
-                   np.array([m.loop for m in movers], dtype=bool), follows)
+                   np.array([m.loop for m in movers], dtype=bool), follows, moved)
 
 
-def step_movers(movers, dt: float, bounds: tuple[float, float, float, float],
-                table: MoverTable | None = None) -> None:
+def step_movers(movers, dt: float, bounds: tuple[float, float, float, float], table: MoverTable | None = None,
+                refs: np.ndarray | None = None, nexts: np.ndarray | None = None) -> None:
     """:meth:`MovingObstacle.step` of many movers at once: the waypoint followers as arrays, the others one by one.
 
     The same rule as the method, written over arrays (the distances' last
     bits may differ from the method's scalar norm). ``table`` is
-    :meth:`MoverTable.of` of ``movers``, when the caller keeps it.
+    :meth:`MoverTable.of` of ``movers``; ``refs`` and ``nexts`` the arrays
+    the movers share (:meth:`MovingObstacle.share`), updated in place.
     """
     table = table if table is not None else MoverTable.of(movers)
     for m in movers:
@@ -689,13 +746,13 @@ def step_movers(movers, dt: float, bounds: tuple[float, float, float, float],
     idx = table.follows
     if not len(idx):
         return
-    follow = [movers[k] for k in idx]
+    shared = refs is not None and nexts is not None
     wp, count, loop = table.waypoints[idx], table.count[idx], table.loop[idx]
-    ref = np.array([m.ref for m in follow], dtype=float)
-    nxt = np.array([m.next_index for m in follow], dtype=np.int64)
+    ref = refs[idx] if shared else np.array([movers[k].ref for k in idx], dtype=float)
+    nxt = nexts[idx] if shared else np.array([movers[k].next_index for k in idx], dtype=np.int64)
     budget = table.speed[idx] * dt
     active = budget > 1e-12
-    rows = np.arange(len(follow))
+    rows = np.arange(len(idx))
     while active.any():
         wrap = active & (nxt >= count)
         active &= ~(wrap & ~loop)
@@ -710,23 +767,27 @@ def step_movers(movers, dt: float, bounds: tuple[float, float, float, float],
         ref[part] += d[part] / n[part, None] * budget[part, None]
         budget[part] = 0.0
         active &= budget > 1e-12
-    for k, m in enumerate(follow):
-        m.ref = ref[k]
-        m.next_index = int(nxt[k])
+    if shared:
+        refs[idx] = ref
+        nexts[idx] = nxt
+        return
+    for k, r, q in zip(idx, ref, nxt, strict=True):
+        movers[k].ref = r
+        movers[k].next_index = int(q)
 
 
-def mover_velocities(movers, table: MoverTable | None = None, refs: np.ndarray | None = None) -> np.ndarray:
-    """``(K, 2)`` :meth:`MovingObstacle.current_velocity` of many movers at once (``table``: as in :func:`step_movers`)."""
+def mover_velocities(movers, table: MoverTable | None = None, refs: np.ndarray | None = None,
+                     nexts: np.ndarray | None = None) -> np.ndarray:
+    """``(K, 2)`` :meth:`MovingObstacle.current_velocity` of many movers at once (arguments as :func:`step_movers`)."""
     table = table if table is not None else MoverTable.of(movers)
     out = np.zeros((len(movers), 2))
     ref = refs if refs is not None else np.array([m.ref for m in movers], dtype=float).reshape(-1, 2)
-    nxt = np.array([m.next_index for m in movers], dtype=np.int64)
+    nxt = nexts if nexts is not None else np.array([m.next_index for m in movers], dtype=np.int64)
     count = table.count
     rows = np.flatnonzero((count > 0) & (nxt < count))
     d = table.waypoints[rows, nxt[rows]] - ref[rows]
     n = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
     out[rows] = np.where(n[:, None] > 0, d / np.maximum(n, 1e-300)[:, None] * table.speed[rows, None], 0.0)
-    for k, m in enumerate(movers):
-        if m.velocity is not None:
-            out[k] = m.velocity
+    for k in table.velocity_rows:
+        out[k] = movers[k].velocity
     return out
