@@ -161,7 +161,7 @@ def _movers_world(k, rng):
         c = rng.uniform(5, 95, 2).tolist()
         if q % 3 == 0:
             obstacles.append({"moving": {"circle": {"center": c, "radius": 1.0},
-                                         "velocity": rng.uniform(-1, 1, 2).tolist()}})
+                                         "velocity": rng.uniform(-6, 6, 2).tolist()}})
         else:
             way = [c, rng.uniform(5, 95, 2).tolist(), rng.uniform(5, 95, 2).tolist()]
             obstacles.append({"moving": {"rectangle": {"min": c, "max": [c[0] + 1.5, c[1] + 0.8]},
@@ -175,19 +175,32 @@ def _movers_world(k, rng):
 
 
 def test_movers_stepped_as_arrays_follow_the_scalar_rule():
-    rng = np.random.default_rng(5)
-    a, b = _movers_world(20, rng), _movers_world(20, np.random.default_rng(5))
+    """A world of 20 movers steps them as arrays; the same movers stepped one by one agree."""
+    a, b = _movers_world(20, np.random.default_rng(5)), _movers_world(20, np.random.default_rng(5))
+    assert len(a.moving) >= a.MANY_MOVERS
+    sizes = [len(m.base) for m in b.moving]
+    bounced = 0
     for _ in range(400):
-        va = mover_velocities(a.moving)
         vb = np.array([m.current_velocity() for m in b.moving])
-        assert np.abs(va - vb).max() < 1e-12
-        step_movers(a.moving, 0.05, a.bounds)
+        assert np.abs(a.moving_velocities() - np.repeat(vb, sizes, axis=0)).max() < 1e-12
+        assert np.abs(mover_velocities(a.moving) - vb).max() < 1e-12
+        before = [None if m.velocity is None else m.velocity.copy() for m in a.moving]
+        a.step(0.05)
         for m in b.moving:
             m.step(0.05, b.bounds)
-        ra = np.array([m.ref for m in a.moving])
-        rb = np.array([m.ref for m in b.moving])
-        assert np.abs(ra - rb).max() < 1e-9
+        bounced += sum(v is not None and not np.array_equal(v, m.velocity) for v, m in zip(before, a.moving,
+                                                                                          strict=True))
+        assert np.abs(a.moving_refs() - np.array([m.ref for m in b.moving])).max() < 1e-9
         assert [m.next_index for m in a.moving] == [m.next_index for m in b.moving]
+        assert all((m.velocity is None and n.velocity is None) or np.array_equal(m.velocity, n.velocity)
+                   for m, n in zip(a.moving, b.moving, strict=True))
+    assert bounced > 0
+    c = _movers_world(20, np.random.default_rng(5))  # the standalone form, on the movers' own state
+    step_movers(c.moving, 0.05, c.bounds)
+    b2 = _movers_world(20, np.random.default_rng(5))
+    for m in b2.moving:
+        m.step(0.05, b2.bounds)
+    assert np.abs(c.moving_refs() - b2.moving_refs()).max() < 1e-12
 
 
 def test_moving_pairs_from_the_grid_are_the_pairs_of_every_point_and_mover():

@@ -707,6 +707,8 @@ class MoverTable:
         ``(K,)`` waypoint speed [m/s] and whether it loops.
     follows, velocity_rows
         Indices of the movers that follow waypoints, and of those driven by a constant velocity.
+    base_lo, base_hi
+        ``(K, 2)`` each shape's extent about its reference point.
     """
 
     waypoints: np.ndarray
@@ -715,6 +717,8 @@ class MoverTable:
     loop: np.ndarray
     follows: np.ndarray
     velocity_rows: np.ndarray
+    base_lo: np.ndarray
+    base_hi: np.ndarray
 
     @classmethod
     def of(cls, movers) -> MoverTable:
@@ -726,8 +730,10 @@ class MoverTable:
         follows = np.array([k for k, m in enumerate(movers) if m.velocity is None and m.waypoints is not None],
                            dtype=np.int64)
         moved = np.array([k for k, m in enumerate(movers) if m.velocity is not None], dtype=np.int64)
+        lo = np.array([m.base.min(axis=0) for m in movers], dtype=float).reshape(-1, 2)
+        hi = np.array([m.base.max(axis=0) for m in movers], dtype=float).reshape(-1, 2)
         return cls(table, count, np.array([m.speed for m in movers], dtype=float),
-                   np.array([m.loop for m in movers], dtype=bool), follows, moved)
+                   np.array([m.loop for m in movers], dtype=bool), follows, moved, lo, hi)
 
 
 def step_movers(movers, dt: float, bounds: tuple[float, float, float, float], table: MoverTable | None = None,
@@ -740,13 +746,16 @@ def step_movers(movers, dt: float, bounds: tuple[float, float, float, float], ta
     the movers share (:meth:`MovingObstacle.share`), updated in place.
     """
     table = table if table is not None else MoverTable.of(movers)
-    for m in movers:
-        if m.velocity is not None:
-            m.step(dt, m.bounds if m.bounds is not None else bounds)
+    shared = refs is not None and nexts is not None
+    if shared:
+        _bounce_movers(movers, table, refs, dt, bounds)
+    else:
+        for m in movers:
+            if m.velocity is not None:
+                m.step(dt, m.bounds if m.bounds is not None else bounds)
     idx = table.follows
     if not len(idx):
         return
-    shared = refs is not None and nexts is not None
     wp, count, loop = table.waypoints[idx], table.count[idx], table.loop[idx]
     ref = refs[idx] if shared else np.array([movers[k].ref for k in idx], dtype=float)
     nxt = nexts[idx] if shared else np.array([movers[k].next_index for k in idx], dtype=np.int64)
@@ -774,6 +783,30 @@ def step_movers(movers, dt: float, bounds: tuple[float, float, float, float], ta
     for k, r, q in zip(idx, ref, nxt, strict=True):
         movers[k].ref = r
         movers[k].next_index = int(q)
+
+
+def _bounce_movers(movers, table: MoverTable, refs: np.ndarray, dt: float, bounds) -> None:
+    """The constant-velocity movers' step of :meth:`MovingObstacle.step` as arrays: move, then bounce off
+    their bounds (the same arithmetic: a shape's extent is its base's plus the reference point)."""
+    rows = table.velocity_rows
+    if not len(rows):
+        return
+    vel = np.array([movers[k].velocity for k in rows], dtype=float)
+    box = np.array([movers[k].bounds if movers[k].bounds is not None else bounds for k in rows], dtype=float)
+    ref = refs[rows] + vel * dt
+    lo = table.base_lo[rows] + ref
+    hi = table.base_hi[rows] + ref
+    flipped = np.zeros(len(rows), dtype=bool)
+    for axis in (0, 1):
+        low = (lo[:, axis] < box[:, axis]) & (vel[:, axis] < 0)
+        high = ~low & (hi[:, axis] > box[:, axis + 2]) & (vel[:, axis] > 0)
+        ref[low, axis] += 2 * (box[low, axis] - lo[low, axis])
+        ref[high, axis] -= 2 * (hi[high, axis] - box[high, axis + 2])
+        vel[low | high, axis] = -vel[low | high, axis]
+        flipped |= low | high
+    refs[rows] = ref
+    for q in np.flatnonzero(flipped):
+        movers[rows[q]].velocity[:] = vel[q]
 
 
 def mover_velocities(movers, table: MoverTable | None = None, refs: np.ndarray | None = None,
