@@ -57,6 +57,8 @@ WALL_THICKNESS = 1.0
 GAP_RANGES = 2.0
 GAP_REPULSION_RADII = 10.0
 MIN_GAP = 10.0
+#: Cells of the shared plane's segment grid a batch may need (two int64 arrays of this size, 128 MB at the cap).
+MAX_BATCH_GRID_CELLS = 8_000_000
 #: Scenario fields every world of a batch shares (``swarm`` apart from its
 #: ``count`` and ``start``): the strategy and the plant are built once.
 SAME_FIELDS = ("units", "goal_tolerance", "mission", "sensors", "controller", "run.dt", "run.replan_period",
@@ -179,6 +181,12 @@ def tile_scenarios(scenarios) -> tuple[object, BatchLayout]:
     rows = int(math.ceil(b / cols))
     grid = np.stack([np.arange(b) % cols, np.arange(b) // cols], axis=1).astype(float)
     offsets = grid * pitch + gap / 2
+    from .resources import segment_grid_cells
+
+    cells = segment_grid_cells(first, float(cols * pitch[0]), float(rows * pitch[1]))
+    if cells > MAX_BATCH_GRID_CELLS:
+        raise ScenarioError(f"batch: {b} worlds of this size need {cells:.3g} grid cells (at most "
+                            f"{MAX_BATCH_GRID_CELLS:,}); make the batch smaller")
     obstacles, targets = [], []
     for sc, off in zip(scenarios, offsets, strict=True):
         obstacles += [_shifted_obstacle(item, off) for item in sc.obstacles]

@@ -41,16 +41,22 @@ def sensing_reach(scenario) -> float:
     return max(scenario.sensors.range_max, sw.max_speed * scenario.run.dt + sw.body_radius)
 
 
+def segment_grid_cells(scenario, width: float, height: float) -> int:
+    """Cells of the world's segment grid over a ``width × height`` arena sensed as ``scenario`` senses."""
+    reach = sensing_reach(scenario) * _GRID_REACH_FACTOR
+    nx, ny = grid_shape(width, height, reach, _GRID_CELL_FRACTION * reach / _GRID_REACH_FACTOR)
+    return nx * ny
+
+
 def resource_problems(scenario) -> list[str]:
     """``field: reason`` lines for a scenario whose grid or start lattice would not fit in memory."""
     problems = []
     w, h = scenario.arena.width, scenario.arena.height
-    reach = sensing_reach(scenario) * _GRID_REACH_FACTOR
-    nx, ny = grid_shape(w, h, reach, _GRID_CELL_FRACTION * reach / _GRID_REACH_FACTOR)
-    if nx * ny > MAX_GRID_CELLS:
+    cells = segment_grid_cells(scenario, w, h)
+    if cells > MAX_GRID_CELLS:
         problems.append(
             f"arena: a {w:g} x {h:g} arena sensed to {scenario.sensors.range_max:g} needs "
-            f"{nx * ny:.3g} grid cells (at most {MAX_GRID_CELLS:,}); shrink the arena or raise sensors.range_max"
+            f"{cells:.3g} grid cells (at most {MAX_GRID_CELLS:,}); shrink the arena or raise sensors.range_max"
         )
     st = scenario.swarm.start
     from .start import start_spacing

@@ -312,3 +312,12 @@ def test_cell_lists_hold_every_segment_whose_grown_box_touches_the_cell():
                     and min(max(int(np.floor(lo[s, 1] / cell)), 0), ny - 1) <= j <= min(int(np.floor(hi[s, 1] / cell)), ny - 1)]
             c = i * ny + j
             assert flat[starts[c]:starts[c] + counts[c]].tolist() == want
+
+
+def test_a_batch_too_large_for_its_grid_is_refused(maps):
+    from swarmshape.batch import MAX_BATCH_GRID_CELLS
+
+    big = maps[0].model_copy(update={"arena": maps[0].arena.model_copy(update={"width": 900.0, "height": 900.0})})
+    with pytest.raises(ScenarioError, match=r"batch: 64 worlds of this size need .* grid cells \(at most"):
+        tile_scenarios([big] * 64)
+    assert MAX_BATCH_GRID_CELLS >= 1_000_000
