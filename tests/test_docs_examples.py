@@ -13,7 +13,7 @@ def _blocks(heading: str) -> list[str]:
     return [b.split("```", 1)[0] for b in section.split("```python\n")[1:]]
 
 
-@pytest.mark.parametrize("heading", ["Stepping a mission", "Writing a strategy"])
+@pytest.mark.parametrize("heading", ["Stepping a mission", "Writing a strategy", "Batched worlds"])
 def test_architecture_examples_run(heading, capsys):
     blocks = _blocks(heading)
     assert blocks, heading
@@ -47,5 +47,7 @@ def test_the_envs_guide_example_runs():
     pytest.importorskip("gymnasium")
     pytest.importorskip("pettingzoo")
     text = (DOC.parent / "envs.md").read_text(encoding="utf-8")
-    code = text.split("```python\n", 1)[1].split("```", 1)[0]
-    exec(compile(code, "envs.md", "exec"), {"__name__": "__doc_example__"})
+    blocks = [b.split("```", 1)[0] for b in text.split("```python\n")[1:]]
+    assert len(blocks) == 2  # one env, and many worlds at once
+    for code in blocks:
+        exec(compile(code, "envs.md", "exec"), {"__name__": "__doc_example__"})
