@@ -321,6 +321,7 @@ class BatchMonitor:
         self.agent_ = np.zeros(b, dtype=np.int64)
         self.min_dist_ = np.full(b, np.inf)
         self.close_nl_: NeighborList | None = None  # pairs closer than the largest running minimum
+        self.overlap_at_ = None  # the positions the last overlap test saw
         self.reached_ = np.zeros(m, dtype=bool)
         self.targets_reached_ = ~(np.arange(self.targets_.shape[1])[None, :] < self.n_targets_[:, None])
         self.active_ = np.ones(b, dtype=bool)
@@ -359,7 +360,8 @@ class BatchMonitor:
     def _contacts(self, positions: np.ndarray, world, running: np.ndarray) -> None:
         """Obstacle overlaps and close pairs per world (``CollisionMonitor``'s rules)."""
         lay, r = self.layout, self.body_
-        hit = self.overlapping(positions, world) & running
+        self.overlap_, self.overlap_at_ = self.overlapping(positions, world), positions
+        hit = self.overlap_ & running
         self.obstacle_ += np.bincount(lay.world_of[hit], minlength=lay.size)
         if self.close_nl_ is None:
             self._first_distances(positions)
@@ -423,7 +425,9 @@ class BatchMonitor:
         pairs = cKDTree(positions).query_pairs(2.0 * self.body_, output_type="ndarray")
         if len(pairs):
             touching[pairs.ravel()] = True
-        return touching | self.overlapping(positions, world)
+        # the last update's overlap when asked about the positions it saw (the same array)
+        same = self.overlap_at_ is positions
+        return touching | (self.overlap_ if same else self.overlapping(positions, world))
 
     def _inside_movers(self, positions: np.ndarray, world) -> np.ndarray:
         """``(M,)`` bool: agent centres inside a moving obstacle of their own world."""
