@@ -552,6 +552,18 @@ class BatchMission:
         """Number of worlds ``B``."""
         return self.layout.size
 
+    def world_contexts(self) -> list[MissionContext]:
+        """Each world's own :class:`MissionContext` on the plane: its tile's bounds, its targets, its count."""
+        import dataclasses
+
+        out = []
+        for sc, off in zip(self.scenarios, self.layout.offsets, strict=True):
+            ctx = MissionContext.from_scenario(sc, self.command_kind)
+            x0, y0 = float(off[0]), float(off[1])
+            out.append(dataclasses.replace(ctx, bounds=(x0, y0, x0 + float(sc.arena.width), y0 + float(sc.arena.height)),
+                                           targets=np.asarray(sc.targets, dtype=float) + off))
+        return out
+
     def reset(self, seeds) -> Observation:
         """Start every world: world ``b`` draws its start from ``seeds[b]`` as a single mission would.
 
@@ -569,6 +581,7 @@ class BatchMission:
         self.plant.reset_worlds(starts, rng_sense)
         if self.strategy is not None:
             self.strategy.reset(self.context, rng_strategy)
+            self.strategy.reset_batch(self.world_contexts(), self.layout.starts)
         self.monitor.reset(self.plant.state().positions)
         self.clock_ = ReplanClock(self.context.replan_period)
         self.phase_s_ = dict.fromkeys(PHASES, 0.0)
@@ -589,6 +602,8 @@ class BatchMission:
         seed = int(seed)
         self.seeds_[w] = seed
         self.plant.reset_world(w, np.random.default_rng(np.random.SeedSequence(seed).spawn(4)[0]))
+        if self.strategy is not None:
+            self.strategy.reset_batch_world(w)
         self.monitor.reset_world(w, self.plant.steps)
         self.obs_ = None
         self.done_ = False

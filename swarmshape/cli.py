@@ -530,7 +530,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="local processes (default) or a Ray cluster (the distributed extra)")
     s.add_argument("--address", help="with --backend ray: the cluster (auto, or HOST:PORT); default a local Ray")
     s.add_argument("--batch", type=int, metavar="K",
-                   help="step up to K cells of one strategy and swarm size as one batch of worlds (apf, route: false)")
+                   help="step up to K cells of one strategy and swarm size as one batch of worlds (apf)")
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=cmd_sweep)
 

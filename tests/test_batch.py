@@ -134,8 +134,6 @@ def test_bad_batches_are_refused_naming_the_field(maps):
     open_field = maps[0].model_copy(update={"arena": maps[0].arena.model_copy(update={"walls": False})})
     with pytest.raises(ScenarioError, match=r"world\[0\]\.arena\.walls"):
         BatchMission([open_field], apf())
-    with pytest.raises(ScenarioError, match="params.route"):
-        BatchMission(maps, strategies.make("apf"))
     with pytest.raises(ScenarioError, match="params.tuner"):
         BatchMission(maps, strategies.make("apf", {"route": False, "tuner": "bat"}))
     with pytest.raises(ScenarioError, match="strategy: 'ellipse'"):
@@ -252,9 +250,9 @@ def test_a_batched_sweep_gives_the_rows_of_cells_run_alone(tmp_path):
 def test_cells_a_batch_refuses_run_alone_and_say_why(tmp_path):
     from swarmshape.experiments import run_sweep
 
-    df = run_sweep(_spec(tmp_path, "routed", batch=4, params={"route": True}))
+    df = run_sweep(_spec(tmp_path, "regions", batch=4, strategies=["ellipse"]))
     assert (df["status"] == "ok").all()
-    assert df["batch_refused"].str.contains("params.route").all()
+    assert df["batch_refused"].str.contains("strategy: 'ellipse'").all()
     assert "batch_size" not in df.columns
 
 
@@ -275,6 +273,25 @@ def test_sweep_command_takes_batch(tmp_path, capsys):
 
     df = pd.read_parquet(tmp_path / "t.parquet")
     assert len(df) == 4 and (df["batch_size"] == 4).all() and spec.batch == 1
+
+
+def test_with_the_route_each_world_follows_its_own_route_as_it_would_alone():
+    """apf's default, the route over a shared map: one map and route per world of the batch."""
+    scs = [short(generate(f, seed=s, agents=12, strategy="apf").scenario, 100 * 0.05)
+           for f, s in (("bend", 0), ("rooms", 1))]
+    batch = BatchMission(scs, strategies.make("apf"))
+    batch.reset([3, 4])
+    runs = []
+    for sc, seed in zip(scs, (3, 4), strict=True):
+        m = Mission.from_scenario(sc, strategies.make("apf"))
+        m.reset(seed)
+        runs.append(m)
+    for _ in range(100):
+        batch.step()
+        for w, m in enumerate(runs):
+            m.step()
+            assert np.abs(world_positions(batch, w) - m.plant.state().positions).max() < CLOSE
+    assert batch.plan_.stuck is not None and not np.array_equal(batch.plan_.goals, batch.goals_)
 
 
 def test_a_world_started_again_runs_as_a_fresh_mission(maps):

@@ -628,17 +628,59 @@ class APFStrategy(Strategy):
         )
 
     def batch_problems(self) -> list[str]:
-        """A batch runs the fixed gains straight at each world's target (no shared map, no tuner per world)."""
-        problems = []
-        if self.route is not False and self.route is not None:
-            problems.append("params.route: a batch of worlds has no shared map per world; set route: false")
+        """A batch runs fixed gains (a tuner is per swarm); the route, when on, is one per world."""
         if self.tuner != "none":
-            problems.append("params.tuner: a batch of worlds runs fixed gains; set tuner: none")
-        return problems
+            return ["params.tuner: a batch of worlds runs fixed gains; set tuner: none"]
+        return []
+
+    def reset_batch(self, contexts: list, starts: np.ndarray) -> None:
+        """One route per world over its own tile (when the route is on), and each world's rows and target."""
+        self.world_contexts_ = list(contexts)
+        self.world_rows_ = [slice(int(starts[w]), int(starts[w + 1])) for w in range(len(contexts))]
+        self.world_targets_ = [np.asarray(c.targets[0], dtype=float) for c in contexts]
+        self.routes_ = [self._world_route(c) for c in contexts] if self.route_ is not None else None
+
+    def _world_route(self, context):
+        route = make_route(self.route)
+        route.reset(context)
+        return route
+
+    def reset_batch_world(self, w: int) -> None:
+        if self.routes_ is not None:
+            self.routes_[w] = self._world_route(self.world_contexts_[w])
 
     def batch_plan(self, obs: Observation, goals: np.ndarray, worlds: np.ndarray) -> Plan:
-        return Plan(regions=[], group=np.asarray(worlds, dtype=np.int64), goals=np.asarray(goals, dtype=float),
-                    leaders=np.array([-1]), stuck=None)
+        """Each world's agents head for its target, or along its own route (:meth:`_goals` and :meth:`_apart`
+        of each world's observation)."""
+        goals = np.array(goals, dtype=float)
+        apart = None
+        if self.routes_ is not None:
+            apart = np.zeros(obs.n, dtype=bool)
+            for span, route, target in zip(self.world_rows_, self.routes_, self.world_targets_, strict=True):
+                goals[span], apart[span] = self._world_route_plan(obs, span, route, target)
+        return Plan(regions=[], group=np.asarray(worlds, dtype=np.int64), goals=goals,
+                    leaders=np.array([-1]), stuck=apart)
+
+    @staticmethod
+    def _world_route_plan(obs: Observation, span: slice, route, target: np.ndarray) -> tuple[np.ndarray, ...]:
+        """One world's goals and apart agents from its route (the rules of :meth:`_goals` and :meth:`_apart`)."""
+        alive = np.asarray(obs.alive[span], dtype=bool)
+        sub = Observation(t=obs.t, positions=obs.positions[span], velocities=obs.velocities[span],
+                          headings=obs.headings[span], alive=alive, ranges=obs.ranges[span],
+                          hit_points=obs.hit_points[span], targets=target[None],
+                          ray_angles=None if obs.ray_angles is None else obs.ray_angles[span])
+        n = sub.n
+        goals = np.repeat(target[None], n, axis=0)
+        apart = np.zeros(n, dtype=bool)
+        if not alive.any():
+            return goals, apart
+        centre = sub.positions[alive].mean(axis=0)
+        route.observe(sub)
+        wp, _, _ = route.toward(np.vstack([sub.positions[alive], centre[None]]), target[None], obs.t)
+        goals[alive] = wp[:-1]
+        idx = np.flatnonzero(alive)
+        apart[idx] = ~route.line_clear(sub.positions[idx], np.repeat(centre[None], len(idx), axis=0))
+        return goals, apart
 
     def _goals(self, obs: Observation, centre: np.ndarray) -> np.ndarray:
         """``(N, 2)`` point each agent's goal term heads for: the target, or its waypoint along the route."""

@@ -164,8 +164,14 @@ class Strategy(Parameters):
         Empty when it can: its ``act`` then serves every world's agents at
         once and :meth:`batch_plan` plans them. The default: it cannot.
         """
-        return [f"strategy: {self.name!r} does not plan a batch of worlds (batched: apf with route: false, "
-                "tuner: none)"]
+        return [f"strategy: {self.name!r} does not plan a batch of worlds (apf does, with tuner: none)"]
+
+    def reset_batch(self, contexts: list, starts: np.ndarray) -> None:
+        """After :meth:`reset` for a batch: each world's own context (its tile's bounds and targets on the
+        plane) and its agents' rows ``starts[w]:starts[w + 1]``. Default: nothing."""
+
+    def reset_batch_world(self, w: int) -> None:
+        """World ``w`` of the batch starts again (forget what the strategy keeps of it). Default: nothing."""
 
     def batch_plan(self, obs: Observation, goals: np.ndarray, worlds: np.ndarray) -> Plan:  # pragma: no cover
         """The Plan of a batch: agent ``i`` of world ``worlds[i]`` heads for ``goals[i]``, its world's target.
