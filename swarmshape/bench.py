@@ -84,28 +84,34 @@ def bench_scenario(n: int, start: str = "dense", seed: int = 0) -> dict:
 def bench_case(strategy: str, n: int, start: str, steps: int, seed: int = 0) -> dict:
     """One case: ``steps`` timed mission steps (after :data:`WARMUP`); ms per step per phase and agent-steps/s."""
     from .config import parse_scenario
-    from .runtime import PHASES, Mission
+    from .runtime import Mission
     from .sim import make_strategy
 
     scenario = parse_scenario(bench_scenario(n, start, seed))
     mission = Mission.from_scenario(scenario, make_strategy(scenario, strategy))
     mission.reset(seed)
+    return _timed_row(mission, steps, {"strategy": strategy, "start": start, "agents": n}, n)
+
+
+def _timed_row(run, steps: int, row: dict, agents: int) -> dict:
+    """``row`` with the figures of ``steps`` timed steps of ``run`` (a mission or a batch) after :data:`WARMUP`."""
+    from .runtime import PHASES
+
     for _ in range(WARMUP):
-        if not mission.done:
-            mission.step()
-    before = mission.phase_times
+        if not run.done:
+            run.step()
+    before = run.phase_times
     t0 = time.perf_counter()
     done = 0
-    while done < steps and not mission.done:
-        mission.step()
+    while done < steps and not run.done:
+        run.step()
         done += 1
     wall = time.perf_counter() - t0
-    after = mission.phase_times
-    row = {"strategy": strategy, "start": start, "agents": n, "steps": done,
-           "ms_per_step": 1e3 * wall / max(done, 1)}
+    after = run.phase_times
+    row = {**row, "steps": done, "ms_per_step": 1e3 * wall / max(done, 1)}
     for p in PHASES:
         row[f"{p}_ms"] = 1e3 * (after[p] - before[p]) / max(done, 1)
-    row["agent_steps_per_s"] = n * done / wall if wall > 0 else float("nan")
+    row["agent_steps_per_s"] = agents * done / wall if wall > 0 else float("nan")
     row["threads"] = threads()
     row["peak_rss_mib"] = peak_rss_mib()
     return row
@@ -121,30 +127,12 @@ def bench_batch_case(strategy: str, n: int, start: str, steps: int, worlds: int,
     from .batch import BatchMission
     from .config import parse_scenario
     from .control import strategies
-    from .runtime import PHASES
 
     scenarios = [parse_scenario(bench_scenario(n, start, seed + b)) for b in range(worlds)]
     batch = BatchMission(scenarios, strategies.make(strategy, {"route": False}, where="--strategies"))
     batch.reset([seed + b for b in range(worlds)])
-    for _ in range(WARMUP):
-        if not batch.done:
-            batch.step()
-    before = batch.phase_times
-    t0 = time.perf_counter()
-    done = 0
-    while done < steps and not batch.done:
-        batch.step()
-        done += 1
-    wall = time.perf_counter() - t0
-    after = batch.phase_times
-    row = {"strategy": f"{strategy} × {worlds} worlds", "start": start, "agents": n, "steps": done,
-           "ms_per_step": 1e3 * wall / max(done, 1)}
-    for p in PHASES:
-        row[f"{p}_ms"] = 1e3 * (after[p] - before[p]) / max(done, 1)
-    row["agent_steps_per_s"] = n * worlds * done / wall if wall > 0 else float("nan")
-    row["threads"] = threads()
-    row["peak_rss_mib"] = peak_rss_mib()
-    return row
+    return _timed_row(batch, steps, {"strategy": f"{strategy} × {worlds} worlds", "start": start, "agents": n},
+                      n * worlds)
 
 
 def peak_rss_mib() -> float:

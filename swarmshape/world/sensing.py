@@ -152,7 +152,7 @@ def _cast_rays(world, origins, angles, range_max, directions, with_ids, kernel):
 
 
 def cast_rays_loops(origins, cos, sin, crow, pi, si, sax, say, sex, sey, owner, range_max, ranges, ids, with_ids):
-    """:func:`cast_rays` after the segment query as loops (compiled with numba when installed).
+    """:func:`cast_rays` after the segment query as loops: :func:`cast_rays_groups` with every pair in one group.
 
     The same arithmetic per (agent, segment, ray) as the numpy expression;
     the minimum over segments is exact, and the id of a ray's hit is the
@@ -161,38 +161,15 @@ def cast_rays_loops(origins, cos, sin, crow, pi, si, sax, say, sex, sey, owner, 
     ``crow[p]`` of ``cos``/``sin``. Fills ``ranges`` (and ``ids`` when
     ``with_ids``) in place.
     """
-    m = cos.shape[1]
-    for p in range(len(pi)):
-        a = pi[p]
-        s = si[p]
-        c = crow[p]
-        ox = origins[a, 0]
-        oy = origins[a, 1]
-        ex = sex[s]
-        ey = sey[s]
-        if not ex * (oy - say[s]) - ey * (ox - sax[s]) <= 0:
-            continue  # back face
-        wx = sax[s] - ox
-        wy = say[s] - oy
-        for r in range(m):
-            dx = cos[c, r]
-            dy = sin[c, r]
-            den = dx * ey - dy * ex
-            if not abs(den) > 1e-12:
-                continue
-            t = (wx * ey - wy * ex) / den
-            u = (wx * dy - wy * dx) / den
-            if t >= 0.0 and t <= range_max and u >= -1e-12 and u <= 1.0 + 1e-12:
-                cur = ranges[a, r]
-                if t < cur:
-                    ranges[a, r] = t
-                    if with_ids:
-                        ids[a, r] = owner[s]
-                elif t == cur and with_ids and owner[s] > ids[a, r]:
-                    ids[a, r] = owner[s]
+    cast_rays_groups(origins, cos, sin, crow, pi, si, sax, say, sex, sey, owner, range_max, ranges, ids, with_ids,
+                     np.array([0, len(pi)], dtype=np.int64))
 
 
-_cast_compiled = njit(cast_rays_loops)
+def _cast_compiled(origins, cos, sin, crow, pi, si, sax, say, sex, sey, owner, range_max, ranges, ids, with_ids):
+    """:func:`cast_rays_loops` compiled: the serial compilation of :func:`cast_rays_groups`, one group."""
+    _cast_groups(origins, cos, sin, crow, pi, si, sax, say, sex, sey, owner, range_max, ranges, ids, with_ids,
+                 np.array([0, len(pi)], dtype=np.int64))
+
 
 #: (agent, segment) pairs from which the ray cast is shared among threads
 CAST_PARALLEL_MIN = 4096
