@@ -47,16 +47,19 @@ from .world.world import OVERLAP_SLACK, World
 __all__ = ["BatchLayout", "BatchMission", "BatchMonitor", "BatchPlant", "BatchStepInfo", "SAME_FIELDS", "WALL_THICKNESS",
            "batch_problems", "tile_gap", "tile_scenarios"]
 
-#: Thickness of the rectangles that wall a tile in [m]: thicker than any
-#: step's travel plus a body, so that nothing passes through one.
+#: Thickness of the rectangles that wall a tile [m]. Rays and bodies stop at
+#: a wall's first edge whatever its thickness (the resolver sweeps each move).
 WALL_THICKNESS = 1.0
 #: The gap between two tiles' walls, in sensor ranges and in repulsion radii
-#: (``r^s``); the larger is used, and at least MIN_GAP metres. It exceeds
-#: every pair radius of the per-step kernels (neighbours, safety filter,
-#: contact count) with their Verlet skins.
+#: (``r^s``); the larger is used, at least MIN_GAP metres, and wider still
+#: than the strategy's interaction radius (``Strategy.interaction_radius``:
+#: ``apf``'s neighbourhood, its safety filter's braking reach), so that no
+#: pair of agents of two worlds is within any per-step kernel's cutoff.
 GAP_RANGES = 2.0
 GAP_REPULSION_RADII = 10.0
 MIN_GAP = 10.0
+#: How much farther apart than a strategy's interaction radius the worlds are kept (a fraction of it).
+GAP_MARGIN = 0.1
 #: Cells of the shared plane's segment grid a batch may need (two int64 arrays of this size, 128 MB at the cap).
 MAX_BATCH_GRID_CELLS = 8_000_000
 #: Scenario fields every world of a batch shares (``swarm`` apart from its
@@ -159,8 +162,11 @@ def _tile_walls(offset: np.ndarray, width: float, height: float) -> list[dict]:
     return [{"rectangle": {"min": [a, b], "max": [c, d]}} for a, b, c, d in boxes]
 
 
-def tile_scenarios(scenarios) -> tuple[object, BatchLayout]:
+def tile_scenarios(scenarios, min_gap: float = 0.0) -> tuple[object, BatchLayout]:
     """One scenario holding every world of ``scenarios`` on its own tile, and the layout.
+
+    Two worlds' arenas lie at least :func:`tile_gap` plus the two walls apart,
+    and more than ``min_gap`` [m] (a strategy's interaction radius).
 
     Raises
     ------
@@ -173,7 +179,7 @@ def tile_scenarios(scenarios) -> tuple[object, BatchLayout]:
     if problems:
         raise ScenarioError(problems)
     first = scenarios[0]
-    gap = tile_gap(first) + 2 * WALL_THICKNESS
+    gap = max(tile_gap(first), float(min_gap) * (1.0 + GAP_MARGIN)) + 2 * WALL_THICKNESS
     pitch = np.array([max(float(s.arena.width) for s in scenarios) + gap,
                       max(float(s.arena.height) for s in scenarios) + gap])
     b = len(scenarios)
@@ -532,10 +538,11 @@ class BatchMission:
 
     def __init__(self, scenarios, strategy: Strategy | None = None, *, command_kind: str = "velocity"):
         self.scenarios = list(scenarios)
-        combined, self.layout = tile_scenarios(self.scenarios)
         problems = strategy.batch_problems() if strategy is not None else []
         if problems:
             raise ScenarioError(problems)
+        reach = self._interaction_radius(strategy)
+        combined, self.layout = tile_scenarios(self.scenarios, min_gap=reach)
         if strategy is None and command_kind not in ("velocity", "acceleration", "wheels"):
             raise ScenarioError(f"command_kind: must be velocity, acceleration or wheels, got {command_kind!r}")
         self.strategy = strategy
@@ -551,6 +558,14 @@ class BatchMission:
     def size(self) -> int:
         """Number of worlds ``B``."""
         return self.layout.size
+
+    def _interaction_radius(self, strategy: Strategy | None) -> float:
+        """How far ``strategy``'s agents read each other, from a reset on world 0's context (0 without one)."""
+        if strategy is None or not self.scenarios:
+            return 0.0
+        first = self.scenarios[0]
+        strategy.reset(MissionContext.from_scenario(first, strategy.command_kind), np.random.default_rng(0))
+        return float(strategy.interaction_radius())
 
     def world_contexts(self) -> list[MissionContext]:
         """Each world's own :class:`MissionContext` on the plane: its tile's bounds, its targets, its count."""

@@ -338,3 +338,16 @@ def test_a_batch_too_large_for_its_grid_is_refused(maps):
     with pytest.raises(ScenarioError, match=r"batch: 64 worlds of this size need .* grid cells \(at most"):
         tile_scenarios([big] * 64)
     assert MAX_BATCH_GRID_CELLS >= 1_000_000
+
+
+def test_worlds_lie_farther_apart_than_the_strategy_reads(maps):
+    """A fast swarm's safety filter brakes for agents far away: the tiles move apart to keep its worlds apart."""
+    fast = [sc.model_copy(update={"swarm": sc.swarm.model_copy(update={"max_speed": 8.0, "max_accel": 1.0})})
+            for sc in maps]
+    batch = BatchMission(fast, apf())
+    reach = batch.strategy.interaction_radius()
+    assert reach > 100.0
+    lo = batch.layout.offsets
+    hi = lo + np.array([[sc.arena.width, sc.arena.height] for sc in fast])
+    apart = min(np.maximum(lo[j] - hi[i], lo[i] - hi[j]).max() for i in range(3) for j in range(i + 1, 3))
+    assert apart > reach

@@ -633,6 +633,10 @@ class APFStrategy(Strategy):
             return ["params.tuner: a batch of worlds runs fixed gains; set tuner: none"]
         return []
 
+    def interaction_radius(self) -> float:
+        """The neighbourhood of Eqs. 3.3-3.4 or the safety filter's braking reach, whichever is wider."""
+        return max(self.neighbor_radius_, self.safety_.neighbors.cutoff if self.safety_ is not None else 0.0)
+
     def reset_batch(self, contexts: list, starts: np.ndarray) -> None:
         """One route per world over its own tile (when the route is on), and each world's rows and target."""
         self.world_contexts_ = list(contexts)

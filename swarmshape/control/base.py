@@ -166,6 +166,13 @@ class Strategy(Parameters):
         """
         return [f"strategy: {self.name!r} does not plan a batch of worlds (apf does, with tuner: none)"]
 
+    def interaction_radius(self) -> float:
+        """After :meth:`reset`: the farthest another agent can be and still change an agent's command [m].
+
+        A batch keeps its worlds farther apart than this. Default: 0 (no agent reads another).
+        """
+        return 0.0
+
     def reset_batch(self, contexts: list, starts: np.ndarray) -> None:
         """After :meth:`reset` for a batch: each world's own context (its tile's bounds and targets on the
         plane) and its agents' rows ``starts[w]:starts[w + 1]``. Default: nothing."""
