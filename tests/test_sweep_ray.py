@@ -57,6 +57,18 @@ def test_a_ray_sweep_gives_the_local_table_resumes_and_records_failures(tmp_path
     assert rerun == [3000, 3000]
 
 
+def test_a_batched_ray_sweep_gives_the_batched_local_table(tmp_path, tiny_scenario_dict, local_ray):
+    """``batch: 2``: each unit of two cells is one Ray task; the table is the local backend's."""
+    tiny_scenario_dict["arena"] = {"width": 12, "height": 12}
+    tiny_scenario_dict["targets"] = [[10, 10]]
+    tiny_scenario_dict["obstacles"] = []
+    extra = {"strategies": ["apf"], "batch": 2}
+    local = run_sweep(load_sweep_spec(_spec(tmp_path, tiny_scenario_dict, "blocal", **extra)))
+    remote = run_sweep(load_sweep_spec(_spec(tmp_path, tiny_scenario_dict, "bray", **extra)), backend="ray")
+    assert (remote["status"] == "ok").all() and (remote["batch_size"] == 2).all()
+    pd.testing.assert_frame_equal(_table(local), _table(remote), check_like=True)
+
+
 def test_the_sweep_command_runs_on_ray_with_a_progress_bar(tmp_path, tiny_scenario_dict, local_ray, capsys):
     assert main(["sweep", _spec(tmp_path, tiny_scenario_dict, "cli"), "--backend", "ray"]) == 0
     out = capsys.readouterr().out.splitlines()
