@@ -435,28 +435,24 @@ class World:
     MANY_MOVERS = 16
 
     def _moving_pairs(self, points: np.ndarray, radius: float, exact: bool) -> tuple[np.ndarray, np.ndarray]:
-        """Pairs ``(point, moving segment)`` within ``radius``, ordered by point then segment.
+        """Pairs ``(point, moving segment)`` within ``radius``; a point's segments in increasing order.
 
         An obstacle's segments are tested for the points within its bounding
         circle grown by ``radius``; with ``exact`` only the segments within
-        ``radius`` are kept.
+        ``radius`` are kept. The pairs come obstacle by obstacle (a few
+        movers) or point by point (:data:`MANY_MOVERS` and more);
+        :meth:`query_segments` groups them by point.
         """
         ms, _ = self.moving_segments()
         refs = self.moving_refs()
         reach = self._mover_radii + radius
-        if len(self.moving) >= self.MANY_MOVERS:
-            if self._ref_cells is None or self._ref_cells.cell < float(reach.max()):
-                # one table a step serves every query up to the world's reach
-                side = max(float(reach.max()), float(reach.max()) - radius + self.reach)
-                self._ref_cells = RefCells.build(refs, side)
-            p, mv = near_refs(points, refs, reach, cells=self._ref_cells)
-        else:
-            p = np.concatenate([np.arange(len(points))] * len(self.moving)).astype(np.int64)
-            mv = np.repeat(np.arange(len(self.moving)), len(points))
-        dx = points[p, 0] - refs[mv, 0]
-        dy = points[p, 1] - refs[mv, 1]
-        near = dx * dx + dy * dy <= reach[mv] ** 2
-        p, mv = p[near], mv[near]
+        if len(self.moving) < self.MANY_MOVERS:
+            return self._pairs_mover_by_mover(points, refs, reach, ms, radius, exact)
+        if self._ref_cells is None or self._ref_cells.cell < float(reach.max()):
+            # one table a step serves every query up to the world's reach
+            side = max(float(reach.max()), float(reach.max()) - radius + self.reach)
+            self._ref_cells = RefCells.build(refs, side)
+        p, mv = near_refs(points, refs, reach, cells=self._ref_cells)
         nv = self._mover_sizes[mv]
         rows = np.repeat(p, nv)
         within = np.arange(int(nv.sum())) - np.repeat(np.cumsum(nv) - nv, nv)
@@ -466,6 +462,27 @@ class World:
             rows, segs = rows[d <= radius], segs[d <= radius]
         order = np.lexsort((segs, rows))
         return rows[order], segs[order]
+
+    def _pairs_mover_by_mover(self, points, refs, reach, ms, radius: float, exact: bool):
+        """:meth:`_moving_pairs` for a few movers: each tests every point against its bounding circle."""
+        rows_all, segs_all = [], []
+        for k in range(len(self.moving)):
+            dx = points[:, 0] - refs[k, 0]
+            dy = points[:, 1] - refs[k, 1]
+            near = np.flatnonzero(dx * dx + dy * dy <= reach[k] ** 2)
+            if not len(near):
+                continue
+            nv, first = int(self._mover_sizes[k]), int(self._mover_first[k])
+            rows = np.repeat(near, nv)
+            segs = np.tile(np.arange(first, first + nv), len(near))
+            if exact:
+                d = point_segment_distance(points[rows], ms[segs, 0], ms[segs, 1])
+                rows, segs = rows[d <= radius], segs[d <= radius]
+            rows_all.append(rows)
+            segs_all.append(segs)
+        if not rows_all:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        return np.concatenate(rows_all), np.concatenate(segs_all)
 
     #: Verlet skin of the cached static-segment pair lists, in arena units
     SKIN_FRACTION = 0.1
