@@ -294,7 +294,7 @@ class BatchMonitor:
     figures stop at its end (arrival or its own time limit).
     """
 
-    def __init__(self, layout: BatchLayout, scenarios, body_radius: float, dt: float):
+    def __init__(self, layout: BatchLayout, scenarios, body_radius: float, dt: float, movers_of: list[list[int]]):
         self.layout = layout
         self.body_ = float(body_radius)
         b = layout.size
@@ -307,17 +307,15 @@ class BatchMonitor:
         self.tol_ = float(scenarios[0].goal_tolerance)
         self.dt_ = float(dt)
         self.rule_ = scenarios[0].targets_rule
-        self.movers_ = self._mover_table(scenarios)
+        self.movers_ = self._mover_table(movers_of)
         self.sizes_ = np.array([[float(s.arena.width), float(s.arena.height)] for s in scenarios])
 
-    def _mover_table(self, scenarios) -> np.ndarray:
-        """``(B, k)`` indices of each world's moving obstacles, -1 padded."""
-        per = [sum(1 for it in sc.obstacles if it.moving is not None) for sc in scenarios]
-        table = np.full((len(per), max(per, default=0)), -1, dtype=np.int64)
-        k = 0
-        for w, m in enumerate(per):
-            table[w, :m] = np.arange(k, k + m)
-            k += m
+    @staticmethod
+    def _mover_table(movers_of: list[list[int]]) -> np.ndarray:
+        """``(B, k)`` indices of each world's moving obstacles (``BatchPlant.movers_of_``), -1 padded."""
+        table = np.full((len(movers_of), max((len(m) for m in movers_of), default=0)), -1, dtype=np.int64)
+        for w, movers in enumerate(movers_of):
+            table[w, :len(movers)] = movers
         return table
 
     def reset(self, positions: np.ndarray) -> None:
@@ -369,44 +367,38 @@ class BatchMonitor:
         self.overlap_, self.overlap_at_ = self.overlapping(positions, world), positions
         hit = self.overlap_ & running
         self.obstacle_ += np.bincount(lay.world_of[hit], minlength=lay.size)
-        if self.close_nl_ is None:
+        if self.close_nl_ is None or self.fresh_.any():
             self._first_distances(positions)
-        elif self.fresh_.any():
-            self._fresh_distances(positions)
         i, _, _, d2 = self.close_nl_.pairs(positions)
         if not len(i):
             return
         w = lay.world_of[i]
-        bound = np.maximum(np.where(np.isfinite(self.min_dist_), self.min_dist_, 0.0), 2 * r)[w]
+        bound = self._bounds()[w]
         keep = (d2 <= bound * bound) & self.active_[w]
         w, d = w[keep], np.sqrt(d2[keep])
         np.minimum.at(self.min_dist_, w, d)
         self.agent_ += np.bincount(w[d < 2 * r], minlength=lay.size)
 
-    def _first_distances(self, positions: np.ndarray) -> None:
-        """Each world's smallest pair distance after its first step, and one list of the pairs closer than that.
+    def _bounds(self) -> np.ndarray:
+        """``(B,)`` the distance below which a pair matters to each world: its running minimum, or two bodies."""
+        return np.maximum(np.where(np.isfinite(self.min_dist_), self.min_dist_, 0.0), 2 * self.body_)
 
-        The bound only shrinks, so one list serves the run; a skin as wide as
-        the bound keeps its rebuilds rare (``CollisionMonitor``'s rule).
+    def _first_distances(self, positions: np.ndarray) -> None:
+        """The smallest pair distance after the first step of each world just begun, and a list of the pairs
+        closer than the largest bound (rebuilt only when that grows).
+
+        A bound only shrinks, so one list serves a run; a skin as wide as the
+        bound keeps its rebuilds rare (``CollisionMonitor``'s rule).
         """
         from .metrics import min_pair_distance
 
         lay = self.layout
-        self.min_dist_ = np.array([min_pair_distance(positions[lay.starts[w]:lay.starts[w + 1]])
-                                   for w in range(lay.size)])
-        bound = float(np.max(np.maximum(np.where(np.isfinite(self.min_dist_), self.min_dist_, 0.0), 2 * self.body_)))
-        self.close_nl_ = NeighborList(bound, skin=max(bound, 0.2))
-
-    def _fresh_distances(self, positions: np.ndarray) -> None:
-        """The first minimum distance of restarted worlds; a wider list of close pairs if one needs it."""
-        from .metrics import min_pair_distance
-
-        lay = self.layout
-        for w in np.flatnonzero(self.fresh_):
+        worlds = range(lay.size) if self.close_nl_ is None else np.flatnonzero(self.fresh_)
+        for w in worlds:
             self.min_dist_[w] = min_pair_distance(positions[lay.starts[w]:lay.starts[w + 1]])
         self.fresh_[:] = False
-        bound = float(np.max(np.maximum(np.where(np.isfinite(self.min_dist_), self.min_dist_, 0.0), 2 * self.body_)))
-        if bound > self.close_nl_.cutoff:
+        bound = float(self._bounds().max())
+        if self.close_nl_ is None or bound > self.close_nl_.cutoff:
             self.close_nl_ = NeighborList(bound, skin=max(bound, 0.2))
 
     def overlapping(self, positions: np.ndarray, world) -> np.ndarray:
@@ -451,16 +443,24 @@ class BatchMonitor:
             inside[a] |= bool(shapely.contains_xy(shapely.Polygon(world.moving[k].vertices), *positions[a]))
         return inside
 
+    def target_d2(self, positions: np.ndarray) -> np.ndarray:
+        """``(M, K)`` squared distance from each agent to each target of its world (``inf`` for none)."""
+        diff = positions[:, None, :] - self.targets_[self.layout.world_of]
+        return np.nan_to_num(np.einsum("ijk,ijk->ij", diff, diff), nan=np.inf)
+
     def _arrivals(self, positions: np.ndarray, step: int) -> None:
-        """``GoalMonitor``'s arrival rule per world (every agent of a world works: a batch has no faults)."""
+        """``GoalMonitor``'s arrival rule per world (every agent of a world works: a batch has no faults).
+
+        As there, an agent has arrived when its distance is within the
+        tolerance (``at_a_target``) and a target's sub-swarm is counted on
+        squared distances (``agents_at_targets``).
+        """
         lay = self.layout
-        tg = self.targets_[lay.world_of]  # (M, k, 2)
-        d2 = np.sum((positions[:, None, :] - tg) ** 2, axis=-1)
-        within = np.nan_to_num(d2, nan=np.inf) <= self.tol_ * self.tol_  # (M, k)
-        self.reached_ = within.any(axis=1)
+        d2 = self.target_d2(positions)
+        self.reached_ = (np.sqrt(d2) <= self.tol_).any(axis=1)
         live = self.active_
         counts = np.zeros(self.targets_.shape[:2], dtype=np.int64)
-        np.add.at(counts, lay.world_of, within.astype(np.int64))
+        np.add.at(counts, lay.world_of, (d2 <= self.tol_ * self.tol_).astype(np.int64))
         group = np.maximum(1, np.ceil(SUB_SWARM_SHARE * lay.counts / np.maximum(self.n_targets_, 1)))
         self.targets_reached_ |= (counts >= group[:, None]) & live[:, None]
         arrived = np.bincount(lay.world_of[self.reached_], minlength=lay.size) == lay.counts
@@ -486,7 +486,7 @@ class BatchMonitor:
         mt = self.mission_time_[w]
         return {
             "success": bool(self.done_[w]),
-            "reached_fraction": float(self.reached_fraction()[w]),
+            "reached_fraction": float(self.reached_[lay.starts[w]:lay.starts[w + 1]].mean()),
             "mission_time": None if not np.isfinite(mt) else float(mt),
             "targets_reached": int(self.targets_reached_[w, :self.n_targets_[w]].sum()),
             "targets_total": int(self.n_targets_[w]),
@@ -550,9 +550,9 @@ class BatchMission:
         self.combined = combined
         self.plant = BatchPlant(combined, self.layout, self.scenarios)
         self.context = MissionContext.from_scenario(combined, self.command_kind)
-        self.monitor = BatchMonitor(self.layout, self.scenarios, self.context.body_radius, self.context.dt)
-        first = np.array([np.asarray(sc.targets[0], dtype=float) for sc in self.scenarios]) + self.layout.offsets
-        self.goals_ = first[self.layout.world_of]  # each agent's world's first target on the plane
+        self.monitor = BatchMonitor(self.layout, self.scenarios, self.context.body_radius, self.context.dt,
+                                    self.plant.movers_of_)
+        self.goals_ = self.monitor.targets_[self.layout.world_of, 0]  # each agent's world's first target
 
     @property
     def size(self) -> int:

@@ -416,7 +416,7 @@ def run_cells(cells: list[dict[str, Any]], overrides: list[str], scale_world: bo
     if len(cells) == 1:
         return [run_cell(cells[0], overrides, scale_world, params)]
     from .batch import BatchMission
-    from .control import strategies as registry
+    from .sim import make_strategy
 
     rows, ready = [], []
     for cell in cells:
@@ -431,9 +431,7 @@ def run_cells(cells: list[dict[str, Any]], overrides: list[str], scale_world: bo
     try:
         strategy = _cell_strategy(first, ready[0][0]["strategy"], params)
         if isinstance(strategy, str):
-            kind = strategy
-            strategy = registry.make(kind, first.controller.params if kind == first.controller.kind else {},
-                                     where="params")
+            strategy = make_strategy(first, strategy)
         batch = BatchMission([sc for _, sc, _ in ready], strategy)
     except SwarmshapeError as err:
         reason = str(err).replace("\n", "; ")

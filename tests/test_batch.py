@@ -8,7 +8,7 @@ from swarmshape.control import strategies
 from swarmshape.errors import ScenarioError
 from swarmshape.maps import generate
 from swarmshape.runtime import Mission, SimulationError
-from swarmshape.world.world import World, mover_velocities, near_refs, step_movers
+from swarmshape.world.world import World, near_refs
 
 #: Steps over which a batched world and the same world alone are compared: short enough that rounding
 #: (positions carry the tile's offset) has not grown; the two agree to about 1e-13 m there.
@@ -181,7 +181,6 @@ def test_movers_stepped_as_arrays_follow_the_scalar_rule():
     for _ in range(400):
         vb = np.array([m.current_velocity() for m in b.moving])
         assert np.abs(a.moving_velocities() - np.repeat(vb, sizes, axis=0)).max() < 1e-12
-        assert np.abs(mover_velocities(a.moving) - vb).max() < 1e-12
         before = [None if m.velocity is None else m.velocity.copy() for m in a.moving]
         a.step(0.05)
         for m in b.moving:
@@ -193,12 +192,6 @@ def test_movers_stepped_as_arrays_follow_the_scalar_rule():
         assert all((m.velocity is None and n.velocity is None) or np.array_equal(m.velocity, n.velocity)
                    for m, n in zip(a.moving, b.moving, strict=True))
     assert bounced > 0
-    c = _movers_world(20, np.random.default_rng(5))  # the standalone form, on the movers' own state
-    step_movers(c.moving, 0.05, c.bounds)
-    b2 = _movers_world(20, np.random.default_rng(5))
-    for m in b2.moving:
-        m.step(0.05, b2.bounds)
-    assert np.abs(c.moving_refs() - b2.moving_refs()).max() < 1e-12
 
 
 def test_moving_pairs_from_the_grid_are_the_pairs_of_every_point_and_mover():

@@ -345,6 +345,33 @@ def apf_control(
     return combine_terms(terms, np.array([k_a, k_v, k_r, k_oa]), alive)
 
 
+def route_goals(route, obs: Observation, centre: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(N, 2)`` each agent's waypoint along ``route`` to ``target`` (the map fed ``obs`` first), and the swarm
+    centre's (``centre``); an agent not alive keeps the target."""
+    goals = np.repeat(target[None], obs.n, axis=0)
+    route.observe(obs)
+    alive = np.asarray(obs.alive, dtype=bool)
+    wp, _, _ = route.toward(np.vstack([obs.positions[alive], centre[None]]), target[None], obs.t)
+    goals[alive] = wp[:-1]
+    return goals, wp[-1]
+
+
+def route_apart(route, obs: Observation, centre: np.ndarray) -> np.ndarray:
+    """``(N,)`` bool: alive agents whose straight line to ``centre`` crosses an obstacle ``route`` knows."""
+    apart = np.zeros(obs.n, dtype=bool)
+    idx = np.flatnonzero(np.asarray(obs.alive, dtype=bool))
+    apart[idx] = ~route.line_clear(obs.positions[idx], np.repeat(centre[None], len(idx), axis=0))
+    return apart
+
+
+def world_observation(obs: Observation, span: slice, target: np.ndarray) -> Observation:
+    """The rows ``span`` of a batch's observation (one world's agents) with that world's ``target``."""
+    return Observation(t=obs.t, positions=obs.positions[span], velocities=obs.velocities[span],
+                       headings=obs.headings[span], alive=obs.alive[span], ranges=obs.ranges[span],
+                       hit_points=obs.hit_points[span], targets=target[None],
+                       ray_angles=None if obs.ray_angles is None else obs.ray_angles[span])
+
+
 class APFStrategy(Strategy):
     """Chapter 3 attraction/repulsion/obstacle-avoidance swarm, fixed or tuned gains.
 
@@ -661,53 +688,24 @@ class APFStrategy(Strategy):
         if self.routes_ is not None:
             apart = np.zeros(obs.n, dtype=bool)
             for span, route, target in zip(self.world_rows_, self.routes_, self.world_targets_, strict=True):
-                goals[span], apart[span] = self._world_route_plan(obs, span, route, target)
+                sub = world_observation(obs, span, target)
+                alive = np.asarray(sub.alive, dtype=bool)
+                centre = sub.positions[alive].mean(axis=0) if alive.any() else np.zeros(2)
+                goals[span], _ = route_goals(route, sub, centre, target)
+                apart[span] = route_apart(route, sub, centre)
         return Plan(regions=[], group=np.asarray(worlds, dtype=np.int64), goals=goals,
                     leaders=np.array([-1]), stuck=apart)
 
-    @staticmethod
-    def _world_route_plan(obs: Observation, span: slice, route, target: np.ndarray) -> tuple[np.ndarray, ...]:
-        """One world's goals and apart agents from its route (the rules of :meth:`_goals` and :meth:`_apart`)."""
-        alive = np.asarray(obs.alive[span], dtype=bool)
-        sub = Observation(t=obs.t, positions=obs.positions[span], velocities=obs.velocities[span],
-                          headings=obs.headings[span], alive=alive, ranges=obs.ranges[span],
-                          hit_points=obs.hit_points[span], targets=target[None],
-                          ray_angles=None if obs.ray_angles is None else obs.ray_angles[span])
-        n = sub.n
-        goals = np.repeat(target[None], n, axis=0)
-        apart = np.zeros(n, dtype=bool)
-        if not alive.any():
-            return goals, apart
-        centre = sub.positions[alive].mean(axis=0)
-        route.observe(sub)
-        wp, _, _ = route.toward(np.vstack([sub.positions[alive], centre[None]]), target[None], obs.t)
-        goals[alive] = wp[:-1]
-        idx = np.flatnonzero(alive)
-        apart[idx] = ~route.line_clear(sub.positions[idx], np.repeat(centre[None], len(idx), axis=0))
-        return goals, apart
-
     def _goals(self, obs: Observation, centre: np.ndarray) -> np.ndarray:
         """``(N, 2)`` point each agent's goal term heads for: the target, or its waypoint along the route."""
-        goals = np.repeat(self.target_[None], obs.n, axis=0)
         if self.route_ is None:
-            return goals
-        self.route_.observe(obs)
-        alive = np.asarray(obs.alive, dtype=bool)
-        pts = np.vstack([obs.positions[alive], centre[None]])
-        wp, _, _ = self.route_.toward(pts, self.target_[None], obs.t)
-        goals[alive] = wp[:-1]
-        self.swarm_goal_ = wp[-1]
+            return np.repeat(self.target_[None], obs.n, axis=0)
+        goals, self.swarm_goal_ = route_goals(self.route_, obs, centre, self.target_)
         return goals
 
     def _apart(self, obs: Observation, centre: np.ndarray) -> np.ndarray | None:
         """Agents whose straight line to the swarm centre crosses a known obstacle (None without a route)."""
-        if self.route_ is None:
-            return None
-        alive = np.asarray(obs.alive, dtype=bool)
-        apart = np.zeros(obs.n, dtype=bool)
-        idx = np.flatnonzero(alive)
-        apart[idx] = ~self.route_.line_clear(obs.positions[idx], np.repeat(centre[None], len(idx), axis=0))
-        return apart
+        return None if self.route_ is None else route_apart(self.route_, obs, centre)
 
     def _tune(self, obs: Observation, terms: dict) -> None:
         """Each working agent's gains minimising Θ_i (Eq. 3.22) on the look-ahead state."""

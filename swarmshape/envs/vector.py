@@ -90,9 +90,7 @@ class SwarmVectorEnv(VectorEnv):
 
     def _distances(self, positions: np.ndarray) -> np.ndarray:
         """``(M,)`` each agent's distance to its world's nearest target."""
-        own = self.world_targets_[self.worlds_]
-        d2 = np.nan_to_num(np.einsum("ijk,ijk->ij", own - positions[:, None], own - positions[:, None]), nan=np.inf)
-        return np.sqrt(d2.min(axis=1))
+        return np.sqrt(self.batch_.monitor.target_d2(positions).min(axis=1))
 
     def _observations(self) -> np.ndarray:
         obs = self.batch_.observation
@@ -117,11 +115,11 @@ class SwarmVectorEnv(VectorEnv):
         self.dist_ = dist
         self.arrived_ |= reached
         rewards = np.bincount(self.worlds_, weights=per_agent, minlength=b)
-        all_in = np.bincount(self.worlds_[self.arrived_], minlength=b) == n
+        arrived = np.bincount(self.worlds_[self.arrived_], minlength=b)
+        all_in = arrived == n
         ended = ~mon.running | all_in
         truncated = ended & ~all_in & ~mon.done_
         terminated = ended & ~truncated
-        arrived = np.bincount(self.worlds_[self.arrived_], minlength=b)
         obs = self._observations()
         infos = {"arrived": arrived.copy(), "_arrived": np.ones(b, dtype=bool)}
         if ended.any():

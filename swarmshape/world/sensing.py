@@ -93,15 +93,15 @@ def _cast_rays(world, origins, angles, range_max, directions, with_ids, kernel):
     if len(pi) == 0:
         return ranges, hit_ids, None
     sax, say, sex, sey, owner = world.segment_components()
+    # pairs come grouped by agent: where each agent's pairs begin
+    first = np.empty(len(pi), dtype=bool)
+    first[0] = True
+    np.not_equal(pi[1:], pi[:-1], out=first[1:])
     if directions is not None:
         cos, sin = directions
         row_of = np.arange(n)
     else:
-        # directions only of the agents near a segment (the others read nothing);
-        # pairs come grouped by agent
-        first = np.empty(len(pi), dtype=bool)
-        first[0] = True
-        np.not_equal(pi[1:], pi[:-1], out=first[1:])
+        # directions only of the agents near a segment (the others read nothing)
         near_agents = pi[first]
         near = rows(angles, near_agents)
         cos, sin = np.cos(near), np.sin(near)
@@ -114,9 +114,8 @@ def _cast_rays(world, origins, angles, range_max, directions, with_ids, kernel):
         args = (np.ascontiguousarray(origins), np.ascontiguousarray(cos), np.ascontiguousarray(sin), crow,
                 pi, si, sax, say, sex, sey, owner, float(range_max), ranges, ids, bool(with_ids))
         if len(pi) >= CAST_PARALLEL_MIN:
-            # pairs come grouped by agent: each thread casts whole agents' rays
-            groups = np.flatnonzero(np.r_[True, pi[1:] != pi[:-1], True])
-            _cast_groups.parallel(*args, groups)
+            # each thread casts whole agents' rays
+            _cast_groups.parallel(*args, np.r_[np.flatnonzero(first), len(pi)])
         else:
             _cast_compiled(*args)
         return ranges, hit_ids, dirs

@@ -85,7 +85,6 @@ class MovingObstacle:
         self._refs = np.asarray(ref, dtype=float).reshape(1, 2).copy()
         self._nexts = np.ones(1, dtype=np.int64)
         self._row = 0
-        self._radius: float | None = None
 
     def share(self, refs: np.ndarray, nexts: np.ndarray, row: int) -> None:
         """Keep the reference point in ``refs[row]`` and the next waypoint in ``nexts[row]`` from now on."""
@@ -118,9 +117,7 @@ class MovingObstacle:
     @property
     def bound_radius(self) -> float:
         """Radius of the circle about ``ref`` that holds the shape [m]."""
-        if self._radius is None:
-            self._radius = float(np.max(np.linalg.norm(self.base, axis=1)))
-        return self._radius
+        return float(np.max(np.linalg.norm(self.base, axis=1)))
 
     def current_velocity(self) -> np.ndarray:
         if self.velocity is not None:
@@ -331,8 +328,10 @@ class World:
         if not self.moving:
             return np.zeros((0, 2))
         if self._moving_velocity_cache is None:
-            per = (mover_velocities(self.moving, self._mover_table, self._mover_refs, self._mover_nexts) if len(self.moving) >= self.MANY_MOVERS
-                   else np.array([m.current_velocity() for m in self.moving], dtype=float))
+            if len(self.moving) >= self.MANY_MOVERS:
+                per = mover_velocities(self.moving, self._mover_table, self._mover_refs, self._mover_nexts)
+            else:
+                per = np.array([m.current_velocity() for m in self.moving], dtype=float)
             self._moving_velocity_cache = per[self._edge_mover]
         return self._moving_velocity_cache.copy()
 
@@ -586,8 +585,6 @@ class RefCells:
 
     Attributes
     ----------
-    refs
-        ``(K, 2)`` the points.
     lo, cell, nx, ny
         Corner of cell ``(0, 0)`` (one empty ring below the points), cell side, cells along x and y.
     key, order
@@ -596,7 +593,6 @@ class RefCells:
         Each cell's first position in ``order`` and its number of points (None beyond :data:`MAX_REF_CELLS`).
     """
 
-    refs: np.ndarray
     lo: np.ndarray
     cell: float
     nx: int
@@ -608,7 +604,7 @@ class RefCells:
 
     @classmethod
     def build(cls, refs: np.ndarray, cell: float) -> RefCells:
-        refs = np.array(refs, dtype=float).reshape(-1, 2)  # a copy: the world's refs move on
+        refs = np.asarray(refs, dtype=float).reshape(-1, 2)
         cell = max(float(cell), 1e-9)
         lo = refs.min(axis=0) - cell
         rc = np.floor((refs - lo) / cell).astype(np.int64)
@@ -619,7 +615,7 @@ class RefCells:
         if nx * ny <= MAX_REF_CELLS:
             count = np.bincount(key, minlength=nx * ny)
             first = np.cumsum(count) - count
-        return cls(refs, lo, cell, nx, ny, key, order, first, count)
+        return cls(lo, cell, nx, ny, key, order, first, count)
 
 
 def near_refs(points: np.ndarray, refs: np.ndarray, reach, kernel: str = "auto",
@@ -753,29 +749,21 @@ class MoverTable:
                    np.array([m.loop for m in movers], dtype=bool), follows, moved, lo, hi)
 
 
-def step_movers(movers, dt: float, bounds: tuple[float, float, float, float], table: MoverTable | None = None,
-                refs: np.ndarray | None = None, nexts: np.ndarray | None = None) -> None:
-    """:meth:`MovingObstacle.step` of many movers at once: the waypoint followers as arrays, the others one by one.
+def step_movers(movers, dt: float, bounds: tuple[float, float, float, float], table: MoverTable,
+                refs: np.ndarray, nexts: np.ndarray) -> None:
+    """:meth:`MovingObstacle.step` of many movers at once, as arrays.
 
     The same rule as the method, written over arrays (the distances' last
     bits may differ from the method's scalar norm). ``table`` is
     :meth:`MoverTable.of` of ``movers``; ``refs`` and ``nexts`` the arrays
     the movers share (:meth:`MovingObstacle.share`), updated in place.
     """
-    table = table if table is not None else MoverTable.of(movers)
-    shared = refs is not None and nexts is not None
-    if shared:
-        _bounce_movers(movers, table, refs, dt, bounds)
-    else:
-        for m in movers:
-            if m.velocity is not None:
-                m.step(dt, m.bounds if m.bounds is not None else bounds)
+    _bounce_movers(movers, table, refs, dt, bounds)
     idx = table.follows
     if not len(idx):
         return
     wp, count, loop = table.waypoints[idx], table.count[idx], table.loop[idx]
-    ref = refs[idx] if shared else np.array([movers[k].ref for k in idx], dtype=float)
-    nxt = nexts[idx] if shared else np.array([movers[k].next_index for k in idx], dtype=np.int64)
+    ref, nxt = refs[idx], nexts[idx]
     budget = table.speed[idx] * dt
     active = budget > 1e-12
     rows = np.arange(len(idx))
@@ -793,13 +781,8 @@ def step_movers(movers, dt: float, bounds: tuple[float, float, float, float], ta
         ref[part] += d[part] / n[part, None] * budget[part, None]
         budget[part] = 0.0
         active &= budget > 1e-12
-    if shared:
-        refs[idx] = ref
-        nexts[idx] = nxt
-        return
-    for k, r, q in zip(idx, ref, nxt, strict=True):
-        movers[k].ref = r
-        movers[k].next_index = int(q)
+    refs[idx] = ref
+    nexts[idx] = nxt
 
 
 def _bounce_movers(movers, table: MoverTable, refs: np.ndarray, dt: float, bounds) -> None:
@@ -826,16 +809,12 @@ def _bounce_movers(movers, table: MoverTable, refs: np.ndarray, dt: float, bound
         movers[rows[q]].velocity[:] = vel[q]
 
 
-def mover_velocities(movers, table: MoverTable | None = None, refs: np.ndarray | None = None,
-                     nexts: np.ndarray | None = None) -> np.ndarray:
+def mover_velocities(movers, table: MoverTable, refs: np.ndarray, nexts: np.ndarray) -> np.ndarray:
     """``(K, 2)`` :meth:`MovingObstacle.current_velocity` of many movers at once (arguments as :func:`step_movers`)."""
-    table = table if table is not None else MoverTable.of(movers)
     out = np.zeros((len(movers), 2))
-    ref = refs if refs is not None else np.array([m.ref for m in movers], dtype=float).reshape(-1, 2)
-    nxt = nexts if nexts is not None else np.array([m.next_index for m in movers], dtype=np.int64)
     count = table.count
-    rows = np.flatnonzero((count > 0) & (nxt < count))
-    d = table.waypoints[rows, nxt[rows]] - ref[rows]
+    rows = np.flatnonzero((count > 0) & (nexts < count))
+    d = table.waypoints[rows, nexts[rows]] - refs[rows]
     n = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
     out[rows] = np.where(n[:, None] > 0, d / np.maximum(n, 1e-300)[:, None] * table.speed[rows, None], 0.0)
     for k in table.velocity_rows:
