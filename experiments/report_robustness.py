@@ -7,7 +7,11 @@
 Prints Markdown: success per strategy and family, per strategy and swarm
 size, contacts and mission times, and every failed run put in a named class.
 ``--beside OTHER`` adds success in both tables side by side over the cells
-both hold (the same map, strategy, size and seed).
+both hold (the same map, strategy, size and seed). ``--limit-per-route F``
+judges success again as if every run had been given ``max(60 s, F ×
+route_length / 1 m/s)`` (a shorter time limit than the table's: generated
+maps run at the schema's 1 m/s; a run is the same up to its limit, so the
+runs that arrived within it are the successes under it).
 """
 
 from __future__ import annotations
@@ -36,6 +40,8 @@ def outcome(row) -> str:
         return CLASSES[1]
     if bool(row["success"]):
         return CLASSES[0]
+    if row.get("late"):  # judged under a shorter limit than the run had (--limit-per-route)
+        return "arrived after the shorter time limit"
     rf = float(row["reached_fraction"] or 0.0)
     base = CLASSES[2] if rf <= 0.0 else CLASSES[3] if rf < 1.0 else CLASSES[4]
     motion = row.get("motion_last_10s_mean")
@@ -120,9 +126,20 @@ def beside_table(df: pd.DataFrame, other: pd.DataFrame, names: tuple[str, str]) 
     return "\n".join(lines)
 
 
-def _load(path: str) -> pd.DataFrame:
+#: The shortest time limit of a generated map [s] (``swarmshape.maps.MIN_MAX_TIME``).
+MIN_LIMIT = 60.0
+
+
+def _load(path: str, limit_per_route: float | None = None) -> pd.DataFrame:
     df = pd.read_parquet(path)
     df["ok_success"] = (df["status"] == "ok") & df["success"].fillna(False).astype(bool)
+    if limit_per_route is not None:
+        limit = np.maximum(MIN_LIMIT, np.round(limit_per_route * df["route_length"].to_numpy(float), 1))
+        within = df["mission_time"].to_numpy(float) <= limit + 1e-9
+        df["late"] = df["ok_success"] & ~within
+        df["ok_success"] &= within
+        df["success"] = df["ok_success"]
+        df.loc[~within, "mission_time"] = np.nan
     df["outcome"] = [outcome(r) for r in df.to_dict("records")]
     return df
 
@@ -131,8 +148,10 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("table", help="the sweep's Parquet table")
     ap.add_argument("--beside", help="a second sweep table over the same cells (e.g. the route off)")
+    ap.add_argument("--limit-per-route", type=float, metavar="F",
+                    help="judge this table's runs under a time limit of F x the route at 1 m/s (at least 60 s)")
     args = ap.parse_args(argv)
-    df = _load(args.table)
+    df = _load(args.table, args.limit_per_route)
     seeds = df.groupby(["scenario", "strategy", "agents"])["seed"].nunique()
     print(f"{len(df)} runs; maps per family, strategy and size: {int(seeds.min())}–{int(seeds.max())} "
           f"(seeds {int(df['seed'].min())}–{int(df['seed'].max())})\n")

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .control.base import Observation, Strategy
+from .control.tour import tour_needed
 from .errors import ScenarioError
 from .faults import FaultInjector
 from .metrics import travel_variance_index
@@ -128,6 +129,9 @@ def batch_problems(scenarios) -> list[str]:
                             "their tile)")
         if sc.faults:
             problems.append(f"world[{b}].faults: the batched runtime injects no faults")
+        if tour_needed(sc.targets_rule, len(sc.targets)):
+            problems.append(f"world[{b}].targets: a batched world heads for its first target; a mission of "
+                            f"every one of its {len(sc.targets)} targets (mission.targets: all) runs alone")
         for name in SAME_FIELDS:
             if b and _field(sc, name) != _field(first, name):
                 problems.append(f"world[{b}].{name}: differs from world[0]'s (a batch shares one swarm design)")

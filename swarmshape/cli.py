@@ -272,6 +272,13 @@ def write_text_atomically(path: Path, text: str, where: str, force: bool = False
             tmp.unlink()
 
 
+def _tour_text(check) -> str:
+    """``", every target in 123.4 m"`` where the mission's walk is a tour through the targets, else empty."""
+    if check.mission_length > check.route_length + 1e-9:
+        return f", every target in {check.mission_length:.1f} m"
+    return ""
+
+
 def cmd_generate(args) -> int:
     from .maps import generate
 
@@ -286,7 +293,8 @@ def cmd_generate(args) -> int:
     sc = g.scenario
     print(f"{args.out}: {args.family} seed {args.seed} (draw {g.attempt}), {sc.swarm.count} agents, "
           f"{sc.arena.width:.4g} x {sc.arena.height:.4g} m, {len(sc.obstacles)} obstacles, "
-          f"route {g.check.route_length:.1f} m at {g.check.clearance:.3g} m clearance, max_time {sc.run.max_time:g} s")
+          f"route {g.check.route_length:.1f} m at {g.check.clearance:.3g} m clearance{_tour_text(g.check)}, "
+          f"max_time {sc.run.max_time:g} s")
     return 0
 
 

@@ -307,7 +307,8 @@ def cell_scenario(cell: dict[str, Any], overrides: list[str], scale_world: bool 
         scenario = g.scenario
         if overrides:
             scenario = parse_scenario(apply_overrides(scenario.model_dump(mode="json", exclude_none=True), overrides))
-        return scenario, {"map_attempt": g.attempt, "route_length": g.check.route_length}
+        return scenario, {"map_attempt": g.attempt, "route_length": g.check.route_length,
+                          "mission_length": g.check.mission_length}
     scenario = load_scenario(cell["scenario"], overrides)
     if cell["agents"] is not None and cell["agents"] != scenario.swarm.count:
         scenario = with_agent_count(scenario, int(cell["agents"]), scale=scale_world,

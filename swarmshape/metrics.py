@@ -478,6 +478,25 @@ def agents_at_targets(positions: np.ndarray, targets: np.ndarray, tolerance: flo
     return np.array([int(np.count_nonzero(((p - q) ** 2).sum(axis=1) <= tol2)) for q in t], dtype=np.int64)
 
 
+#: A target counts as reached by a sub-swarm when at least this share of an
+#: equal split of the working agents (``n_working / K``) is within the goal
+#: tolerance of it at once, and at least one agent: one straggler is not a
+#: sub-swarm, a smaller-than-equal group (Chapter 6 splits by path width) is.
+SUB_SWARM_SHARE = 0.25
+
+
+def sub_swarm_size(n_working: int, n_targets: int) -> int:
+    """Agents that make a sub-swarm at one of ``n_targets`` targets: :data:`SUB_SWARM_SHARE` of an equal share."""
+    return max(1, math.ceil(SUB_SWARM_SHARE * n_working / max(1, n_targets)))
+
+
+def targets_reached_now(positions: np.ndarray, targets: np.ndarray, tolerance: float) -> np.ndarray:
+    """``(K,)`` bool: targets a sub-swarm of ``positions`` (the working agents) is at now (:func:`sub_swarm_size`)."""
+    p = np.asarray(positions, dtype=float).reshape(-1, 2)
+    t = np.asarray(targets, dtype=float).reshape(-1, 2)
+    return agents_at_targets(p, t, tolerance) >= sub_swarm_size(len(p), len(t))
+
+
 def at_a_target_loops(p, t, tolerance):
     """:func:`at_a_target` as one pass over agents and targets."""
     out = np.zeros(p.shape[0], dtype=np.bool_)

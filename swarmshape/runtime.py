@@ -372,11 +372,7 @@ class CollisionMonitor(Monitor):
         }
 
 
-#: A target counts as reached by a sub-swarm when at least this share of an
-#: equal split of the working agents (``n_working / K``) is within the goal
-#: tolerance of it at once, and at least one agent: one straggler is not a
-#: sub-swarm, a smaller-than-equal group (Chapter 6 splits by path width) is.
-SUB_SWARM_SHARE = 0.25
+SUB_SWARM_SHARE = M.SUB_SWARM_SHARE  # re-exported: the rule lives in swarmshape.metrics
 
 
 class GoalMonitor(Monitor):
@@ -402,9 +398,7 @@ class GoalMonitor(Monitor):
         self.working_ = truth.working
         n_working = int(np.count_nonzero(self.working_))
         if not self.targets_reached_.all():  # once every target is reached, they stay reached
-            group = max(1, math.ceil(SUB_SWARM_SHARE * n_working / len(self.targets_)))
-            counts = M.agents_at_targets(truth.positions[self.working_], self.targets_, self.tol_)
-            self.targets_reached_ |= counts >= group
+            self.targets_reached_ |= M.targets_reached_now(truth.positions[self.working_], self.targets_, self.tol_)
         arrived = n_working > 0 and bool(np.all(self.reached_[self.working_]))
         self.done_ = arrived and (self.rule_ == "any" or bool(np.all(self.targets_reached_)))
         if self.done_ and self.mission_time_ is None:

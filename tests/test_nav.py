@@ -320,6 +320,16 @@ def test_a_stuck_agent_cut_off_by_a_known_wall_heads_for_the_route_not_the_centr
     assert np.allclose(straight.detour_aims(np.array([[8.0, 5.0]]), centre), centre[None])
 
 
+def test_a_member_behind_a_known_wall_is_cut_off_whether_it_moved_or_not():
+    planner = _planner_seeing_wall()
+    planner.set_region(center=np.array([12.0, 5.0]))  # beyond the wall at x = 10 m
+    x = np.array([[8.0, 5.0], [11.0, 8.0], [8.0, 4.0]])
+    assert planner.cut_off(x, np.array([True, True, False])).tolist() == [True, False, False]
+    straight = _planner_seeing_wall(route=False)
+    straight.set_region(center=np.array([12.0, 5.0]))
+    assert not straight.cut_off(x, np.ones(3, bool)).any()
+
+
 @pytest.mark.slow
 def test_a_large_region_turns_a_corridor_corner():
     from swarmshape.maps import generate

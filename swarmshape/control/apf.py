@@ -29,6 +29,7 @@ from ..nav import make_route, route_problems
 from ..neighbors import NeighborList, pair_sum, scatter_add
 from .base import Observation, Plan, Strategy, integers, positive
 from .safety import SafetyFilter, min_separation, plant_errors
+from .tour import TargetTour, target_costs, tour_needed
 
 __all__ = ["APFStrategy", "apf_control", "apf_terms", "combine_terms", "repulsion_and_velocity_sums", "GAIN_NAMES"]
 
@@ -345,11 +346,14 @@ def apf_control(
     return combine_terms(terms, np.array([k_a, k_v, k_r, k_oa]), alive)
 
 
-def route_goals(route, obs: Observation, centre: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(N, 2)`` each agent's waypoint along ``route`` to ``target`` (the map fed ``obs`` first), and the swarm
-    centre's (``centre``); an agent not alive keeps the target."""
+def route_goals(route, obs: Observation, centre: np.ndarray, target: np.ndarray,
+                observe: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """``(N, 2)`` each agent's waypoint along ``route`` to ``target`` (the map fed ``obs`` first, unless
+    ``observe`` is false: the caller fed it), and the swarm centre's (``centre``); an agent not alive keeps
+    the target."""
     goals = np.repeat(target[None], obs.n, axis=0)
-    route.observe(obs)
+    if observe:
+        route.observe(obs)
     alive = np.asarray(obs.alive, dtype=bool)
     wp, _, _ = route.toward(np.vstack([obs.positions[alive], centre[None]]), target[None], obs.t)
     goals[alive] = wp[:-1]
@@ -437,6 +441,11 @@ class APFStrategy(Strategy):
         the tuner's Θ_i measures progress toward the swarm centre's
         waypoint; a mapping sets the route's options; ``false``: straight at
         the target (the thesis's model).
+    tour
+        ``true`` (default): under ``mission.targets: all`` with two targets
+        or more, the swarm visits the targets in turn, the nearest not yet
+        visited first (:class:`~swarmshape.control.tour.TargetTour`);
+        ``false``: every agent heads for the first target.
     kernel
         ``auto | numpy | numba``: how Θ_i is evaluated (numba: the ``fast``
         extra; ``auto`` uses it when installed). Both give the same costs to
@@ -473,6 +482,7 @@ class APFStrategy(Strategy):
         safety: bool = True,
         arrival_consensus: bool = True,
         route=True,
+        tour: bool = True,
     ):
         self.k_a = k_a
         self.k_v = k_v
@@ -495,6 +505,7 @@ class APFStrategy(Strategy):
         self.safety = safety
         self.arrival_consensus = arrival_consensus
         self.route = route
+        self.tour = tour
 
     def validate(self) -> list[str]:
         p = self.get_params()
@@ -549,6 +560,8 @@ class APFStrategy(Strategy):
             problems.append(f"theta_weights: must be 4 numbers >= 0, got {tw!r}")
         if p["neighbour_motion"] not in ("static", "constant_velocity"):
             problems.append(f"neighbour_motion: must be 'static' or 'constant_velocity', got {p['neighbour_motion']!r}")
+        if not isinstance(p["tour"], bool):
+            problems.append(f"tour: must be true or false, got {p['tour']!r}")
         try:
             backend(p["kernel"])
         except ValueError as err:
@@ -597,6 +610,8 @@ class APFStrategy(Strategy):
         if self.route_ is not None:
             self.route_.reset(context)
         self.swarm_goal_ = self.target_.copy()  # the swarm centre's waypoint, for the tuner
+        self.tour_ = (TargetTour(context.targets, context.goal_tolerance)
+                      if self.tour and tour_needed(context.targets_rule, len(context.targets)) else None)
 
     @property
     def backend(self) -> str:
@@ -637,6 +652,11 @@ class APFStrategy(Strategy):
         alive = obs.alive
         centre = obs.positions[alive].mean(axis=0) if np.any(alive) else np.zeros(2)
         info = {"centroid_x": float(centre[0]), "centroid_y": float(centre[1])}
+        if self.route_ is not None:
+            self.route_.observe(obs)
+        if self.tour_ is not None:  # the stop the goal term (and the tuner) head for
+            self.target_ = self.tour_.update(obs.positions, alive,
+                                             lambda: target_costs(self.route_, centre, self.tour_.targets))[0]
         if self.tuner_ is not None:  # the gains in force (Table 3.4, Figs. 3.15-3.18)
             g = self.gains_[alive] if np.any(alive) else self.gains_
             for k, name in enumerate(GAIN_NAMES):
@@ -700,7 +720,7 @@ class APFStrategy(Strategy):
         """``(N, 2)`` point each agent's goal term heads for: the target, or its waypoint along the route."""
         if self.route_ is None:
             return np.repeat(self.target_[None], obs.n, axis=0)
-        goals, self.swarm_goal_ = route_goals(self.route_, obs, centre, self.target_)
+        goals, self.swarm_goal_ = route_goals(self.route_, obs, centre, self.target_, observe=False)
         return goals
 
     def _apart(self, obs: Observation, centre: np.ndarray) -> np.ndarray | None:

@@ -44,6 +44,7 @@ class BinaryBatStrategy(APFStrategy):
         safety: bool = True,
         arrival_consensus: bool = True,
         route=True,
+        tour: bool = True,
     ):
         super().__init__(
             k_a=k_a, k_v=k_v, k_r=k_r, k_oa=k_oa, k_g=k_g, delta=delta, goal_speed=goal_speed,
@@ -51,4 +52,5 @@ class BinaryBatStrategy(APFStrategy):
             tuner_params=tuner_params, tune_every=tune_every, lookahead=lookahead, gain_bounds=gain_bounds,
             theta_weights=theta_weights, neighbours_k=neighbours_k, kernel=kernel,
             neighbour_motion=neighbour_motion, safety=safety, arrival_consensus=arrival_consensus, route=route,
+            tour=tour,
         )

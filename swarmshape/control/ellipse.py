@@ -52,6 +52,7 @@ from ..regions.ellipse import (
 from .base import Observation, Plan, Strategy, VirtualRegion, positive
 from .pooling import pooled_points
 from .safety import TOUCHING_BODIES, SafetyFilter, plant_errors
+from .tour import TargetTour, target_costs, tour_needed
 
 __all__ = ["EllipseStrategy", "region_metric", "ellipse_local_control"]
 
@@ -331,6 +332,12 @@ class EllipseStrategy(Strategy):
         the straight line to the target crosses a known obstacle; a mapping
         sets the route's options; ``false``: straight at the target, the
         thesis's behaviour.
+    tour
+        ``true`` (default): under ``mission.targets: all`` with two targets
+        or more, the region visits the targets in turn, the nearest not yet
+        visited first (:class:`~swarmshape.control.tour.TargetTour`);
+        ``false``: it heads for the nearest target only (a ``split_merge``
+        sub-swarm's planner, which its strategy points).
     """
 
     name = "ellipse"
@@ -359,6 +366,7 @@ class EllipseStrategy(Strategy):
         gap_points: str = "outside",
         gap_memory: float = 0.0,
         route=True,
+        tour: bool = True,
     ):
         self.k_c = k_c
         self.k_f = k_f
@@ -379,6 +387,7 @@ class EllipseStrategy(Strategy):
         self.gap_points = gap_points
         self.gap_memory = gap_memory
         self.route = route
+        self.tour = tour
 
     # ------------------------------------------------------------------ params
     def validate(self) -> list[str]:
@@ -392,6 +401,8 @@ class EllipseStrategy(Strategy):
         problems += positive(p, ("wait_tolerance", "gap_memory"), allow_zero=True)
         if p["gap_points"] not in ("outside", "all"):
             problems.append(f"gap_points: must be 'outside' or 'all', got {p['gap_points']!r}")
+        if not isinstance(p["tour"], bool):
+            problems.append(f"tour: must be true or false, got {p['tour']!r}")
         for name in ("initial_radius", "clearance", "lookahead"):
             if p[name] is not None:
                 problems += positive(p, (name,), allow_zero=(name == "clearance"))
@@ -466,6 +477,8 @@ class EllipseStrategy(Strategy):
         self.owns_route_ = self.route_ is not None
         if self.route_ is not None:
             self.route_.reset(context)
+        self.tour_ = (TargetTour(self.targets_, context.goal_tolerance)
+                      if self.tour and tour_needed(context.targets_rule, len(self.targets_)) else None)
 
     # -------------------------------------------------------------------- plan
     @property
@@ -586,6 +599,10 @@ class EllipseStrategy(Strategy):
     def navigator(self):
         return self.route_ if self.owns_route_ else None
 
+    def current_targets(self) -> np.ndarray:
+        """``(K, 2)`` the points the region heads for now (the nearest is taken): the tour's stop, or the targets."""
+        return self.targets_
+
     def set_targets(self, targets: np.ndarray) -> None:
         """``(K, 2)`` points the region heads for (the nearest is taken)."""
         self.targets_ = np.asarray(targets, dtype=float).reshape(-1, 2)
@@ -653,6 +670,8 @@ class EllipseStrategy(Strategy):
         members, events = self._apply_failures(obs)
         self._update_stuck(obs, members)
         oe = self.center_
+        if self.tour_ is not None:
+            self.targets_ = self.tour_.update(x, members, lambda: target_costs(self.route_, oe, self.tour_.targets))
         heading, dist = self._heading(oe, obs.t)
         pts_all = pooled_points(obs, members, self.range_, self.body_)
         pts = pts_all[outside_region(pts_all, oe, self.a_, self.b_, self.theta_)]
@@ -730,8 +749,11 @@ class EllipseStrategy(Strategy):
         moved means less than ``stuck_travel_`` over the failure window
         (:data:`STUCK_TRAVEL`, :data:`STUCK_TRAVEL_FRACTION`) with something
         sensed within :data:`STUCK_NEAR_BODIES` body radii, or an obstacle
-        kept running into it (pushed ahead of a moving obstacle). ``act`` walks them around it; a detour heading, once
-        chosen, is followed for a few seconds.
+        kept running into it (pushed ahead of a moving obstacle). With a
+        route, a member outside whose straight line to the centre crosses a
+        known obstacle is cut off, moved or not (:meth:`cut_off`). ``act``
+        walks them around it; a detour heading, once chosen, is followed for
+        a few seconds.
         """
         self.stuck_ = np.zeros(self.n_, dtype=bool)
         if len(self.history_) < self.failure_window:
@@ -741,10 +763,27 @@ class EllipseStrategy(Strategy):
         q = normalized_radius(x, self.center_, self.a_, self.b_, self.theta_)
         pushed = self.contact_t_ >= self.history_[0][3]
         blocked = readings_within(obs.ranges, STUCK_NEAR_BODIES * self.body_)
-        stuck = members & (q > STUCK_RADIUS) & (((moved < self.stuck_travel_) & blocked) | pushed)
+        outside = members & (q > STUCK_RADIUS)
+        stuck = outside & (((moved < self.stuck_travel_) & blocked) | pushed)
+        stuck |= self.cut_off(x, outside & ~stuck)
         detouring = self.detour_until_ > obs.t
         self.detour_dir_[~stuck & ~detouring] = -1
         self.stuck_ = stuck | (detouring & members)
+
+    def cut_off(self, x: np.ndarray, candidates: np.ndarray) -> np.ndarray:
+        """``(N,)`` bool: the ``candidates`` whose straight line to the region's centre crosses a known obstacle.
+
+        Such a member pulled straight at the centre presses into the wall
+        between (a region at rest — at the target, or waiting — never frees
+        it by moving on); its detour follows the route instead
+        (:meth:`detour_aims`). Without a route: none.
+        """
+        out = np.zeros(len(x), dtype=bool)
+        idx = np.flatnonzero(candidates)
+        if self.route_ is None or not len(idx):
+            return out
+        out[idx] = ~self.route_.line_clear(x[idx], np.repeat(self.center_[None], len(idx), axis=0))
+        return out
 
     def _heading(self, oe: np.ndarray, t: float) -> tuple[np.ndarray, float]:
         """Unit vector from the centre toward the nearest target and the distance left (the current axis when there).

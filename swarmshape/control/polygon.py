@@ -110,6 +110,9 @@ class PolygonStrategy(Strategy):
     route
         The guide region's route over the shared occupancy map (as
         ``ellipse``'s ``route``): ``true``, ``false`` or route options.
+    tour
+        Under ``mission.targets: all``, the guide region visits the targets
+        in turn (as ``ellipse``'s ``tour``).
     """
 
     name = "polygon"
@@ -132,6 +135,7 @@ class PolygonStrategy(Strategy):
         max_growth: float = 2.6,
         bisections: int = 3,
         route=True,
+        tour: bool = True,
     ):
         self.k_a = k_a
         self.k_r = k_r
@@ -146,6 +150,7 @@ class PolygonStrategy(Strategy):
         self.max_growth = max_growth
         self.bisections = bisections
         self.route = route
+        self.tour = tour
 
     def validate(self) -> list[str]:
         p = self.get_params()
@@ -153,6 +158,8 @@ class PolygonStrategy(Strategy):
         problems += positive(p, ("k_r",), allow_zero=True)
         problems += integers(p, {"harmonics": 1, "points": 3, "bins": 8, "memory": 1, "bisections": 0})
         problems += route_problems(p["route"])
+        if not isinstance(p["tour"], bool):
+            problems.append(f"tour: must be true or false, got {p['tour']!r}")
         if p["step"] is not None:
             problems += positive(p, ("step",))
         if isinstance(p["arrive"], int | float) and not isinstance(p["arrive"], bool) and p["arrive"] > 1:
@@ -177,7 +184,7 @@ class PolygonStrategy(Strategy):
 
         # the guide region: Chapter 4's planner, sized for N circles of radius r_s
         self.mover_ = EllipseStrategy(packing=1.0 / self.growth, max_aspect=20.0, clearance=self.clear_,
-                                      route=self.route)
+                                      route=self.route, tour=self.tour)
         self.mover_.reset(context, rng)
 
     def navigator(self):
@@ -234,7 +241,7 @@ class PolygonStrategy(Strategy):
         if not np.any(cut_off):
             return goals
         out = goals.copy()
-        out[idx[cut_off]] = route.toward(x[cut_off], self.targets_, obs.t)[0]
+        out[idx[cut_off]] = route.toward(x[cut_off], self.mover_.current_targets(), obs.t)[0]
         return out
 
     def _contour_job(self, obs: Observation, members: np.ndarray, ell: VirtualRegion) -> _ContourJob:
@@ -263,7 +270,7 @@ class PolygonStrategy(Strategy):
         # space the swarm has left: weight max(0, cos(bearing - heading))
         ahead = center - x[members].mean(axis=0) if members.any() else np.zeros(2)
         if float(np.linalg.norm(ahead)) < 1e-6:
-            ahead = np.asarray(self.targets_[0], dtype=float) - center
+            ahead = np.asarray(self.mover_.current_targets()[0], dtype=float) - center
         w_ahead = np.maximum(0.0, np.cos(ang - math.atan2(ahead[1], ahead[0])))
         return _ContourJob(pts, center, r_ell * scale, arena, obstacles, n_m * math.pi * self.r_s_**2, n_m, w_ahead)
 
@@ -328,7 +335,7 @@ class PolygonStrategy(Strategy):
         area = float(poly.area)
         eq = math.sqrt(area / math.pi)
         verts = np.asarray(poly.exterior.coords)[:-1]
-        heading = np.asarray(self.targets_[0]) - center
+        heading = np.asarray(self.mover_.current_targets()[0]) - center
         heading = heading / max(float(np.linalg.norm(heading)), 1e-9)
         gap = free_space_gap(pts_now, center, heading)
         region = VirtualRegion(np.asarray(poly.centroid.coords[0]), eq, eq, 0.0, "polygon", verts)

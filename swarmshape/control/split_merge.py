@@ -188,7 +188,8 @@ class SplitMergeStrategy(Strategy):
     # ------------------------------------------------------------------ params
     def _planner_params(self) -> dict:
         # the groups' planners share the strategy's one route (share_route), never make their own
-        return {**{k: getattr(self, k) for k in PLANNER_PARAMS}, "route": False}
+        # and head where the strategy points them (no tour of their own)
+        return {**{k: getattr(self, k) for k in PLANNER_PARAMS}, "route": False, "tour": False}
 
     def validate(self) -> list[str]:
         p = self.get_params()

@@ -35,11 +35,13 @@ for _name, _cls in (("funnel", "Funnel"), ("bend", "Bend"), ("field", "Field"), 
 
 #: Draws tried per seed before a family gives up on it.
 MAX_ATTEMPTS = 20
-#: A generated map's time limit: this many times the time the shortest
-#: passable route takes at full speed, and at least MIN_MAX_TIME seconds
-#: (the strategies cruise at about 0.7 of full speed: a stuck swarm is given up on
-#: after about twice the time a moving one needs).
-TIME_PER_ROUTE = 3.0
+#: A generated map's time limit: this many times the time the shortest walk
+#: the mission needs (``PassCheck.mission_length``) takes at full speed, and
+#: at least MIN_MAX_TIME seconds. A moving swarm of the region strategies
+#: needs about twice that time where the route is nearly straight (median
+#: 1.9-2.5 x over the route-quick sweep's successful runs): a swarm is given
+#: up on after about twice the time a moving one needs.
+TIME_PER_ROUTE = 4.0
 MIN_MAX_TIME = 60.0
 
 
@@ -130,7 +132,7 @@ def generate(family: str, seed: int = 0, params: dict | None = None, *, agents: 
             reasons.append(check.reason)
             continue
         speed = float(scenario.swarm.max_speed)
-        data["run"] = {"max_time": round(max(MIN_MAX_TIME, TIME_PER_ROUTE * check.route_length / speed), 1)}
+        data["run"] = {"max_time": round(max(MIN_MAX_TIME, TIME_PER_ROUTE * check.mission_length / speed), 1)}
         return GeneratedMap(parse_scenario(data), check, attempt)
     raise GenerationError(f"{family} seed {seed}: no passable map in {max_attempts} draws "
                           f"(last: {reasons[-1] if reasons else 'none'})")

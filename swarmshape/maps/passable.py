@@ -5,14 +5,17 @@ larger than a third of the clearance; the Euclidean distance transform of the
 free cells (``scipy.ndimage``) gives each cell's distance to the nearest
 blocked one; cells at least ``clearance`` from every obstacle form an
 8-connected graph (``scipy.sparse.csgraph``) in which the start and every
-target must lie in one component. The shortest route through it bounds the
-mission's length (a generated map's ``run.max_time``).
+target must lie in one component. The shortest walk through it that the
+mission needs — to the farthest target, or through every target in turn
+under ``mission.targets: all`` — bounds the mission's length (a generated
+map's ``run.max_time``).
 
 Moving obstacles are left out: they do not close a way for good.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -20,7 +23,8 @@ import numpy as np
 
 from ..config import Scenario
 
-__all__ = ["PassCheck", "check_passable", "swarm_clearance", "CLEARANCE_MARGIN_BODIES", "MAX_CHECK_CELLS"]
+__all__ = ["PassCheck", "check_passable", "shortest_tour", "swarm_clearance", "CLEARANCE_MARGIN_BODIES",
+           "MAX_CHECK_CELLS", "EXACT_TOUR_TARGETS"]
 
 #: A path must keep two body radii plus this many more from every obstacle:
 #: one body squeezes through a gap of twice that, with room for the filters'
@@ -30,6 +34,10 @@ CLEARANCE_MARGIN_BODIES = 1.0
 MAX_CHECK_CELLS = 1_000_000
 #: Cells per clearance length (the distance transform's resolution).
 CELLS_PER_CLEARANCE = 3
+#: Up to this many targets the tour through all of them is the shortest of
+#: every order (7! = 5,040 orders); beyond, the nearest-first order (longer
+#: or equal, so the time limit only grows).
+EXACT_TOUR_TARGETS = 7
 
 
 @dataclass(frozen=True)
@@ -49,6 +57,11 @@ class PassCheck:
         (``inf`` when not passable).
     reason
         Why the map is not passable (empty when it is).
+    mission_length
+        Length of the shortest walk the mission needs [m]: ``route_length``,
+        or under ``mission.targets: all`` with two targets or more the
+        shortest walk from the start through every target (one body reaches
+        each in turn; :func:`shortest_tour`).
     """
 
     passable: bool
@@ -56,6 +69,7 @@ class PassCheck:
     cell: float
     route_length: float
     reason: str = ""
+    mission_length: float = math.inf
 
 
 def swarm_clearance(body_radius: float, margin_bodies: float = CLEARANCE_MARGIN_BODIES) -> float:
@@ -151,10 +165,48 @@ def check_passable(scenario: Scenario, clearance: float | None = None) -> PassCh
     for k, g in enumerate(goals):
         if not flat[g]:
             return PassCheck(False, clearance, cell, math.inf, f"target {k} lies within the clearance of an obstacle")
-    lengths = dijkstra(_free_graph(free, cell), indices=start, limit=np.inf)
-    far = [float(lengths[g]) for g in goals]
+    tour = scenario.targets_rule == "all" and len(goals) >= 2
+    lengths = dijkstra(_free_graph(free, cell), indices=[start, *goals] if tour else start, limit=np.inf)
+    lengths = np.atleast_2d(lengths)
+    far = [float(lengths[0, g]) for g in goals]
     for k, d in enumerate(far):
         if not math.isfinite(d):
             return PassCheck(False, clearance, cell, math.inf,
                              f"no path with {clearance:.3g} m clearance joins the start to target {k}")
-    return PassCheck(True, clearance, cell, max(far))
+    mission = shortest_tour(lengths[:, goals]) if tour else max(far)
+    return PassCheck(True, clearance, cell, max(far), mission_length=mission)
+
+
+def shortest_tour(d: np.ndarray) -> float:
+    """Length of the shortest walk from the start through every target, ending at any [m].
+
+    Parameters
+    ----------
+    d
+        ``(K + 1, K)`` path lengths: row 0 from the start, row ``1 + j``
+        from target ``j``, column ``k`` to target ``k``.
+
+    Every order for up to :data:`EXACT_TOUR_TARGETS` targets; the
+    nearest-first order beyond.
+    """
+    d = np.asarray(d, dtype=float)
+    k = d.shape[1]
+    if k <= EXACT_TOUR_TARGETS:
+        return min(_walk(d, order) for order in itertools.permutations(range(k)))
+    order, left = [], set(range(k))
+    row = 0
+    while left:
+        nxt = min(left, key=lambda j: d[row, j])
+        order.append(nxt)
+        left.remove(nxt)
+        row = 1 + nxt
+    return _walk(d, order)
+
+
+def _walk(d: np.ndarray, order) -> float:
+    """Length of the walk start → ``order[0]`` → ``order[1]`` → ... over ``d`` (:func:`shortest_tour`)."""
+    total, row = 0.0, 0
+    for j in order:
+        total += float(d[row, j])
+        row = 1 + j
+    return total
