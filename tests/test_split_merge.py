@@ -77,7 +77,7 @@ def test_params_rejected_by_name():
     assert "controller.params.deep: must be <= 1, got 1.5" in text
     assert "controller.params.bins: must be an integer >= 8, got 2.5" in text
     assert "controller.params.k_c" in text
-    assert "controller.params.resplit: must be true or false, got 'yes'" in text
+    assert "controller.params.resplit: must be true, false or null, got 'yes'" in text
     assert "controller.params.stall: must be > 0, got 0" in text
 
 

@@ -125,8 +125,13 @@ class SplitMergeStrategy(Strategy):
         Seconds after a split after which a sub-swarm heads for its target
         even if its region has not reached the point inside its track.
     resplit
-        Whether a sub-swarm made by a split may split again (around an
-        obstacle inside its track, a moving one included).
+        Whether a sub-swarm made by a split and bound for one target may
+        split again over the tracks ahead (around an obstacle inside its
+        track, a moving one included). Default: ``true`` without a route,
+        ``false`` with one (the route leads the sub-swarm round the
+        obstacle; every further split sends a smaller group down another
+        track to explore). A sub-swarm that serves several targets splits
+        again either way, where their tracks or routes part.
     stall
         Seconds without progress (its region's centre not 1 m nearer its
         target) after which a sub-swarm bound for one target may split over
@@ -161,7 +166,7 @@ class SplitMergeStrategy(Strategy):
         memory: int = 20,
         lost: float = 2.5,
         waypoint_timeout: float = 15.0,
-        resplit: bool = True,
+        resplit: bool | None = None,
         stall: float = 30.0,
         route=True,
     ):
@@ -200,8 +205,8 @@ class SplitMergeStrategy(Strategy):
             v = p[name]
             if isinstance(v, int | float) and not isinstance(v, bool) and v > 1:
                 problems.append(f"{name}: must be <= 1, got {v}")
-        if not isinstance(p["resplit"], bool):
-            problems.append(f"resplit: must be true or false, got {p['resplit']!r}")
+        if p["resplit"] is not None and not isinstance(p["resplit"], bool):
+            problems.append(f"resplit: must be true, false or null, got {p['resplit']!r}")
         problems += integers(p, {"bins": 8, "min_group": 1, "memory": 1})
         return problems
 
@@ -213,6 +218,7 @@ class SplitMergeStrategy(Strategy):
         self.route_ = make_route(self.route)
         if self.route_ is not None:
             self.route_.reset(context)
+        self.resplit_ = self.route_ is None if self.resplit is None else bool(self.resplit)
         self.next_gid_ = 0
         self.apart_: set[frozenset] = set()
         self.memory_: dict[int, list[np.ndarray]] = {}
@@ -366,11 +372,13 @@ class SplitMergeStrategy(Strategy):
         members = self._members(g, alive) & ~g.planner.failed
         pts = self._points(g, obs, members)
         n_m = int(members.sum())
-        if n_m < 2 * self.min_group or g.waypoint is not None or (g.from_split and not self.resplit) or len(pts) == 0:
+        if n_m < 2 * self.min_group or g.waypoint is not None or len(pts) == 0:
             return None
         parted = self._parted_routes(g, obs.t, n_m)
         if parted is not None:
             return self._spawn_route_children(g, obs, members, *parted, events)
+        if g.from_split and not self.resplit_ and len(self._served(g)) < 2:
+            return None  # bound for one target: the route leads it round what is in its track
         fork = self._fork_ahead(g, pts)
         if fork is None:
             return None
