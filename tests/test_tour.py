@@ -135,3 +135,19 @@ def test_tour_must_be_a_boolean(strategy):
 
     with pytest.raises(ParameterError, match="tour"):
         strategies.make(strategy, {"tour": "yes"}, "controller.params")
+
+
+def test_apf_tells_its_local_controller_the_stop_through_the_plan():
+    from swarmshape.runtime import Mission
+    from swarmshape.sim import make_strategy
+
+    for rule, touring in (("all", True), ("any", False)):
+        sc = parse_scenario(_two_targets(rule))
+        mission = Mission.from_scenario(sc, make_strategy(sc, "apf"))
+        mission.reset(0)
+        mission.step()
+        aim = mission.plan.aim
+        if touring:
+            assert aim is not None and any(np.allclose(aim, t) for t in sc.targets)
+        else:
+            assert aim is None

@@ -654,7 +654,7 @@ class APFStrategy(Strategy):
         info = {"centroid_x": float(centre[0]), "centroid_y": float(centre[1])}
         if self.route_ is not None:
             self.route_.observe(obs)
-        if self.tour_ is not None:  # the stop the goal term (and the tuner) head for
+        if self.tour_ is not None:  # the stop the goal term and the tuner (through Plan.aim) head for
             self.target_ = self.tour_.update(obs.positions, alive,
                                              lambda: target_costs(self.route_, centre, self.tour_.targets))[0]
         if self.tuner_ is not None:  # the gains in force (Table 3.4, Figs. 3.15-3.18)
@@ -672,6 +672,7 @@ class APFStrategy(Strategy):
             leaders=np.array([-1]),
             stuck=self._apart(obs, centre),
             info=info,
+            aim=None if self.tour_ is None else self.target_.copy(),
         )
 
     def batch_problems(self) -> list[str]:
@@ -727,7 +728,7 @@ class APFStrategy(Strategy):
         """Agents whose straight line to the swarm centre crosses a known obstacle (None without a route)."""
         return None if self.route_ is None else route_apart(self.route_, obs, centre)
 
-    def _tune(self, obs: Observation, terms: dict) -> None:
+    def _tune(self, obs: Observation, terms: dict, target: np.ndarray) -> None:
         """Each working agent's gains minimising Θ_i (Eq. 3.22) on the look-ahead state."""
         import time
 
@@ -748,7 +749,7 @@ class APFStrategy(Strategy):
             nb = np.full((len(agents), 0), -1)
         reference = weight = None
         if self.arrival_consensus:
-            reference, weight = arrival_consensus(x, obs.velocities, agents, nb, terms["vbar"], self.target_,
+            reference, weight = arrival_consensus(x, obs.velocities, agents, nb, terms["vbar"], target,
                                                   self.tol_)
         objective = GainObjective(
             terms, x, obs.velocities, obs.hit_points, agents, nb, self.swarm_goal_, horizon=self.lookahead,
@@ -787,10 +788,11 @@ class APFStrategy(Strategy):
         if self.tuner_ is not None:
             # an agent that has hardly moved for a while away from its target has stalled (psoabg)
             speed = np.linalg.norm(obs.velocities, axis=1)
-            far = np.linalg.norm(obs.positions - self.target_, axis=1) > self.tol_
+            target = self.target_ if plan.aim is None else plan.aim
+            far = np.linalg.norm(obs.positions - target, axis=1) > self.tol_
             self.still_ = np.where((speed < 0.05 * self.vmax_) & far, self.still_ + self.dt_, 0.0)
             if self.steps_ % self.tune_every == 0:
-                self._tune(obs, terms)
+                self._tune(obs, terms, target)
         self.steps_ += 1
         u = combine_terms(terms, self.gains_, obs.alive)
         if self.safety_ is not None:

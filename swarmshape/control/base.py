@@ -92,6 +92,10 @@ class Plan:
     #: of a pocket (a detour heading) instead of driving toward their region, or
     #: (``apf``) cut off from the swarm by a known obstacle
     stuck: np.ndarray | None = None
+    #: (2,) or None: the target the swarm as a whole heads for now, where the
+    #: planner chooses it (a tour's stop, :mod:`swarmshape.control.tour`);
+    #: None: the mission's first target
+    aim: np.ndarray | None = None
 
 
 class Strategy(Parameters):

@@ -489,8 +489,9 @@ class Fork(Family):
         Number of lanes (2-4).
     targets
         ``one`` (a target past the lanes: the swarm may take any lane) or
-        ``each`` (a target in a pocket at the end of every lane: the swarm
-        must split).
+        ``each`` (a target in a pocket at the end of every lane, each goal
+        disc sized for one lane's share of the swarm: the swarm splits, or
+        one swarm visits them in turn and must fit the last one's disc).
     lane_width
         Width of a lane [m] (at least what a sub-swarm of the lane's share needs).
     divider
