@@ -7,4 +7,4 @@ seeds: 10
 scale_world: true
 workers: 2
 # the thesis's behaviour: straight at the target, no shared map (docs/interpretation.md, "Navigating the unknown")
-params: {route: false}
+params: {route: false, tour: false}

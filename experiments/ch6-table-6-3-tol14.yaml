@@ -13,4 +13,4 @@ workers: 2
 set:
   goal_tolerance: 14.0
 # the thesis's behaviour: straight at the target, no shared map (docs/interpretation.md, "Navigating the unknown")
-params: {route: false}
+params: {route: false, tour: false}

@@ -128,7 +128,7 @@ def test_a_batch_refuses_a_world_of_every_target():
     assert batch_problems([parse_scenario(_two_targets("any"))]) == []
 
 
-@pytest.mark.parametrize("strategy", ["ellipse", "polygon", "apf"])
+@pytest.mark.parametrize("strategy", ["ellipse", "polygon", "apf", "split_merge"])
 def test_tour_must_be_a_boolean(strategy):
     from swarmshape.control import strategies
     from swarmshape.errors import ParameterError
@@ -151,3 +151,16 @@ def test_apf_tells_its_local_controller_the_stop_through_the_plan():
             assert aim is not None and any(np.allclose(aim, t) for t in sc.targets)
         else:
             assert aim is None
+
+
+def test_a_swarm_too_small_to_split_once_per_lane_still_reaches_every_target():
+    # 6 agents and sub-swarms of at least 3: two groups for three lanes; the group whose target was
+    # reached takes over the one nobody was given
+    runs = []
+    for seed in (0, 1, 2):
+        sc = generate("fork", seed, {"lanes": 3, "targets": "each", "lane_length": 6.0}, agents=6,
+                      strategy="split_merge").scenario
+        runs.append(Simulation(sc, "split_merge", seed=seed).run().summary)
+    for s in runs:
+        assert s["obstacle_collisions"] == 0 and s["agent_collisions"] == 0
+    assert sum(s["success"] and s["targets_reached"] == 3 for s in runs) >= 2

@@ -43,6 +43,7 @@ import math
 import numpy as np
 
 from ..events import Event, LeaderElected, Merge, Reassigned, Split
+from ..metrics import targets_reached_now
 from ..nav import make_route, route_problems
 from ..neighbors import NeighborList, decay_pair_sum
 from ..regions.ellipse import normalized_radius
@@ -66,6 +67,7 @@ from .base import Observation, Plan, Strategy, VirtualRegion, integers, positive
 from .ellipse import EllipseStrategy
 from .pooling import pooled_points, usable_readings
 from .safety import SafetyFilter, plant_errors
+from .tour import tour_needed
 
 __all__ = ["SplitMergeStrategy"]
 
@@ -141,6 +143,13 @@ class SplitMergeStrategy(Strategy):
         One route over the swarm's shared occupancy map, followed by every
         group toward its own target (as ``ellipse``'s ``route``): ``true``,
         ``false`` or route options.
+    tour
+        ``true`` (default): under ``mission.targets: all``, a group heads
+        only for the targets of its share that no sub-swarm has reached yet,
+        and a group whose targets have all been reached takes over those no
+        group was given (a swarm too small to split once per target visits
+        them in turn); ``false``: the thesis's rule (a group heads for the
+        nearest target of its share).
     """
 
     name = "split_merge"
@@ -169,6 +178,7 @@ class SplitMergeStrategy(Strategy):
         resplit: bool | None = None,
         stall: float = 30.0,
         route=True,
+        tour: bool = True,
     ):
         self.k_c = k_c
         self.k_f = k_f
@@ -189,6 +199,7 @@ class SplitMergeStrategy(Strategy):
         self.resplit = resplit
         self.stall = stall
         self.route = route
+        self.tour = tour
 
     # ------------------------------------------------------------------ params
     def _planner_params(self) -> dict:
@@ -205,6 +216,8 @@ class SplitMergeStrategy(Strategy):
             v = p[name]
             if isinstance(v, int | float) and not isinstance(v, bool) and v > 1:
                 problems.append(f"{name}: must be <= 1, got {v}")
+        if not isinstance(p["tour"], bool):
+            problems.append(f"tour: must be true or false, got {p['tour']!r}")
         if p["resplit"] is not None and not isinstance(p["resplit"], bool):
             problems.append(f"resplit: must be true, false or null, got {p['resplit']!r}")
         problems += integers(p, {"bins": 8, "min_group": 1, "memory": 1})
@@ -219,6 +232,9 @@ class SplitMergeStrategy(Strategy):
         if self.route_ is not None:
             self.route_.reset(context)
         self.resplit_ = self.route_ is None if self.resplit is None else bool(self.resplit)
+        self.tol_ = float(context.goal_tolerance)
+        self.touring_ = self.tour and tour_needed(context.targets_rule, len(context.targets))
+        self.visited_ = np.zeros(len(context.targets), dtype=bool)
         self.next_gid_ = 0
         self.apart_: set[frozenset] = set()
         self.memory_: dict[int, list[np.ndarray]] = {}
@@ -274,11 +290,37 @@ class SplitMergeStrategy(Strategy):
         else:
             g.planner.set_targets(self.targets_[self._served(g)])
 
-    def _served(self, g: _Group) -> np.ndarray:
-        """Indices of the targets ``g`` serves: its one target, its share of them, or all."""
+    def _share(self, g: _Group) -> np.ndarray:
+        """Indices of the targets ``g`` was given: its one target, its share of them, or all."""
         if g.target is not None:
             return np.array([int(np.argmin(np.linalg.norm(self.targets_ - g.target, axis=1)))])
-        return np.arange(len(self.targets_)) if g.serves is None else g.serves
+        return np.arange(len(self.targets_)) if g.serves is None else np.asarray(g.serves)
+
+    def _adopt_orphans(self) -> None:
+        """Under ``targets: all``: a group whose every target has been reached takes over the targets that no
+        sub-swarm has reached and no other group was given (too few agents to split once per target)."""
+        if not self.touring_ or self.visited_.all():
+            return
+        for g in self.groups_:
+            if g.waypoint is not None or not self.visited_[self._share(g)].all():
+                continue
+            claimed = np.zeros(len(self.targets_), dtype=bool)
+            for h in self.groups_:
+                if h is not g:
+                    claimed[self._share(h)] = True
+            orphans = np.flatnonzero(~self.visited_ & ~claimed)
+            if len(orphans):
+                g.target, g.serves = None, orphans
+                self._aim(g)
+
+    def _served(self, g: _Group) -> np.ndarray:
+        """Indices of the targets ``g`` serves: its one target, or of its share of them (or all) those no
+        sub-swarm has reached yet under ``targets: all`` (all of the share once every one is reached)."""
+        share = self._share(g)
+        if g.target is not None:
+            return share
+        left = share[~self.visited_[share]]
+        return left if len(left) else share
 
     def _goal(self, g: _Group, center: np.ndarray) -> np.ndarray:
         if g.target is not None:
@@ -294,6 +336,9 @@ class SplitMergeStrategy(Strategy):
         obs = dataclasses.replace(obs, usable=usable_readings(obs, self.range_, self.body_))
         if self.route_ is not None:
             self.route_.observe(obs)
+        if self.touring_:  # targets a sub-swarm has reached (the mission's rule)
+            self.visited_ |= targets_reached_now(obs.positions[alive], self.targets_, self.tol_)
+            self._adopt_orphans()
         # groups without a working member are gone
         keep = []
         for g in self.groups_:
@@ -338,6 +383,8 @@ class SplitMergeStrategy(Strategy):
                 if near or obs.t - g.born > self.waypoint_timeout:
                     g.waypoint = None
                     self._aim(g)
+            elif g.target is None:
+                self._aim(g)  # the targets of its share still to be reached
             sub = pl.plan(dataclasses.replace(obs, alive=members))
             self._regroup(g, obs.positions, members & ~pl.failed)
             d_goal = float(np.linalg.norm(pl.center - self._goal(g, pl.center)))
