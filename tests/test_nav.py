@@ -377,3 +377,12 @@ def test_routes_to_two_targets_part_round_a_known_divider(divider):
     assert [w.tolist() for w in ways] == [[0], [1]]
     assert aims[0, 1] < 9.0 < 11.0 < aims[1, 1]  # each way's aim on its own side of the divider
     assert routed.all()
+
+
+def test_route_costs_go_round_a_known_wall():
+    route = Route(period=0.0)
+    route.reset(_context())
+    route.observe(_seeing_wall(10.0, 1.0, span=(-6.0, 16.0)))  # the part of a wall at x = 10 m within range
+    costs = route.costs(np.array([8.0, 5.0]), np.array([[6.0, 5.0], [12.0, 5.0]]))
+    assert costs[0] < 4.0  # on this side: about the straight 2 m
+    assert costs[1] > 2 * 4.0  # beyond the wall: round the part seen, not the straight 4 m

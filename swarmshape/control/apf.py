@@ -27,7 +27,7 @@ from ..accel import backend, njit
 from ..arrays import rows
 from ..nav import make_route, route_problems
 from ..neighbors import NeighborList, pair_sum, scatter_add
-from .base import Observation, Plan, Strategy, integers, positive
+from .base import Observation, Plan, Strategy, booleans, integers, positive
 from .safety import SafetyFilter, min_separation, plant_errors
 from .tour import TargetTour, target_costs, tour_needed
 
@@ -560,8 +560,7 @@ class APFStrategy(Strategy):
             problems.append(f"theta_weights: must be 4 numbers >= 0, got {tw!r}")
         if p["neighbour_motion"] not in ("static", "constant_velocity"):
             problems.append(f"neighbour_motion: must be 'static' or 'constant_velocity', got {p['neighbour_motion']!r}")
-        if not isinstance(p["tour"], bool):
-            problems.append(f"tour: must be true or false, got {p['tour']!r}")
+        problems += booleans(p, ("tour",))
         try:
             backend(p["kernel"])
         except ValueError as err:

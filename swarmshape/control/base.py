@@ -234,6 +234,12 @@ def positive(params: dict[str, Any], names: tuple[str, ...], *, allow_zero: bool
     return problems
 
 
+def booleans(params: dict[str, Any], names: tuple[str, ...]) -> list[str]:
+    """``name: must be true or false`` problems for the given boolean parameters."""
+    return [f"{name}: must be true or false, got {short_repr(params[name])}" for name in names
+            if not isinstance(params[name], bool)]
+
+
 def integers(params: dict[str, Any], bounds: dict[str, int]) -> list[str]:
     """``name: must be an integer >= lo`` problems for the given integer parameters."""
     problems = []

@@ -49,7 +49,7 @@ from ..regions.ellipse import (
     outside_region,
     search_region_move,
 )
-from .base import Observation, Plan, Strategy, VirtualRegion, positive
+from .base import Observation, Plan, Strategy, VirtualRegion, booleans, positive
 from .pooling import pooled_points
 from .safety import TOUCHING_BODIES, SafetyFilter, plant_errors
 from .tour import TargetTour, target_costs, tour_needed
@@ -401,8 +401,7 @@ class EllipseStrategy(Strategy):
         problems += positive(p, ("wait_tolerance", "gap_memory"), allow_zero=True)
         if p["gap_points"] not in ("outside", "all"):
             problems.append(f"gap_points: must be 'outside' or 'all', got {p['gap_points']!r}")
-        if not isinstance(p["tour"], bool):
-            problems.append(f"tour: must be true or false, got {p['tour']!r}")
+        problems += booleans(p, ("tour",))
         for name in ("initial_radius", "clearance", "lookahead"):
             if p[name] is not None:
                 problems += positive(p, (name,), allow_zero=(name == "clearance"))

@@ -36,7 +36,7 @@ from ..neighbors import NeighborList, pair_sum
 from ..regions.efa import efa_fit, free_space_profile, profile_contour
 from ..regions.ellipse import free_space_gap
 from ..regions.packing import assign_circles, pack_circles
-from .base import Observation, Plan, Strategy, VirtualRegion, integers, positive
+from .base import Observation, Plan, Strategy, VirtualRegion, booleans, integers, positive
 from .pooling import pooled_points
 from .safety import SafetyFilter, plant_errors
 
@@ -158,8 +158,7 @@ class PolygonStrategy(Strategy):
         problems += positive(p, ("k_r",), allow_zero=True)
         problems += integers(p, {"harmonics": 1, "points": 3, "bins": 8, "memory": 1, "bisections": 0})
         problems += route_problems(p["route"])
-        if not isinstance(p["tour"], bool):
-            problems.append(f"tour: must be true or false, got {p['tour']!r}")
+        problems += booleans(p, ("tour",))
         if p["step"] is not None:
             problems += positive(p, ("step",))
         if isinstance(p["arrive"], int | float) and not isinstance(p["arrive"], bool) and p["arrive"] > 1:

@@ -63,7 +63,7 @@ from ..regions.subregions import (
     segment_clear,
     subregion_areas,
 )
-from .base import Observation, Plan, Strategy, VirtualRegion, integers, positive
+from .base import Observation, Plan, Strategy, VirtualRegion, booleans, integers, positive
 from .ellipse import EllipseStrategy
 from .pooling import pooled_points, usable_readings
 from .safety import SafetyFilter, plant_errors
@@ -216,8 +216,7 @@ class SplitMergeStrategy(Strategy):
             v = p[name]
             if isinstance(v, int | float) and not isinstance(v, bool) and v > 1:
                 problems.append(f"{name}: must be <= 1, got {v}")
-        if not isinstance(p["tour"], bool):
-            problems.append(f"tour: must be true or false, got {p['tour']!r}")
+        problems += booleans(p, ("tour",))
         if p["resplit"] is not None and not isinstance(p["resplit"], bool):
             problems.append(f"resplit: must be true, false or null, got {p['resplit']!r}")
         problems += integers(p, {"bins": 8, "min_group": 1, "memory": 1})

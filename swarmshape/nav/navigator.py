@@ -264,19 +264,17 @@ class Route(Parameters):
     def costs(self, point: np.ndarray, goals: np.ndarray) -> np.ndarray:
         """``(K,)`` route cost from ``point`` to each of ``goals`` on the map as it stands [length units].
 
-        One navigation function per goal (cached as :meth:`toward`'s are);
-        ``inf`` where no route joins them. The map is not doubted when one
-        is missing (:meth:`toward` does that for the goal it heads for).
+        One navigation function toward ``point`` (cached as :meth:`toward`'s
+        are), read at every goal: the travel cost is the same both ways on
+        the map's isotropic speed, so any number of goals costs one fast
+        march. ``inf`` where no route joins them. The map is not doubted
+        when one is missing (:meth:`toward` does that for the goal it heads for).
         """
         if self.speed_ is None:
             self._build(self.t_)
-        iy, ix = self.coarse_.clamped(np.asarray(point, dtype=float).reshape(1, 2))
-        g = np.asarray(goals, dtype=float).reshape(-1, 2)
-        out = np.empty(len(g))
-        for k in range(len(g)):
-            field, (niy, nix, _) = self._field(g[k : k + 1])
-            out[k] = field[niy[iy[0], ix[0]], nix[iy[0], ix[0]]]
-        return out
+        field, (niy, nix, _) = self._field(np.asarray(point, dtype=float).reshape(1, 2))
+        iy, ix = self.coarse_.clamped(np.asarray(goals, dtype=float).reshape(-1, 2))
+        return field[niy[iy, ix], nix[iy, ix]].astype(float)
 
     # ------------------------------------------------------------------ toward
     def toward(self, points: np.ndarray, goals: np.ndarray, t: float | None = None):
