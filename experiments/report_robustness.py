@@ -126,15 +126,13 @@ def beside_table(df: pd.DataFrame, other: pd.DataFrame, names: tuple[str, str]) 
     return "\n".join(lines)
 
 
-#: The shortest time limit of a generated map [s] (``swarmshape.maps.MIN_MAX_TIME``).
-MIN_LIMIT = 60.0
-
-
 def _load(path: str, limit_per_route: float | None = None) -> pd.DataFrame:
     df = pd.read_parquet(path)
     df["ok_success"] = (df["status"] == "ok") & df["success"].fillna(False).astype(bool)
     if limit_per_route is not None:
-        limit = np.maximum(MIN_LIMIT, np.round(limit_per_route * df["route_length"].to_numpy(float), 1))
+        from swarmshape.maps import MIN_MAX_TIME
+
+        limit = np.maximum(MIN_MAX_TIME, np.round(limit_per_route * df["route_length"].to_numpy(float), 1))
         within = df["mission_time"].to_numpy(float) <= limit + 1e-9
         df["late"] = df["ok_success"] & ~within
         df["ok_success"] &= within

@@ -382,7 +382,7 @@ class SplitMergeStrategy(Strategy):
                 if near or obs.t - g.born > self.waypoint_timeout:
                     g.waypoint = None
                     self._aim(g)
-            elif g.target is None:
+            elif g.target is None and self.touring_:
                 self._aim(g)  # the targets of its share still to be reached
             sub = pl.plan(dataclasses.replace(obs, alive=members))
             self._regroup(g, obs.positions, members & ~pl.failed)
