@@ -344,3 +344,31 @@ def test_worlds_lie_farther_apart_than_the_strategy_reads(maps):
     hi = lo + np.array([[sc.arena.width, sc.arena.height] for sc in fast])
     apart = min(np.maximum(lo[j] - hi[i], lo[i] - hi[j]).max() for i in range(3) for j in range(i + 1, 3))
     assert apart > reach
+
+
+def test_moving_edges_are_placed_at_their_references_as_numpy_places_them():
+    from swarmshape.world import world as Wm
+
+    world = _movers_world(40, np.random.default_rng(5))
+    for _ in range(3):
+        world.step(0.1)
+        segs, owner = world.segments()
+        ms, mo = world.moving_segments()
+        # the moving tail: each mover's ring about its reference point
+        rings = np.concatenate([np.stack([m.vertices, np.roll(m.vertices, -1, axis=0)], axis=1)
+                                for m in world.moving])
+        np.testing.assert_allclose(ms, rings, atol=1e-9)
+        assert np.array_equal(segs[len(world.static_segments):], ms) and np.array_equal(segs[:len(
+            world.static_segments)], world.static_segments)
+        ax, ay, ex, ey, own = world.segment_components()
+        assert np.array_equal(ax, segs[:, 0, 0]) and np.array_equal(ay, segs[:, 0, 1])
+        assert np.array_equal(ex, segs[:, 1, 0] - segs[:, 0, 0]) and np.array_equal(ey, segs[:, 1, 1] - segs[:, 0, 1])
+        assert np.array_equal(own, owner) and np.array_equal(mo, owner[len(world.static_segments):])
+    # the numpy twin writes the same numbers
+    args = (world._mover_edges, world.moving_refs(), world._edge_mover, 3)
+    n = 3 + len(world._edge_mover)
+    bufs = [np.zeros((n, 2, 2))] + [np.zeros(n) for _ in range(4)]
+    other = [np.zeros((n, 2, 2))] + [np.zeros(n) for _ in range(4)]
+    Wm.place_mover_edges_numpy(*args, *bufs)
+    Wm.place_mover_edges(*args, *other)
+    assert all(np.array_equal(a, b) for a, b in zip(bufs, other, strict=True))

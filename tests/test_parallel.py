@@ -304,3 +304,63 @@ def test_apf_obstacle_terms_compiled_and_loops_agree_exactly():
         b = apf.apf_terms(x, v, np.ones(n, bool), hp, np.array([50.0, 50.0]),
                           neighbors=NeighborList(5.0, kernel="numba"), **kw)
         assert all(np.array_equal(a[k], b[k]) for k in a)
+
+
+def test_ray_directions_are_numpys_cos_and_sin(thread_counts):
+    from swarmshape.world.sensing import ray_directions, ray_directions_loops
+
+    rng = np.random.default_rng(11)
+    angles = rng.uniform(-40, 40, (1500, 8))
+    agents = np.sort(rng.choice(1500, 900, replace=False))
+    want = np.cos(angles[agents]), np.sin(angles[agents])
+    cos, sin = np.empty_like(want[0]), np.empty_like(want[0])
+    ray_directions_loops(angles, agents[:50], cos[:50], sin[:50])
+    assert np.array_equal(cos[:50], want[0][:50]) and np.array_equal(sin[:50], want[1][:50])
+    assert all(np.array_equal(a, b) for a, b in zip(ray_directions(angles, agents, "numpy"), want, strict=True))
+    if accel.have_numba():
+        for t in thread_counts:
+            accel.set_threads(t)
+            got = ray_directions(angles, agents, "numba")  # 7,200 rays: the threaded compilation
+            assert all(np.array_equal(a, b) for a, b in zip(got, want, strict=True))
+
+
+@needs_numba
+def test_near_refs_threads_give_the_serial_pairs_in_order(thread_counts):
+    from swarmshape.world import world as W
+
+    rng = np.random.default_rng(12)
+    refs = rng.uniform(0, 100, (400, 2))
+    reach = rng.uniform(0.5, 3.0, 400)
+    points = rng.uniform(-2, 102, (9000, 2))
+    cells = W.RefCells.build(refs, float(reach.max()))
+    args = (points, refs, reach * reach, float(cells.lo[0]), float(cells.lo[1]), cells.cell, cells.nx, cells.ny,
+            cells.first, cells.count, cells.order)
+    want = W._near_refs_compiled(*args)
+    assert len(want[0]) > 1000
+    for t in thread_counts:
+        accel.set_threads(t)
+        got = W._near_refs_compiled.parallel(*args)
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+    small = W.near_refs_loops(points[:200], *args[1:])
+    keep = want[0] < 200
+    assert np.array_equal(small[0], want[0][keep]) and np.array_equal(small[1], want[1][keep])
+
+
+@pytest.mark.parametrize("count", [300, 9000])
+def test_near_any_is_the_exact_query_marked(count, thread_counts):
+    from swarmshape.world import grid as G
+
+    rng = np.random.default_rng(13)
+    a, b = _segments(rng, 200)
+    g = G.SegmentGrid(np.stack([a, b], axis=1), 3.0, (0.0, 0.0, 100.0, 100.0), cell=1.5)
+    points = rng.uniform(-5, 105, (count, 2))
+    for radius in (0.4, 1.0, 2.5):
+        rows, _ = g.query(points, radius, exact=True)
+        want = np.zeros(count, dtype=bool)
+        want[rows] = True
+        assert 0 < want.sum() < count
+        for t in thread_counts:
+            accel.set_threads(t)
+            assert np.array_equal(g.near_any(points, radius), want)
+        first = G.grid_query_loops(*g.loop_args(points[:100], radius, True, first_only=True))[0]
+        assert np.array_equal(first, np.flatnonzero(want[:100]))

@@ -119,13 +119,13 @@ class SegmentGrid:
         rows, pos = expand_csr(self.starts[cells], self.counts[cells])
         return rows, self.flat[pos]
 
-    def loop_args(self, points: np.ndarray, radius: float, exact: bool) -> tuple:
+    def loop_args(self, points: np.ndarray, radius: float, exact: bool, first_only: bool = False) -> tuple:
         """The arguments of :func:`grid_query_loops` (and its compiled twin) for this query."""
         lo = self.grown_boxes(radius)
         return (
             np.ascontiguousarray(points), float(self.origin[0]), float(self.origin[1]), 1.0 / self.cell,
             int(self._max_ij[0]), int(self._max_ij[1]), int(self.shape[1]), self.starts, self.counts,
-            self.flat, lo[0], lo[1], lo[2], lo[3], self._ends, float(radius), bool(exact),
+            self.flat, lo[0], lo[1], lo[2], lo[3], self._ends, float(radius), bool(exact), bool(first_only),
         )
 
     def query(self, points: np.ndarray, radius: float, exact: bool = True) -> tuple[np.ndarray, np.ndarray]:
@@ -165,14 +165,33 @@ class SegmentGrid:
         return rows[keep], segs[keep]
 
 
+    def near_any(self, points: np.ndarray, radius: float) -> np.ndarray:
+        """``(N,)`` bool: some segment lies within ``radius`` of each point (:meth:`query`'s exact rule).
+
+        Compiled, each point stops at its first segment within ``radius``.
+        """
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        out = np.zeros(len(points), dtype=bool)
+        if len(self.segments) == 0 or len(points) == 0:
+            return out
+        if have_numba() and radius <= self.reach + 1e-12:
+            args = self.loop_args(points, radius, True, first_only=True)
+            rows, _ = (_query_blocks.parallel if len(points) >= PARALLEL_MIN else _query_compiled)(*args)
+        else:
+            rows, _ = self.query(points, radius, exact=True)
+        out[rows] = True
+        return out
+
+
 def grid_query_loops(points, ox, oy, inv_cell, max_i, max_j, ny, starts, counts, flat,
-                     x0, y0, x1, y1, ends, radius, exact):
+                     x0, y0, x1, y1, ends, radius, exact, first_only):
     """:meth:`SegmentGrid.query` for queries within ``reach`` as loops (compiled with numba when installed).
 
     Per point (in order), the segments of its cell (in cell order) whose
     grown bounding box holds it; with ``exact`` also within ``radius`` by
     the arithmetic of :func:`~swarmshape.world.geometry.point_segment_distance`.
-    Returns ``(rows, segs)``, the same pairs in the same order as the numpy path.
+    Returns ``(rows, segs)``, the same pairs in the same order as the numpy path;
+    with ``first_only`` only each point's first pair.
     """
     n = points.shape[0]
     cell = np.empty(n, dtype=np.int64)
@@ -212,6 +231,8 @@ def grid_query_loops(points, ox, oy, inv_cell, max_i, max_j, ny, starts, counts,
             rows[m] = k
             segs[m] = s
             m += 1
+            if first_only:
+                break
     return rows[:m], segs[:m]
 
 
@@ -219,7 +240,7 @@ _query_compiled = njit(grid_query_loops)
 
 
 def grid_query_blocks(points, ox, oy, inv_cell, max_i, max_j, ny, starts, counts, flat,
-                      x0, y0, x1, y1, ends, radius, exact):
+                      x0, y0, x1, y1, ends, radius, exact, first_only):
     """:func:`grid_query_loops` with the points shared among threads: the same pairs in the same order.
 
     Each point's pairs are counted first, then written from the point's
@@ -259,6 +280,8 @@ def grid_query_blocks(points, ox, oy, inv_cell, max_i, max_j, ny, starts, counts
                     rows[found[k] + m] = k
                     segs[found[k] + m] = s
                 m += 1
+                if first_only:
+                    break
             if not write:
                 found[k + 1] = m
         if not write:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..accel import backend, njit, njit_parallel, prange
+from ..accel import PARALLEL_MIN, backend, njit, njit_parallel, prange
 from ..arrays import rows
 
 __all__ = ["ray_angles", "cast_rays", "SensorModel", "Reading"]
@@ -103,8 +103,7 @@ def _cast_rays(world, origins, angles, range_max, directions, with_ids, kernel):
     else:
         # directions only of the agents near a segment (the others read nothing)
         near_agents = pi[first]
-        near = rows(angles, near_agents)
-        cos, sin = np.cos(near), np.sin(near)
+        cos, sin = ray_directions(angles, near_agents, kernel)
         row_of = np.full(n, -1, dtype=np.int64)
         row_of[near_agents] = np.arange(len(near_agents))
     crow = row_of[pi]  # each pair's row of cos/sin
@@ -148,6 +147,38 @@ def _cast_rays(world, origins, angles, range_max, directions, with_ids, kernel):
         ids = np.where(best, owner[si][:, None], -1)
         hit_ids[agents] = np.maximum.reduceat(ids, starts, axis=0)
     return ranges, hit_ids, dirs
+
+
+def ray_directions(angles: np.ndarray, agents: np.ndarray, kernel: str = "auto") -> tuple[np.ndarray, np.ndarray]:
+    """``cos`` and ``sin`` ``(len(agents), m)`` of the ray angles of ``agents`` (rows of ``angles``).
+
+    Compiled (:func:`ray_directions_loops`, the agents shared among threads
+    from :data:`~swarmshape.accel.PARALLEL_MIN` rays on) when numba is
+    installed: element by element the same numbers as ``np.cos``/``np.sin``
+    (both call the C library's functions).
+    """
+    if backend(kernel) != "numba":
+        near = rows(angles, agents)
+        return np.cos(near), np.sin(near)
+    angles = np.ascontiguousarray(angles, dtype=float)
+    cos = np.empty((len(agents), angles.shape[1]))
+    sin = np.empty_like(cos)
+    kernel_ = _directions.parallel if cos.size >= PARALLEL_MIN else _directions
+    kernel_(angles, agents, cos, sin)
+    return cos, sin
+
+
+def ray_directions_loops(angles, agents, cos, sin):
+    """:func:`ray_directions` as loops: row ``k`` of ``cos``/``sin`` from row ``agents[k]`` of ``angles``."""
+    m = angles.shape[1]
+    for k in prange(len(agents)):
+        a = agents[k]
+        for r in range(m):
+            cos[k, r] = np.cos(angles[a, r])
+            sin[k, r] = np.sin(angles[a, r])
+
+
+_directions = njit_parallel(ray_directions_loops)
 
 
 def cast_rays_loops(origins, cos, sin, crow, pi, si, sax, say, sex, sey, owner, range_max, ranges, ids, with_ids):

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..accel import backend, njit
+from ..accel import PARALLEL_MIN, backend, njit, njit_parallel, prange
+from ..arrays import rows as take_rows
 from ..config import Scenario
 from ..limits import MAX_FINE_GRID_CELLS
 from ..resources import grid_shape
@@ -312,16 +313,45 @@ class World:
         return self._mover_radii
 
     def moving_segments(self) -> tuple[np.ndarray, np.ndarray]:
-        """Current moving-obstacle segments ``(Sm, 2, 2)`` and their owner ids."""
+        """Current moving-obstacle segments ``(Sm, 2, 2)`` and their owner ids.
+
+        Views of the world's segment buffer, rewritten in place when the
+        movers move: read them before the next :meth:`step`.
+        """
         if self._moving_segments_cache is None:
             if self.moving:
-                # each edge is its shape's edge about the reference point, moved with it (= the vertex ring's edges)
-                at = self.moving_refs()[self._edge_mover]
-                segs = self._mover_edges + at[:, None, :]
-                self._moving_segments_cache = (segs, self.moving_ids[self._edge_mover])
+                self._place_movers()
             else:
                 self._moving_segments_cache = (np.zeros((0, 2, 2)), np.zeros(0, np.int64))
         return self._moving_segments_cache
+
+    def _place_movers(self) -> None:
+        """Write each moving edge at its mover's reference point into the segment and component buffers.
+
+        The static part of both buffers is written once; the movers' tail
+        (:func:`place_mover_edges`) every time they have moved. Fills the
+        caches of :meth:`moving_segments`, :meth:`segments` and
+        :meth:`segment_components`.
+        """
+        n_static = len(self.static_segments)
+        if self._segments_buffer is None:
+            segs = np.empty((n_static + len(self._edge_mover), 2, 2))
+            segs[:n_static] = self.static_segments
+            owner = np.concatenate([self.static_owner, take_rows(self.moving_ids, self._edge_mover)])
+            self._segments_buffer = (segs, owner)
+            a = self.static_segments[:, 0]
+            e = self.static_segments[:, 1] - self.static_segments[:, 0]
+            comps = [np.empty(len(segs)) for _ in range(4)]
+            for buf, part in zip(comps, (a[:, 0], a[:, 1], e[:, 0], e[:, 1]), strict=True):
+                buf[:n_static] = part
+            self._static_components = (*comps, owner)
+        segs, owner = self._segments_buffer
+        ax, ay, ex, ey, _ = self._static_components
+        place = _place_compiled if backend("auto") == "numba" else place_mover_edges_numpy
+        place(self._mover_edges, self._mover_refs, self._edge_mover, n_static, segs, ax, ay, ex, ey)
+        self._moving_segments_cache = (segs[n_static:], owner[n_static:])
+        self._all_segments_cache = self._segments_buffer
+        self._components_cache = self._static_components
 
     def moving_velocities(self) -> np.ndarray:
         """Velocity ``(Sm, 2)`` of each moving segment."""
@@ -332,32 +362,24 @@ class World:
                 per = mover_velocities(self.moving, self._mover_table, self._mover_refs, self._mover_nexts)
             else:
                 per = np.array([m.current_velocity() for m in self.moving], dtype=float)
-            self._moving_velocity_cache = per[self._edge_mover]
+            self._moving_velocity_cache = take_rows(per, self._edge_mover)
         return self._moving_velocity_cache.copy()
 
     def segment_components(self) -> tuple[np.ndarray, ...]:
         """Current segments as flat arrays ``(ax, ay, ex, ey, owner)``, ``e = b - a``.
 
         The cheap layout for vectorised ray casting; cached until the moving
-        obstacles move.
+        obstacles move (then their tail is rewritten in place).
         """
         if self._components_cache is None:
-            segs, owner = self.segments()
-            n_static = len(self.static_segments)
-            if not self.moving or self._static_components is None:
+            if self.moving:
+                self._place_movers()
+            else:
+                segs = self.static_segments
                 a = segs[:, 0]
                 e = segs[:, 1] - segs[:, 0]
-                comps = tuple(np.ascontiguousarray(c) for c in (a[:, 0], a[:, 1], e[:, 0], e[:, 1])) + (owner,)
-                if self.moving:
-                    self._static_components = comps  # the static part stays; the movers' tail is rewritten
-            else:
-                comps = self._static_components
-                tail = segs[n_static:]
-                a = tail[:, 0]
-                e = tail[:, 1] - tail[:, 0]
-                for buf, part in zip(comps[:4], (a[:, 0], a[:, 1], e[:, 0], e[:, 1]), strict=True):
-                    buf[n_static:] = part
-            self._components_cache = comps
+                self._components_cache = tuple(
+                    np.ascontiguousarray(c) for c in (a[:, 0], a[:, 1], e[:, 0], e[:, 1])) + (self.static_owner,)
         return self._components_cache
 
     def segments(self) -> tuple[np.ndarray, np.ndarray]:
@@ -366,16 +388,10 @@ class World:
         With moving obstacles the arrays are rewritten in place when they
         move: read them before the next :meth:`step`.
         """
-        ms, mo = self.moving_segments()
-        if len(ms) == 0:
+        if not self.moving:
             return self.static_segments, self.static_owner
         if self._all_segments_cache is None:
-            if self._segments_buffer is None:
-                self._segments_buffer = (np.concatenate([self.static_segments, ms]),
-                                         np.concatenate([self.static_owner, mo]))
-            else:
-                self._segments_buffer[0][len(self.static_segments):] = ms
-            self._all_segments_cache = self._segments_buffer
+            self._place_movers()
         return self._all_segments_cache
 
     # ---------------------------------------------------------------- queries
@@ -562,11 +578,13 @@ class World:
         just below ``radius``): no distance is computed twice.
         """
         points = np.asarray(points, dtype=float).reshape(-1, 2)
-        out = np.zeros(len(points), dtype=bool)
         if radius <= 0:
-            return out
-        pi, _ = self.query_segments(points, float(np.nextafter(radius, -np.inf)))
-        out[pi] = True
+            return np.zeros(len(points), dtype=bool)
+        below = float(np.nextafter(radius, -np.inf))
+        out = self._grid_for(below).near_any(points, below)
+        if self.moving:
+            pi, _ = self._moving_pairs(points, below, exact=True)
+            out[pi] = True
         return out
 
     def free_mask(self, points: np.ndarray, clearance: float) -> np.ndarray:
@@ -638,8 +656,9 @@ def near_refs(points: np.ndarray, refs: np.ndarray, reach, kernel: str = "auto",
         cells = RefCells.build(refs, float(reach.max()))
     reach2 = np.ascontiguousarray(reach * reach)
     if cells.first is not None and backend(kernel) == "numba":
-        return _near_refs_compiled(points, refs, reach2, float(cells.lo[0]), float(cells.lo[1]), cells.cell,
-                                   cells.nx, cells.ny, cells.first, cells.count, cells.order)
+        kernel_ = _near_refs_compiled.parallel if len(points) >= PARALLEL_MIN else _near_refs_compiled
+        return kernel_(points, refs, reach2, float(cells.lo[0]), float(cells.lo[1]), cells.cell,
+                       cells.nx, cells.ny, cells.first, cells.count, cells.order)
     p, r = _cell_candidates(points, cells.lo, cells.cell, cells.nx, cells.ny, cells.key, cells.order)
     dx = points[p, 0] - refs[r, 0]
     dy = points[p, 1] - refs[r, 1]
@@ -671,16 +690,22 @@ def _cell_candidates(points, lo, cell, nx, ny, key, order) -> tuple[np.ndarray, 
 
 
 def near_refs_loops(points, refs, reach2, lo0, lo1, cell, nx, ny, first, count, order):
-    """:func:`near_refs` over a dense cell table as loops: count each point's pairs, then write them."""
+    """:func:`near_refs` over a dense cell table as loops: count each point's pairs, then write them.
+
+    Each point is one iteration of both passes (its count, then its pairs
+    from its offset in the prefix sum), so threads sharing the points
+    return the same pairs in the same order.
+    """
     n = points.shape[0]
     found = np.zeros(n + 1, dtype=np.int64)
     rows = np.empty(0, dtype=np.int64)
     cols = np.empty(0, dtype=np.int64)
     for write in range(2):
-        for i in range(n):
+        for i in prange(n):
             cx = int(np.floor((points[i, 0] - lo0) / cell))
             cy = int(np.floor((points[i, 1] - lo1) / cell))
             k = 0
+            at = found[i] if write else 0
             for x in range(cx - 1, cx + 2):
                 for y in range(cy - 1, cy + 2):
                     if x < 0 or x >= nx or y < 0 or y >= ny:
@@ -692,8 +717,8 @@ def near_refs_loops(points, refs, reach2, lo0, lo1, cell, nx, ny, first, count, 
                         dy = points[i, 1] - refs[m, 1]
                         if dx * dx + dy * dy <= reach2[m]:
                             if write:
-                                rows[found[i] + k] = i
-                                cols[found[i] + k] = m
+                                rows[at + k] = i
+                                cols[at + k] = m
                             k += 1
             if not write:
                 found[i + 1] = k
@@ -705,7 +730,45 @@ def near_refs_loops(points, refs, reach2, lo0, lo1, cell, nx, ny, first, count, 
     return rows, cols
 
 
-_near_refs_compiled = njit(near_refs_loops)
+_near_refs_compiled = njit_parallel(near_refs_loops)
+
+
+def place_mover_edges(edges, refs, edge_mover, first, segs, ax, ay, ex, ey):
+    """Moving edges at their movers' reference points, written into the buffers from row ``first`` on.
+
+    ``segs[first + s] = edges[s] + refs[edge_mover[s]]``; the components
+    ``a = segs[:, 0]`` and ``e = segs[:, 1] - segs[:, 0]`` of the placed
+    edges (the placed end points, then their difference, as a numpy
+    expression over ``segs`` computes them). Loops, compiled by numba.
+    """
+    for s in range(edges.shape[0]):
+        k = edge_mover[s]
+        q = first + s
+        x0 = edges[s, 0, 0] + refs[k, 0]
+        y0 = edges[s, 0, 1] + refs[k, 1]
+        x1 = edges[s, 1, 0] + refs[k, 0]
+        y1 = edges[s, 1, 1] + refs[k, 1]
+        segs[q, 0, 0] = x0
+        segs[q, 0, 1] = y0
+        segs[q, 1, 0] = x1
+        segs[q, 1, 1] = y1
+        ax[q] = x0
+        ay[q] = y0
+        ex[q] = x1 - x0
+        ey[q] = y1 - y0
+
+
+_place_compiled = njit(place_mover_edges)
+
+
+def place_mover_edges_numpy(edges, refs, edge_mover, first, segs, ax, ay, ex, ey):
+    """:func:`place_mover_edges` as numpy expressions: the same numbers."""
+    tail = segs[first:]
+    np.add(edges, take_rows(refs, edge_mover)[:, None, :], out=tail)
+    ax[first:] = tail[:, 0, 0]
+    ay[first:] = tail[:, 0, 1]
+    ex[first:] = tail[:, 1, 0] - tail[:, 0, 0]
+    ey[first:] = tail[:, 1, 1] - tail[:, 0, 1]
 
 
 @dataclass(frozen=True)
