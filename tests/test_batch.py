@@ -197,12 +197,13 @@ def test_movers_stepped_as_arrays_follow_the_scalar_rule():
 def test_moving_pairs_from_the_grid_are_the_pairs_of_every_point_and_mover():
     world = _movers_world(40, np.random.default_rng(2))
     points = np.random.default_rng(3).uniform(0, 100, (3000, 2))
-    for radius in (0.3, 2.0, 6.0):
-        got = world.query_segments(points, radius)
+    for radius, exact in ((0.3, True), (2.0, True), (6.0, True), (2.0, False)):
+        got = world.query_segments(points, radius, exact=exact)
         world.MANY_MOVERS = 10_000  # the same world, every point tested against every mover
-        want = world.query_segments(points, radius)
+        want = world.query_segments(points, radius, exact=exact)
         del world.MANY_MOVERS
         assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+        assert (got[1] >= len(world.static_segments)).sum() > 50  # pairs with movers among them
     refs = np.random.default_rng(4).uniform(0, 50, (60, 2))
     p, r = near_refs(points[:500] / 2, refs, 3.0)
     d = np.linalg.norm(points[:500, None] / 2 - refs[None], axis=-1)

@@ -304,6 +304,11 @@ def test_apf_obstacle_terms_compiled_and_loops_agree_exactly():
         b = apf.apf_terms(x, v, np.ones(n, bool), hp, np.array([50.0, 50.0]),
                           neighbors=NeighborList(5.0, kernel="numba"), **kw)
         assert all(np.array_equal(a[k], b[k]) for k in a)
+    # the goal term, one target per agent: the loops against the numpy expression
+    target = x + rng.normal(0, 4, (n, 2))
+    dsafe = np.maximum(dist, 1e-9)
+    want = 2.0 * (apf.goal_velocity(x, target, 0.7, 3.0, rel, dsafe, who, first) - v)
+    assert np.array_equal(apf.goal_term_loops(x, v, target, 0.7, 3.0, 2.0, who, first, rel, dsafe), want)
 
 
 def test_ray_directions_are_numpys_cos_and_sin(thread_counts):

@@ -99,24 +99,71 @@ def apf_terms(
         avoid, who, first = _readings_compiled(n, ag, weight, rel, dist)
     else:
         avoid = scatter_add(n, ag, weight[:, None] * rel)
+        none = np.zeros(0, dtype=np.int64)
+        who, first = nearest_reading(n, hit_points.shape[1], ag, ray, dist) if len(ag) else (none, none)
 
     # goal term with sliding along the nearest sensed obstacle
+    if compiled:
+        goal = _goal_compiled(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(v, dtype=float),
+                              np.ascontiguousarray(np.broadcast_to(target, x.shape), dtype=float),
+                              float(goal_speed), float(goal_slow_radius), float(k_g), who, first,
+                              np.ascontiguousarray(rel), dsafe)
+    else:
+        goal = k_g * (goal_velocity(x, target, goal_speed, goal_slow_radius, rel, dsafe, who, first) - v)
+    attract = x - (xbar if groups is None else xbar[groups])
+    if apart is not None:
+        attract[apart] = 0.0
+    return {"A": attract, "W": v - vbar, "R": rep, "O": avoid, "G": goal, "vbar": vbar, "xbar": xbar}
+
+
+def goal_velocity(x, target, goal_speed, goal_slow_radius, rel, dsafe, who, first):
+    """The goal term's desired velocity ``(N, 2)``: toward the target, slowing within ``goal_slow_radius``.
+
+    Each agent in ``who`` slides along its nearest reading (``first``
+    indexes ``rel`` and ``dsafe``): the part of the velocity into it is
+    removed.
+    """
     to_goal = np.broadcast_to(target, x.shape) - x
     gdist = np.sqrt(np.einsum("ij,ij->i", to_goal, to_goal))
     gdir = to_goal / np.maximum(gdist, 1e-9)[:, None]
     v_des = gdir * (goal_speed * np.minimum(1.0, gdist / goal_slow_radius))[:, None]
-    if len(ag):
-        if not compiled:
-            who, first = nearest_reading(n, hit_points.shape[1], ag, ray, dist)
+    if len(who):
         normal = rel[first] / dsafe[first][:, None]
         into = np.einsum("ij,ij->i", v_des[who], normal)
         slide = into < 0
         v_des[who[slide]] -= into[slide, None] * normal[slide]
-    attract = x - (xbar if groups is None else xbar[groups])
-    if apart is not None:
-        attract[apart] = 0.0
-    return {"A": attract, "W": v - vbar, "R": rep, "O": avoid, "G": k_g * (v_des - v), "vbar": vbar,
-            "xbar": xbar}
+    return v_des
+
+
+def goal_term_loops(x, v, target, goal_speed, slow, k_g, who, first, rel, dsafe):
+    """The goal term ``k_g (v_des − v)`` ``(N, 2)`` of :func:`goal_velocity` in one pass: the same numbers."""
+    n = x.shape[0]
+    v_des = np.empty((n, 2))
+    for a in range(n):
+        tx = target[a, 0] - x[a, 0]
+        ty = target[a, 1] - x[a, 1]
+        gd = np.sqrt(tx * tx + ty * ty)
+        g = max(gd, 1e-9)
+        speed = goal_speed * min(1.0, gd / slow)
+        v_des[a, 0] = tx / g * speed
+        v_des[a, 1] = ty / g * speed
+    for q in range(len(who)):
+        a = who[q]
+        f = first[q]
+        nx = rel[f, 0] / dsafe[f]
+        ny = rel[f, 1] / dsafe[f]
+        into = v_des[a, 0] * nx + v_des[a, 1] * ny
+        if into < 0:
+            v_des[a, 0] -= into * nx
+            v_des[a, 1] -= into * ny
+    out = np.empty((n, 2))
+    for a in range(n):
+        out[a, 0] = k_g * (v_des[a, 0] - v[a, 0])
+        out[a, 1] = k_g * (v_des[a, 1] - v[a, 1])
+    return out
+
+
+_goal_compiled = njit(goal_term_loops)
 
 
 def sensed_readings(x: np.ndarray, hit_points: np.ndarray, oa_range: float,

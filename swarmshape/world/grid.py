@@ -93,6 +93,9 @@ class SegmentGrid:
         self.hi = self.segments.max(axis=1) if len(self.segments) else np.zeros((0, 2))
         self._boxes: dict[float, tuple[np.ndarray, ...]] = {}
         self._ends = np.ascontiguousarray(self.segments.reshape(-1, 4))  # (ax, ay, bx, by) rows
+        # the boxes' columns (xmin, ymin, xmax, ymax), which the compiled queries grow by their radius
+        self._box_columns = tuple(np.ascontiguousarray(c) for c in (self.lo[:, 0], self.lo[:, 1], self.hi[:, 0],
+                                                                     self.hi[:, 1]))
 
     def grown_boxes(self, radius: float) -> tuple[np.ndarray, ...]:
         """Segment bounding boxes grown by ``radius``: ``(xmin, ymin, xmax, ymax)``, cached."""
@@ -121,11 +124,10 @@ class SegmentGrid:
 
     def loop_args(self, points: np.ndarray, radius: float, exact: bool, first_only: bool = False) -> tuple:
         """The arguments of :func:`grid_query_loops` (and its compiled twin) for this query."""
-        lo = self.grown_boxes(radius)
         return (
             np.ascontiguousarray(points), float(self.origin[0]), float(self.origin[1]), 1.0 / self.cell,
             int(self._max_ij[0]), int(self._max_ij[1]), int(self.shape[1]), self.starts, self.counts,
-            self.flat, lo[0], lo[1], lo[2], lo[3], self._ends, float(radius), bool(exact), bool(first_only),
+            self.flat, *self._box_columns, self._ends, float(radius), bool(exact), bool(first_only),
         )
 
     def query(self, points: np.ndarray, radius: float, exact: bool = True) -> tuple[np.ndarray, np.ndarray]:
@@ -184,11 +186,11 @@ class SegmentGrid:
 
 
 def grid_query_loops(points, ox, oy, inv_cell, max_i, max_j, ny, starts, counts, flat,
-                     x0, y0, x1, y1, ends, radius, exact, first_only):
+                     xmin, ymin, xmax, ymax, ends, radius, exact, first_only):
     """:meth:`SegmentGrid.query` for queries within ``reach`` as loops (compiled with numba when installed).
 
     Per point (in order), the segments of its cell (in cell order) whose
-    grown bounding box holds it; with ``exact`` also within ``radius`` by
+    bounding box (``xmin``..``ymax``) grown by ``radius`` holds it; with ``exact`` also within ``radius`` by
     the arithmetic of :func:`~swarmshape.world.geometry.point_segment_distance`.
     Returns ``(rows, segs)``, the same pairs in the same order as the numpy path;
     with ``first_only`` only each point's first pair.
@@ -212,7 +214,8 @@ def grid_query_loops(points, ox, oy, inv_cell, max_i, max_j, ny, starts, counts,
         c = cell[k]
         for q in range(starts[c], starts[c] + counts[c]):
             s = flat[q]
-            if not (px >= x0[s] and px <= x1[s] and py >= y0[s] and py <= y1[s]):
+            if not (px >= xmin[s] - radius and px <= xmax[s] + radius and py >= ymin[s] - radius
+                    and py <= ymax[s] + radius):
                 continue
             if exact:
                 ax = ends[s, 0]
@@ -240,7 +243,7 @@ _query_compiled = njit(grid_query_loops)
 
 
 def grid_query_blocks(points, ox, oy, inv_cell, max_i, max_j, ny, starts, counts, flat,
-                      x0, y0, x1, y1, ends, radius, exact, first_only):
+                      xmin, ymin, xmax, ymax, ends, radius, exact, first_only):
     """:func:`grid_query_loops` with the points shared among threads: the same pairs in the same order.
 
     Each point's pairs are counted first, then written from the point's
@@ -260,7 +263,8 @@ def grid_query_blocks(points, ox, oy, inv_cell, max_i, max_j, ny, starts, counts
             m = 0
             for q in range(starts[c], starts[c] + counts[c]):
                 s = flat[q]
-                if not (px >= x0[s] and px <= x1[s] and py >= y0[s] and py <= y1[s]):
+                if not (px >= xmin[s] - radius and px <= xmax[s] + radius and py >= ymin[s] - radius
+                    and py <= ymax[s] + radius):
                     continue
                 if exact:
                     ax = ends[s, 0]

@@ -439,6 +439,9 @@ class World:
         rows, segs = self._moving_pairs(points, radius, exact)
         if len(rows) == 0:
             return pi, si
+        if len(self.moving) >= self.MANY_MOVERS and backend("auto") == "numba":
+            # both lists grouped by point: one merge instead of a sort
+            return _merge_compiled(pi, si, rows, segs, len(self.static_segments))
         rows = np.concatenate([pi, rows])
         segs = np.concatenate([si, segs + len(self.static_segments)])
         order = np.argsort(rows, kind="stable")
@@ -468,6 +471,10 @@ class World:
             side = max(float(reach.max()), float(reach.max()) - radius + self.reach)
             self._ref_cells = RefCells.build(refs, side)
         p, mv = near_refs(points, refs, reach, cells=self._ref_cells)
+        if backend("auto") == "numba":
+            ends = ms.reshape(-1, 4)
+            return _mover_pairs_compiled(points, p, mv.copy(), self._mover_first, self._mover_sizes, ends,
+                                         float(radius), bool(exact))
         nv = self._mover_sizes[mv]
         rows = np.repeat(p, nv)
         within = np.arange(int(nv.sum())) - np.repeat(np.cumsum(nv) - nv, nv)
@@ -769,6 +776,92 @@ def place_mover_edges_numpy(edges, refs, edge_mover, first, segs, ax, ay, ex, ey
     ay[first:] = tail[:, 0, 1]
     ex[first:] = tail[:, 1, 0] - tail[:, 0, 0]
     ey[first:] = tail[:, 1, 1] - tail[:, 0, 1]
+
+
+def mover_pairs_loops(points, p, mv, first, sizes, ends, radius, exact):
+    """:meth:`World._moving_pairs` after the movers' cell query as loops: the same pairs in the same order.
+
+    ``(p, mv)`` are the (point, mover) pairs within reach, grouped by point;
+    each point's movers are sorted (``mv`` is reordered in place), then
+    every segment of each (``first[k]`` on, ``sizes[k]`` of them; end
+    points ``ends`` ``(S, 4)``), kept with ``exact`` when within ``radius``
+    by the arithmetic of :func:`~swarmshape.world.geometry.point_segment_distance`.
+    Pairs come by point, then by segment (the numpy path's ``lexsort``).
+    """
+    q = 0
+    while q < len(p):  # each point's movers in increasing order (a point has a few)
+        e = q + 1
+        while e < len(p) and p[e] == p[q]:
+            e += 1
+        for a in range(q + 1, e):
+            v = mv[a]
+            b = a - 1
+            while b >= q and mv[b] > v:
+                mv[b + 1] = mv[b]
+                b -= 1
+            mv[b + 1] = v
+        q = e
+    total = 0
+    rows = np.empty(0, dtype=np.int64)
+    segs = np.empty(0, dtype=np.int64)
+    for write in range(2):
+        m = 0
+        for q in range(len(p)):
+            px = points[p[q], 0]
+            py = points[p[q], 1]
+            k = mv[q]
+            for s in range(first[k], first[k] + sizes[k]):
+                if exact:
+                    ax = ends[s, 0]
+                    ay = ends[s, 1]
+                    abx = ends[s, 2] - ax
+                    aby = ends[s, 3] - ay
+                    apx = px - ax
+                    apy = py - ay
+                    denom = abx * abx + aby * aby
+                    t = (apx * abx + apy * aby) / (denom if denom > 0 else 1.0)
+                    t = min(max(t, 0.0), 1.0)
+                    dx = px - (ax + t * abx)
+                    dy = py - (ay + t * aby)
+                    if not np.sqrt(dx * dx + dy * dy) <= radius:
+                        continue
+                if write:
+                    rows[m] = p[q]
+                    segs[m] = s
+                m += 1
+        total = m
+        if not write:
+            rows = np.empty(total, dtype=np.int64)
+            segs = np.empty(total, dtype=np.int64)
+    return rows, segs
+
+
+_mover_pairs_compiled = njit(mover_pairs_loops)
+
+
+def merge_by_point_loops(pi, si, rows, segs, offset):
+    """Two pair lists grouped by point merged into one, each point's first pairs first; ``segs`` + ``offset``.
+
+    The order of a stable sort by point of the two lists concatenated
+    (:meth:`World.query_segments`'s numpy path), in one pass.
+    """
+    n1, n2 = len(pi), len(rows)
+    out_p = np.empty(n1 + n2, dtype=np.int64)
+    out_s = np.empty(n1 + n2, dtype=np.int64)
+    a = b = 0
+    for k in range(n1 + n2):
+        if b >= n2 or (a < n1 and pi[a] <= rows[b]):
+            out_p[k] = pi[a]
+            out_s[k] = si[a]
+            a += 1
+        else:
+            out_p[k] = rows[b]
+            out_s[k] = segs[b] + offset
+            b += 1
+    return out_p, out_s
+
+
+_merge_compiled = njit(merge_by_point_loops)
 
 
 @dataclass(frozen=True)
