@@ -27,6 +27,10 @@ A configuration ``NxB`` is ``B`` independent worlds of ``N`` agents each.
   no shared map per world) and the batch's per-world monitors (contacts,
   minimum distance, arrival, paths; no recorded frames). When every world
   has arrived the batch starts its next episode.
+* **swarmshape batched, every core**: the same batch split into
+  ``--workers`` shards of contiguous worlds, each a ``BatchMission`` in its
+  own single-threaded process, stepped in lockstep
+  (:class:`~swarmshape.shards.ShardedBatch`; one barrier a step).
 
 The two are timed alternately (``--rounds`` rounds of ``--seconds`` each,
 the median reported), so that load on the machine hits both alike. The
@@ -142,6 +146,22 @@ class BatchCase:
         self.batch.step()
 
 
+class ShardedCase(BatchCase):
+    """The worlds of :class:`BatchCase` in ``workers`` shards (:class:`~swarmshape.shards.ShardedBatch`)."""
+
+    def __init__(self, n: int, b: int, seed: int = 0, workers: int = 2):
+        from swarmshape.scenarios import load_scenario
+        from swarmshape.shards import ShardedBatch
+        from swarmshape.start import with_agent_count
+
+        scenario = with_agent_count(load_scenario(OURS, OVERRIDES), n)
+        self.batch = ShardedBatch([scenario] * b, "apf", {"route": False}, workers=workers)
+        self.seed = seed
+        self.episodes = 0
+        self.batch.reset([seed + w for w in range(b)])
+        self.batch.step()
+
+
 def timed(case, seconds: float, min_steps: int = 1) -> tuple[int, float]:
     """Steps of ``case`` for about ``seconds`` of wall time: ``(steps, wall)``."""
     t0 = time.perf_counter()
@@ -152,9 +172,10 @@ def timed(case, seconds: float, min_steps: int = 1) -> tuple[int, float]:
     return k, time.perf_counter() - t0
 
 
-def measure(n: int, b: int, seconds: float, rounds: int) -> dict:
+def measure(n: int, b: int, seconds: float, rounds: int, workers: int) -> dict:
     """Both simulators on one configuration, alternately; the medians of agent-steps/s and ms per step."""
-    cases = {"vmas": VmasCase(n, b), "ours": OursCase(n, b), "batch": BatchCase(n, b)}
+    cases = {"vmas": VmasCase(n, b), "ours": OursCase(n, b), "batch": BatchCase(n, b),
+             "sharded": ShardedCase(n, b, workers=workers)}
     rates = {name: [] for name in cases}
     ms = {name: [] for name in cases}
     for _ in range(rounds):
@@ -168,6 +189,8 @@ def measure(n: int, b: int, seconds: float, rounds: int) -> dict:
         row[f"{name}_ms_per_step"] = float(np.median(ms[name]))
     row["ratio"] = row["ours_agent_steps_per_s"] / row["vmas_agent_steps_per_s"]
     row["batch_ratio"] = row["batch_agent_steps_per_s"] / row["vmas_agent_steps_per_s"]
+    row["sharded_ratio"] = row["sharded_agent_steps_per_s"] / row["vmas_agent_steps_per_s"]
+    cases["sharded"].batch.close()
     return row
 
 
@@ -176,18 +199,20 @@ def main(argv=None) -> int:
     ap.add_argument("--configs", nargs="+", default=DEFAULT_CONFIGS, help="NxB: B worlds of N agents")
     ap.add_argument("--seconds", type=float, default=4.0, help="wall time of each timing (at least one step)")
     ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--workers", type=int, default=2, help="processes of the sharded batch (one per core)")
     args = ap.parse_args(argv)
     configs = [parse_config(c) for c in args.configs]
     print("| agents × worlds | total | VMAS ms/step | VMAS agent-steps/s | missions ms/step | "
           "missions agent-steps/s | ratio | batched ms/step | batched agent-steps/s | ratio | "
-          "batched ratio per simulated s |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+          f"{args.workers} shards ms/step | {args.workers} shards agent-steps/s | ratio |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for n, b in configs:
-        r = measure(n, b, args.seconds, args.rounds)
+        r = measure(n, b, args.seconds, args.rounds, args.workers)
         print(f"| {n} × {b} | {n * b:,} | {r['vmas_ms_per_step']:,.1f} | {r['vmas_agent_steps_per_s']:,.0f} | "
               f"{r['ours_ms_per_step']:,.1f} | {r['ours_agent_steps_per_s']:,.0f} | {r['ratio']:.2f}× | "
               f"{r['batch_ms_per_step']:,.1f} | {r['batch_agent_steps_per_s']:,.0f} | {r['batch_ratio']:.2f}× | "
-              f"{r['batch_ratio'] / 2:.2f}× |", flush=True)
+              f"{r['sharded_ms_per_step']:,.1f} | {r['sharded_agent_steps_per_s']:,.0f} | {r['sharded_ratio']:.2f}× |",
+              flush=True)
     return 0
 
 

@@ -14,13 +14,16 @@ Compilation happens on first use, never at import.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import importlib.util
+import multiprocessing
 import os
 import types
+from collections.abc import Iterator
 
-__all__ = ["KERNELS", "PARALLEL_MIN", "backend", "have_numba", "njit", "njit_parallel", "prange", "set_threads",
-           "threads"]
+__all__ = ["KERNELS", "PARALLEL_MIN", "THREAD_VARS", "backend", "have_numba", "njit", "njit_parallel", "prange",
+           "set_threads", "single_threaded_spawn", "threads"]
 
 #: Items (agents, pairs, segments) below which a parallel kernel runs its serial compilation: starting the
 #: threads costs a few microseconds, more than the work of a small loop.
@@ -158,3 +161,33 @@ def set_threads(n: int) -> int:
 
     numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
     return int(numba.get_num_threads())
+
+
+#: thread-count variables of the BLAS/OpenMP libraries numpy and scipy may load, and of numba's parallel kernels
+THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
+               "NUMBA_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def single_threaded_spawn() -> Iterator[multiprocessing.context.BaseContext]:
+    """A ``spawn`` context whose workers start with one BLAS thread and one numba thread each.
+
+    A pool of one worker per core that also threads each worker
+    oversubscribes the cores (λ_min's dense eigen-decomposition of a
+    250-agent frame took 252 ms with two sweep workers on two cores, 5.6 ms
+    alone). The variables are read when a worker imports numpy, so workers
+    are spawned (not forked from this process, whose BLAS is already set
+    up); values the user set are kept, and the parent's environment is
+    restored.
+    """
+    saved = {k: os.environ.get(k) for k in THREAD_VARS}
+    for k in THREAD_VARS:
+        os.environ.setdefault(k, "1")
+    try:
+        yield multiprocessing.get_context("spawn")
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v

@@ -28,8 +28,6 @@ error and the sweep goes on.
 
 from __future__ import annotations
 
-import contextlib
-import multiprocessing
 import os
 import traceback
 from collections.abc import Callable, Iterator
@@ -41,6 +39,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from .accel import THREAD_VARS, single_threaded_spawn
 from .errors import ScenarioError, SwarmshapeError
 from .limits import MAX_AGENTS, MAX_INT, MAX_SWEEP_CELLS, short_repr
 
@@ -479,33 +478,9 @@ def _write_table(rows: list[dict[str, Any]], out: Path) -> None:
     os.replace(tmp, out)
 
 
-#: thread-count variables of the BLAS/OpenMP libraries numpy and scipy may load, and of numba's parallel kernels
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
-                "NUMBA_NUM_THREADS")
-
-
-@contextlib.contextmanager
-def _single_threaded_workers() -> Iterator[multiprocessing.context.BaseContext]:
-    """A ``spawn`` context whose workers start with one BLAS thread and one numba thread each.
-
-    The pool already runs one cell per core; a BLAS that also threads each
-    worker oversubscribes the cores (λ_min's dense eigen-decomposition of a
-    250-agent frame took 252 ms with two workers on two cores, 5.6 ms alone).
-    The variables are read when a worker imports numpy, so workers are
-    spawned (not forked from this process, whose BLAS is already set up);
-    values the user set are kept, and the parent's environment is restored.
-    """
-    saved = {k: os.environ.get(k) for k in _THREAD_VARS}
-    for k in _THREAD_VARS:
-        os.environ.setdefault(k, "1")
-    try:
-        yield multiprocessing.get_context("spawn")
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+# workers start single-threaded (accel.single_threaded_spawn); the names the tests and Ray's env use
+_THREAD_VARS = THREAD_VARS
+_single_threaded_workers = single_threaded_spawn
 
 
 #: Sweep backends: this machine's processes, or a Ray cluster.
