@@ -66,7 +66,10 @@ def _serve(conn, scenarios, strategy: str, params: dict) -> None:
         return
     conn.send(("ok", None))
     while True:
-        op, arg = conn.recv()
+        try:
+            op, arg = conn.recv()
+        except EOFError:  # the caller's process has gone: nobody to answer
+            return
         if op == "close":
             return
         try:
