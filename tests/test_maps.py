@@ -83,6 +83,24 @@ def test_a_fork_with_a_target_per_lane_needs_every_target():
     assert len(one.scenario.targets) == 1 and one.scenario.targets_rule == "any"
 
 
+def test_a_fork_with_a_target_per_lane_holds_the_whole_swarm_in_every_lane():
+    from swarmshape.maps.families import SwarmSize
+
+    for n in (20, 50, 200):
+        size = SwarmSize(n)
+        for seed in range(3):
+            sc = generate("fork", seed, {"lanes": [3, 4], "targets": "each"}, agents=n).scenario
+            assert sc.goal_tolerance == pytest.approx(size.goal_tolerance())  # the whole swarm's disc
+            walls = sorted((ob.rectangle for ob in sc.obstacles), key=lambda r: r.min[0])
+            lanes = [b.min[0] - a.max[0] for a, b in zip(walls, walls[1:], strict=False)]
+            assert min(lanes) >= 2 * size.goal_tolerance() + 1.0 - 1e-9
+            top = max(r.max[1] for r in walls)
+            assert all(top - y >= size.goal_tolerance() for _, y in sc.targets)  # the pocket holds the disc
+    one = generate("fork", 0, {"lanes": 4, "targets": "one"}, agents=200).scenario
+    walls = sorted((ob.rectangle for ob in one.obstacles), key=lambda r: r.min[0])
+    assert min(b.min[0] - a.max[0] for a, b in zip(walls, walls[1:], strict=False)) < 2 * SwarmSize(200).goal_tolerance()
+
+
 def test_bigger_swarms_get_bigger_start_and_goal_discs_not_wider_openings():
     small, big = generate("funnel", 2, {"width": 4.0}, agents=6), generate("funnel", 2, {"width": 4.0}, agents=200)
     assert big.scenario.swarm.start.disc.radius > small.scenario.swarm.start.disc.radius

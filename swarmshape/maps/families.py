@@ -489,11 +489,12 @@ class Fork(Family):
         Number of lanes (2-4).
     targets
         ``one`` (a target past the lanes: the swarm may take any lane) or
-        ``each`` (a target in a pocket at the end of every lane, each goal
-        disc sized for one lane's share of the swarm: the swarm splits, or
-        one swarm visits them in turn and must fit the last one's disc).
+        ``each`` (a target in a pocket at the end of every lane: the swarm
+        splits, or one swarm visits them in turn and gathers at the last;
+        every lane, pocket and goal disc holds the whole swarm, packed).
     lane_width
-        Width of a lane [m] (at least what a sub-swarm of the lane's share needs).
+        Width of a lane [m]: at least what a sub-swarm of the lane's share
+        needs (``one``), or the whole swarm's goal disc (``each``).
     divider
         Width of a divider between lanes [m].
     lane_length
@@ -520,16 +521,18 @@ class Fork(Family):
 
     def build(self, rng, swarm):
         k = draw_int(rng, self.lanes)
+        each = self.targets == "each"
         share = math.ceil(swarm.n / k)
-        lane = max(draw(rng, self.lane_width), 2 * swarm.goal_disc(share) + 1.0)
+        # a swarm that cannot split ends gathered at its last target (docs/interpretation.md, "Fork lanes")
+        disc = swarm.goal_tolerance() if each else swarm.goal_disc(share)
+        lane = max(draw(rng, self.lane_width), 2 * disc + 1.0)
         div, length = draw(rng, self.divider), draw(rng, self.lane_length)
         room = swarm.room
         inner = k * lane + (k - 1) * div
         w = max(inner + 4.0, 2 * room + 2)
         x0 = (w - inner) / 2
         y0 = 2 * room + 2.0  # the lanes begin beyond the start room
-        each = self.targets == "each"
-        pocket = 2 * swarm.goal_disc(share) + 2.0
+        pocket = 2 * disc + 2.0
         y1 = y0 + length
         h = y1 + (pocket if each else 2 * room + 2.0)
         top = h if each else y1
@@ -541,7 +544,7 @@ class Fork(Family):
             if q + 1 < k:
                 obstacles.append(rect(left + lane, y0, left + lane + div, top))
         targets = [(c, h - pocket / 2) for c in centres] if each else [(w / 2, h - room)]
-        tol = swarm.goal_tolerance(share) if each else None
+        tol = swarm.goal_tolerance() if each else None
         return scenario_data(w, h, obstacles, (w / 2, room), targets, swarm, goal_tolerance=tol)
 
 
