@@ -282,6 +282,23 @@ def test_a_region_that_fits_nowhere_steps_on_while_its_centre_keeps_clear():
     assert np.allclose(centre_step(np.zeros((0, 2)), np.zeros(2), east, 2.0, 1.0), [2.0, 0.0])
 
 
+def test_a_routed_centre_slides_round_a_point_in_its_way():
+    from swarmshape.regions.ellipse import centre_slide
+
+    east = np.array([1.0, 0.0])
+    post = np.array([[1.6, -0.2]])  # a small obstacle just ahead and to the right of the route
+    cand, side = centre_slide(post, np.zeros(2), east, 0.5, 1.2, 1.0)
+    assert np.linalg.norm(cand) == pytest.approx(0.5) and np.linalg.norm(cand - post[0]) >= 1.2
+    assert cand[1] > 0 and side == 1.0  # it turned left, the side it prefers
+    right = centre_slide(post + [0.0, 0.4], np.zeros(2), east, 0.5, 1.2, 1.0)  # the post now left of the way
+    assert right[0] is not None and np.linalg.norm(right[0] - (post[0] + [0.0, 0.4])) >= 1.2
+    free, same = centre_slide(np.array([[5.0, 0.0]]), np.zeros(2), east, 0.5, 1.2, -1.0)
+    assert np.allclose(free, [0.5, 0.0]) and same == -1.0  # nothing in the way: straight on, side kept
+    ring = np.stack([np.cos(np.linspace(0, 2 * np.pi, 24, endpoint=False)),
+                     np.sin(np.linspace(0, 2 * np.pi, 24, endpoint=False))], axis=1) * 1.0
+    assert centre_slide(ring, np.zeros(2), east, 0.5, 1.2, 1.0) == (None, 1.0)  # hemmed in: no step
+
+
 def test_a_routed_region_clear_only_where_it_stands_steps_on():
     # a ring of sensed points 0.1 m beyond the region's margin, open only along the way: every
     # moving candidate overlaps it, the region fits where it stands, and its centre keeps clear

@@ -40,7 +40,7 @@ from ..regions.ellipse import (
     average_distance,
     back_away,
     candidate_shapes,
-    centre_step,
+    centre_slide,
     cohesion_distance,
     fit_to_gap,
     free_space_gap,
@@ -915,13 +915,15 @@ class EllipseStrategy(Strategy):
         """A routed region that fits nowhere: one step along the route, overlapping the obstacles.
 
         Taken when the centre keeps :data:`ROUTE_CENTRE_CLEARANCE` minimum
-        minor axes (plus the candidates' margin) off every sensed point; the
+        minor axes (plus the candidates' margin) off every sensed point, the
+        step turned off the route's direction to slide round a point in its
+        way where the straight one would come closer (:func:`centre_slide`); the
         waypoint is in sight of the centre over passable cells, so the centre
         travels free space and the members squeeze into the region's free
         part. None when it would come closer (the region backs away).
         """
         clear = ROUTE_CENTRE_CLEARANCE * self.b_min_ + self.clear_ * REGION_MARGIN
-        cand = centre_step(pts_all, self.center_, steer, step, clear)
+        cand, self.slide_side_ = centre_slide(pts_all, self.center_, steer, step, clear, self.slide_side_)
         return None if cand is None else (cand, *new_shape)
 
     def _update_formation(self, t: float) -> list[dict]:

@@ -28,6 +28,7 @@ __all__ = [
     "candidate_shapes",
     "search_region_move",
     "back_away",
+    "centre_slide",
     "centre_step",
     "ROTATION_TRIALS",
     "LATERAL_TRIALS",
@@ -362,6 +363,30 @@ def back_away(points: np.ndarray, center: np.ndarray, a: float, b: float, theta:
         if float(np.linalg.norm(home)) > a and float(push @ home) < 0.0:
             push = home
     return center + push / max(float(np.linalg.norm(push)), 1e-9) * max(step, 0.1 * b)
+
+
+#: Turns [rad] off the route's direction a routed region's centre step tries, in order, when the straight
+#: step comes too close to a sensed point: it slides round the point (a small obstacle inside a large
+#: swarm's region, a wall end), at most square across the route.
+CENTRE_TURNS = (0.0, np.pi / 6, np.pi / 3, np.pi / 2)
+
+
+def centre_slide(points: np.ndarray, center: np.ndarray, steer: np.ndarray, step: float, clearance: float,
+                 side: float) -> tuple[np.ndarray | None, float]:
+    """:func:`centre_step` along ``steer`` turned by each of :data:`CENTRE_TURNS`, the first that keeps ``clearance``.
+
+    Each turn is tried toward ``side`` (+1: to the left of ``steer``) first,
+    then the other way. Returns the new centre (None when every turn comes
+    too close) and the side it slid to (``side`` when it went straight).
+    """
+    sx, sy = float(steer[0]), float(steer[1])
+    for turn in CENTRE_TURNS:
+        for sign in ((side,) if turn == 0.0 else (side, -side)):
+            c, s = np.cos(sign * turn), np.sin(sign * turn)
+            cand = centre_step(points, center, np.array([sx * c - sy * s, sx * s + sy * c]), step, clearance)
+            if cand is not None:
+                return cand, (side if turn == 0.0 else sign)
+    return None, side
 
 
 def centre_step(points: np.ndarray, center: np.ndarray, steer: np.ndarray, step: float,

@@ -1,0 +1,17 @@
+# The region strategies after the centre slide (docs/results/robustness.md, "A region's centre slides round"):
+# the region strategies (ellipse, polygon, split_merge) x every map family x 20 agents x 5 maps, with the route;
+#   swarmshape sweep experiments/route-quick-regions.yaml && python experiments/report_robustness.py experiments/route-quick-regions.parquet
+strategies: [ellipse, polygon, split_merge]
+agents: [20]
+seeds: 5
+workers: 2
+set: {run.record_every: 10}
+maps:
+  funnel: {}
+  bend: {}
+  field: {}
+  rooms: {}
+  fork: {family: fork, params: {targets: each}}
+  fork-one: {family: fork, params: {targets: one}}
+  crossing: {}
+  clutter: {}
