@@ -1,5 +1,5 @@
 # The region strategies after the centre slide (docs/results/robustness.md, "A region's centre slides round"):
-# the region strategies (ellipse, polygon, split_merge) x every map family x 50 agents x 3 maps, with the route;
+# ellipse, polygon and split_merge x every map family x 50 agents x 3 maps (map seed = run seed), with the route.
 #   swarmshape sweep experiments/route-quick-50-regions.yaml && python experiments/report_robustness.py experiments/route-quick-50-regions.parquet
 strategies: [ellipse, polygon, split_merge]
 agents: [50]

@@ -1,5 +1,5 @@
 # The region strategies after the centre slide (docs/results/robustness.md, "A region's centre slides round"):
-# the region strategies (ellipse, polygon, split_merge) x every map family x 20 agents x 5 maps, with the route;
+# ellipse, polygon and split_merge x every map family x 20 agents x 5 maps (map seed = run seed), with the route.
 #   swarmshape sweep experiments/route-quick-regions.yaml && python experiments/report_robustness.py experiments/route-quick-regions.parquet
 strategies: [ellipse, polygon, split_merge]
 agents: [20]
