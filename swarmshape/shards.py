@@ -176,7 +176,8 @@ class ShardedBatch:
                 status, value = self.conns_[s].recv()
             except EOFError:
                 self.close()
-                raise ScenarioError(f"shard {s}: its process ended unexpectedly") from None
+                raise SimulationError(f"shard {s} (worlds {self.bounds_[s][0]}-{self.bounds_[s][1] - 1}): its process "
+                                      "ended unexpectedly") from None
             if status == "error":
                 self.close()
                 raise SimulationError(f"shard {s} (worlds {self.bounds_[s][0]}-{self.bounds_[s][1] - 1}): {value}")
