@@ -237,7 +237,7 @@ class World:
         self._ref_cells: RefCells | None = None
         self._all_segments_cache: tuple[np.ndarray, np.ndarray] | None = None
         self._segments_buffer: tuple[np.ndarray, np.ndarray] | None = None
-        self._static_components: tuple[np.ndarray, ...] | None = None
+        self._components_buffer: tuple[np.ndarray, ...] | None = None
         self._mover_tables()
 
     def _mover_tables(self) -> None:
@@ -344,14 +344,14 @@ class World:
             comps = [np.empty(len(segs)) for _ in range(4)]
             for buf, part in zip(comps, (a[:, 0], a[:, 1], e[:, 0], e[:, 1]), strict=True):
                 buf[:n_static] = part
-            self._static_components = (*comps, owner)
+            self._components_buffer = (*comps, owner)
         segs, owner = self._segments_buffer
-        ax, ay, ex, ey, _ = self._static_components
+        ax, ay, ex, ey, _ = self._components_buffer
         place = _place_compiled if backend("auto") == "numba" else place_mover_edges_numpy
         place(self._mover_edges, self._mover_refs, self._edge_mover, n_static, segs, ax, ay, ex, ey)
         self._moving_segments_cache = (segs[n_static:], owner[n_static:])
         self._all_segments_cache = self._segments_buffer
-        self._components_cache = self._static_components
+        self._components_cache = self._components_buffer
 
     def moving_velocities(self) -> np.ndarray:
         """Velocity ``(Sm, 2)`` of each moving segment."""
