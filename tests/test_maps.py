@@ -211,3 +211,33 @@ def test_clutter_maps_leave_a_passable_lane_beside_every_moving_obstacle(tmp_pat
                 geom = (shapely.Point(ob["circle"]["center"]).buffer(ob["circle"]["radius"]) if "circle" in ob
                         else shapely.Polygon(ob["polygon"]))
                 assert sweep.distance(geom) >= gap - 0.01  # the buffers' polygons are inscribed
+
+
+def _sweep_area(mover: dict):
+    """The area a moving circle or square covers over its waypoints (shapely)."""
+    import shapely
+
+    line = shapely.LineString(mover["waypoints"])
+    if "circle" in mover:
+        return line.buffer(mover["circle"]["radius"])
+    lo, hi = np.asarray(mover["rectangle"]["min"]), np.asarray(mover["rectangle"]["max"])
+    half = (hi - lo) / 2.0
+    return line.buffer(float(half[0]), cap_style="square")
+
+
+@pytest.mark.parametrize("family", ["clutter", "crossing"])
+def test_movers_keep_a_way_out_from_the_walls_and_from_each_others_sweeps(family):
+    import shapely
+    import yaml
+
+    for seed in range(6):
+        data = yaml.safe_load(generate(family, seed, agents=20).to_yaml())
+        w, h = data["arena"]["width"], data["arena"]["height"]
+        gap = 2.0 * swarm_clearance(data["swarm"]["body_radius"])
+        sweeps = [_sweep_area(o["moving"]) for o in data["obstacles"] if "moving" in o]
+        assert len(sweeps) >= 2
+        inner = shapely.box(gap, gap, w - gap, h - gap)
+        for k, area in enumerate(sweeps):
+            assert inner.buffer(0.01).contains(area), (seed, k)  # gap to every wall
+            for other in sweeps[k + 1:]:
+                assert area.distance(other) >= gap - 0.01, (seed, k)  # movers pass through each other

@@ -583,14 +583,25 @@ class Crossing(Family):
         k = draw_int(rng, self.movers)
         # crossing lines evenly spread between the start room and the target room
         ys = np.linspace(2 * room + 1, h - 2 * room - 1, k) if k > 1 else np.array([h / 2])
-        obstacles = [crossing_mover(rng, w, float(y), self.size, self.speed) for y in ys]
+        gap = way_out(swarm.body_radius)
+        obstacles = [crossing_mover(rng, w, float(y), self.size, self.speed, gap) for y in ys]
         return scenario_data(w, h, obstacles, (w / 2, room), [(w / 2, h - room)], swarm)
 
 
-def crossing_mover(rng, w: float, y: float, size, speed) -> dict:
-    """A circle or square shuttling along ``y`` from wall to wall, starting at a random place."""
+def way_out(body_radius: float) -> float:
+    """The gap a moving obstacle's sweep leaves to every wall, static obstacle and other sweep [m].
+
+    The width a passable path needs, ``2 swarm_clearance(body_radius)``: an
+    agent the mover presses aside still has a way out (docs/interpretation.md,
+    "Crushers are a scenario defect").
+    """
+    return 2.0 * swarm_clearance(body_radius)
+
+
+def crossing_mover(rng, w: float, y: float, size, speed, gap: float) -> dict:
+    """A circle or square shuttling along ``y`` between the walls, ``gap`` short of each, starting at a random place."""
     r = draw(rng, size)
-    xa, xb = r + 0.5, w - r - 0.5
+    xa, xb = r + gap, w - r - gap
     x = float(rng.uniform(xa, xb))
     ends = [[x, y], [xb, y], [xa, y]] if rng.random() < 0.5 else [[x, y], [xa, y], [xb, y]]
     shape = ({"circle": {"center": [x, y], "radius": r}} if rng.random() < 0.5
@@ -632,13 +643,18 @@ class Clutter(Family):
         start, target = (room, room), (side - room, side - room)
         statics = scatter_obstacles(rng, side, side, [start, target], room, self.density, self.size, self.gap)
         movers, sweeps = [], []
+        gap = way_out(swarm.body_radius)
         for _ in range(draw_int(rng, self.movers)):
             r = draw(rng, self.mover_size)
-            a, b = _wander_ends(rng, side, r, [start, target], room)
+            ends = _wander_ends(rng, side, r, [start, target], room, gap, sweeps)
+            speed = draw(rng, self.speed)
+            if ends is None:  # no sweep keeps a way out from the others: one mover fewer
+                continue
+            a, b = ends
             movers.append({"moving": {"circle": {"center": a, "radius": r}, "waypoints": [a, b],
-                                      "speed": draw(rng, self.speed), "loop": True}})
+                                      "speed": speed, "loop": True}})
             sweeps.append((a, b, r))
-        statics = clear_of_sweeps(statics, sweeps, 2.0 * swarm_clearance(swarm.body_radius))
+        statics = clear_of_sweeps(statics, sweeps, gap)
         return scenario_data(side, side, statics + movers, start, [target], swarm)
 
 
@@ -672,12 +688,30 @@ def clear_of_sweeps(statics: list[dict], sweeps: list[tuple], gap: float) -> lis
     return keep
 
 
-def _wander_ends(rng, side: float, r: float, keep_clear: list, room: float) -> tuple[list, list]:
-    """Ends of a segment ``room + r`` off the start and the target, at least a quarter side long."""
-    for _ in range(1000):
-        a = rng.uniform(r + 0.5, side - r - 0.5, 2)
-        b = rng.uniform(r + 0.5, side - r - 0.5, 2)
+#: Draws of a wandering mover's segment before the generator gives that mover up.
+WANDER_DRAWS = 1000
+
+
+def _wander_ends(rng, side: float, r: float, keep_clear: list, room: float, gap: float,
+                 sweeps: list[tuple]) -> tuple[list, list] | None:
+    """Ends of a mover's segment, or None when no draw fits.
+
+    The segment lies ``room + r`` off the start and the target, is at least
+    a quarter side long, keeps its circle ``gap`` off the walls and off every
+    earlier sweep ``(a, b, r)`` in ``sweeps`` (movers pass through each
+    other: two sweeps nearer than a body would pinch whoever stands between).
+    """
+    import shapely
+
+    lo, hi = r + gap, side - r - gap
+    others = [(shapely.LineString([a, b]), ro) for a, b, ro in sweeps]
+    for _ in range(WANDER_DRAWS):
+        a = rng.uniform(lo, hi, 2)
+        b = rng.uniform(lo, hi, 2)
         far = all(_point_segment(np.asarray(q, dtype=float), a, b) >= room + r for q in keep_clear)
-        if far and math.hypot(*(a - b)) >= side / 4:
+        if not far or math.hypot(*(a - b)) < side / 4:
+            continue
+        line = shapely.LineString([a, b])
+        if all(line.distance(o) >= r + ro + gap for o, ro in others):
             return a.tolist(), b.tolist()
-    return [side / 2, side / 2 - r], [side / 2, side / 2 + r]
+    return None
