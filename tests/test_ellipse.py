@@ -73,6 +73,22 @@ def test_gap_between_two_walls():
     assert free_space_gap(left + [20, 0], np.array([10.0, 5.0]), np.array([0.0, 1.0])) is None
 
 
+def test_the_mouth_of_a_side_passage_is_not_a_gap_ahead():
+    # two dividers end at y = 17 with a lane between x = 44 and x = 62 going up (+y); the swarm
+    # below them heads along the stem (+x, a little up): it walks past the lane's mouth
+    corner_l = np.stack([np.full(10, 44.0), np.linspace(17.0, 22.0, 10)], axis=1)
+    corner_r = np.stack([np.full(10, 62.0), np.linspace(17.0, 22.0, 10)], axis=1)
+    pts = np.vstack([corner_l, corner_r])
+    centre = np.array([53.0, 13.0])
+    assert free_space_gap(pts, centre, np.array([0.96, 0.26])) is None
+    # heading into the lane, the same mouth is the gap ahead
+    gap = free_space_gap(pts, centre, np.array([0.0, 1.0]))
+    assert gap["b_fs"] == pytest.approx(18.0)
+    np.testing.assert_allclose(gap["axis"], [0.0, 1.0], atol=1e-12)
+    # within 60 degrees of the heading it still counts
+    assert free_space_gap(pts, centre, np.array([np.sin(0.9), np.cos(0.9)])) is not None
+
+
 def test_region_clear_and_initial_radius():
     pts = np.array([[3.0, 0.0]])
     assert region_clear(pts, np.zeros(2), 2.0, 1.0, 0.0, 0.5)

@@ -130,6 +130,11 @@ def two_means(points: np.ndarray, split_dir: np.ndarray, iters: int = 20) -> np.
     return labels
 
 
+#: A gap is ahead only when the way through it runs within 60° of the heading (cosine): the mouth of
+#: a side passage the swarm walks past has its two edges on either side of the heading too.
+GAP_AHEAD_COS = 0.5
+
+
 def free_space_gap(points: np.ndarray, center, heading: np.ndarray):
     """The free space between the two nearest obstacle clusters (Eq. 4.30).
 
@@ -149,7 +154,9 @@ def free_space_gap(points: np.ndarray, center, heading: np.ndarray):
         clusters), ``mid`` (their midpoint), ``axis`` (unit passage direction,
         across the gap, pointing along ``heading``), ``theta1``, ``theta2``
         (bearings of ``r1``, ``r2`` from the centre); ``None`` when the points
-        do not form two clusters on either side of the path.
+        do not form two clusters on either side of the path, or when the way
+        through the gap runs more than 60° off ``heading``
+        (:data:`GAP_AHEAD_COS`).
 
     Notes
     -----
@@ -179,6 +186,8 @@ def free_space_gap(points: np.ndarray, center, heading: np.ndarray):
     axis = np.array([-gap[1], gap[0]]) / max(width, 1e-12)
     if axis @ heading < 0:
         axis = -axis
+    if axis @ heading < GAP_AHEAD_COS:
+        return None  # a passage the swarm would cross sideways: beside its way, not ahead
     c = np.asarray(center, dtype=float)
     return {
         "b_fs": width,
