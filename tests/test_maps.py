@@ -118,7 +118,9 @@ def test_the_goal_disc_holds_a_packed_formation_of_the_swarm():
         assert size.goal_tolerance() >= packed_radius + size.repulsion_radius - 1e-12
         assert size.goal_tolerance() >= size.goal_disc()
     assert SwarmSize(20).goal_tolerance() == SwarmSize(20).goal_disc() == 3.0  # small swarms: the 3 m floor
-    assert SwarmSize(50).room == pytest.approx(SwarmSize(50).goal_disc() + 1.5)  # the map's room is not widened
+    for n in (6, 20, 50, 200):  # the room around the start and each target holds the tolerance's disc
+        assert SwarmSize(n).room == pytest.approx(SwarmSize(n).goal_tolerance() + 1.5)
+    assert SwarmSize(20).room == pytest.approx(4.5)  # maps of small swarms keep their layout
 
 
 def test_bad_family_parameters_are_named():

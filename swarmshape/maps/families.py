@@ -32,7 +32,7 @@ ROOM_PER_AGENT = 1.6
 #: Packing density of the discs of radius ``r^s`` the goal tolerance holds: between the densest
 #: packing ``polygon`` reaches in a contour (0.72) and the hexagonal lattice's 0.907.
 GOAL_PACKING = 0.8
-#: Free margin beyond the swarm's disc at the start and at a target [m].
+#: Free margin beyond the goal tolerance's disc at the start and at a target [m].
 CLEAR_MARGIN = 1.5
 
 
@@ -87,8 +87,15 @@ class SwarmSize:
 
     @property
     def room(self) -> float:
-        """Radius of the free space kept around the start and each target [m]."""
-        return self.goal_disc() + CLEAR_MARGIN
+        """Radius of the free space kept around the start and each target [m].
+
+        The goal tolerance's disc (:meth:`goal_tolerance`, which the whole
+        swarm must stand in to arrive) plus :data:`CLEAR_MARGIN`. From about
+        30 agents the packed tolerance is wider than the target's disc
+        (:meth:`goal_disc`); a room sized by the smaller disc left the walls
+        inside the tolerance (200 agents: 7.2 m of room, 8.41 m of tolerance).
+        """
+        return self.goal_tolerance() + CLEAR_MARGIN
 
 
 def draw(rng: np.random.Generator, value) -> float:
