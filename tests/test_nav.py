@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -32,7 +34,7 @@ def test_a_ray_frees_the_cells_it_crosses_and_occupies_the_cell_it_hits():
     free, occ = ray_cells(SPEC, np.array([[0.5, 2.5]]), np.array([[0.0]]), np.array([[4.0]]),
                           np.array([[True]]), 0.1, 8.0)
     assert occ.tolist() == [_cell(2, 4)]  # the hit at x = 4.5
-    assert free.tolist() == [_cell(2, k) for k in range(4)]  # x = 0.5 .. 3.5, not the hit's cell
+    assert free.tolist() == [_cell(2, k) for k in range(3)]  # x = 0.5 .. 2.5: not the hit's cell, nor next to it
 
 
 def test_a_miss_frees_the_ray_to_the_sensing_range():
@@ -40,6 +42,22 @@ def test_a_miss_frees_the_ray_to_the_sensing_range():
                           np.array([[False]]), 0.1, 5.0)
     assert occ.size == 0
     assert free.tolist() == [_cell(k, 0) for k in range(6)]  # y = 0.5 .. 5.5
+
+
+def test_a_ray_grazing_a_wall_does_not_free_the_wall_cells_beside_the_scans_hits():
+    # a wall whose face runs at y = 5.4 through the cells of row 5; rays from below hit it in every
+    # other cell, and one ray grazes along the face from x = 0.5 and hits it at x = 6.5
+    up = np.array([[k + 0.5, 1.5] for k in (0, 2, 4, 6)])
+    graze = np.array([[0.5, 5.1]])
+    angle = math.atan2(0.3, 6.0)
+    origins = np.vstack([up, graze])
+    angles = np.array([[np.pi / 2]] * 4 + [[angle]])
+    ranges = np.array([[3.9]] * 4 + [[math.hypot(6.0, 0.3)]])
+    free, occ = ray_cells(SPEC, origins, angles, ranges, np.ones((5, 1), bool), 0.1, 8.0)
+    wall = {_cell(5, k) for k in range(7)}
+    assert {_cell(5, k) for k in (0, 2, 4, 6)} <= set(occ.tolist())
+    assert not wall & set(free.tolist())  # the cells the grazing ray clipped stay unseen, not free
+    assert {_cell(1, 0), _cell(2, 2)} <= set(free.tolist())  # the open space below is free
 
 
 def test_a_reading_on_another_agent_frees_up_to_it_but_occupies_nothing():
@@ -59,7 +77,7 @@ def test_untraced_rays_mark_their_hits_but_free_nothing():
     free, occ = ray_cells(SPEC, origins, np.zeros((2, 1)), np.full((2, 1), 3.0), np.ones((2, 1), bool), 0.1, 5.0,
                           trace=np.array([True, False]))
     assert occ.tolist() == [_cell(0, 3), _cell(5, 3)]
-    assert free.tolist() == [_cell(0, k) for k in range(3)]
+    assert free.tolist() == [_cell(0, k) for k in range(2)]
 
 
 def test_a_large_swarm_traces_a_rotating_share_of_its_rays():

@@ -109,6 +109,9 @@ def ray_cells(spec: GridSpec, origins: np.ndarray, angles: np.ndarray, ranges: n
     free, occupied
         Sorted unique flat indices; a cell both crossed and hit counts as
         occupied (the samples, half a cell apart, reach into the hit's cell).
+        A crossed cell next to a cell hit in the same scan
+        (:func:`surface_cells`) is not counted free: a ray grazing a wall
+        crosses the wall's own cells on their open side before its hit.
     """
     r = np.asarray(ranges, dtype=float).ravel()
     ang = np.asarray(angles, dtype=float).ravel()
@@ -140,10 +143,30 @@ def ray_cells(spec: GridSpec, origins: np.ndarray, angles: np.ndarray, ranges: n
         free[fy[keep].astype(np.int64) * nx + fx[keep].astype(np.int64)] = True
     hit = informative & np.asarray(obstacle, dtype=bool).ravel() & np.isfinite(r) & (r <= range_max)
     occ_flat = spec.flat(o[hit] + r[hit, None] * np.stack([np.cos(ang[hit]), np.sin(ang[hit])], axis=1))
-    free[occ_flat] = False
+    free[surface_cells(spec, occ_flat)] = False
     occ = np.zeros(spec.size, dtype=bool)
     occ[occ_flat] = True
     return np.flatnonzero(free), np.flatnonzero(occ)
+
+
+#: Cells (Chebyshev distance) round a scan's hit cells that its rays do not count as free. A wall
+#: seen by many rays is hit along its length each scan; one cell covers the wall cells a grazing ray
+#: clips beside those hits, which otherwise flip between free and occupied and fade as if they moved.
+SURFACE_CELLS = 1
+
+
+def surface_cells(spec: GridSpec, cells: np.ndarray, reach: int = SURFACE_CELLS) -> np.ndarray:
+    """Flat indices of the grid cells within ``reach`` cells (8-neighbourhood steps) of the flat ``cells``."""
+    cells = np.asarray(cells, dtype=np.int64)
+    if reach <= 0 or len(cells) == 0:
+        return cells
+    ny, nx = spec.shape
+    iy, ix = np.divmod(np.unique(cells), nx)
+    steps = np.arange(-reach, reach + 1)
+    oy = (iy[:, None, None] + steps[None, :, None]).repeat(len(steps), axis=2)
+    ox = (ix[:, None, None] + steps[None, None, :]).repeat(len(steps), axis=1)
+    inside = (oy >= 0) & (oy < ny) & (ox >= 0) & (ox < nx)
+    return np.unique(oy[inside] * nx + ox[inside])
 
 
 def free_cells_loops(bx, by, dx, dy, tk, t, free_to, nx, ny, free):
