@@ -421,3 +421,19 @@ def test_route_costs_go_round_a_known_wall():
     costs = route.costs(np.array([8.0, 5.0]), np.array([[6.0, 5.0], [12.0, 5.0]]))
     assert costs[0] < 4.0  # on this side: about the straight 2 m
     assert costs[1] > 2 * 4.0  # beyond the wall: round the part seen, not the straight 4 m
+
+
+def test_a_start_inside_a_margin_joins_the_route_where_the_way_on_is_cheapest():
+    from swarmshape.nav.route import join_cells, nearest_finite
+
+    # the goal lies up (+y): cost 9 - row; a margin (inf) fills rows 4-5; a start in it at row 4 is
+    # nearest the free cell below (row 3, cost 6), but the way on is the cell above (row 6, cost 3)
+    field = np.tile((9.0 - np.arange(10))[:, None], (1, 10))
+    field[4:6, :] = np.inf
+    niy, nix, _ = nearest_finite(field)
+    assert (niy[4, 2], nix[4, 2]) == (3, 2)
+    iy, ix = join_cells(field, np.array([4, 7]), np.array([2, 2]), 4, 1.0)
+    assert (iy[0], ix[0]) == (6, 2)  # 3 + 2 cells of travel, against 6 + 1
+    assert (iy[1], ix[1]) == (7, 2)  # a start on the route stays where it is
+    iy, ix = join_cells(np.full((5, 5), np.inf), np.array([2]), np.array([2]), 2, 1.0)
+    assert (iy[0], ix[0]) == (2, 2)  # nothing finite in reach: the start's own cell

@@ -31,6 +31,7 @@ from .route import (
     coarsen,
     descend,
     farthest_visible,
+    join_cells,
     navigation_field,
     navigation_speed,
     nearest_finite,
@@ -338,12 +339,13 @@ class Route(Parameters):
 
     def _descend(self, p: np.ndarray, goals: np.ndarray):
         """Waypoints down the navigation function from ``p`` (string-pulled); ``ok`` False where no route exists."""
-        field, (niy, nix, gap) = self._field(goals)
+        field, (_, _, gap) = self._field(goals)
         iy, ix = self.coarse_.clamped(p)
-        # a start inside an obstacle's margin joins the route at the nearest
-        # passable cell; one farther away is cut off from the goal (no route)
-        ok = gap[iy, ix] * self.coarse_.cell <= self.hard_ + 2.0 * self.coarse_.cell
-        iy, ix = niy[iy, ix], nix[iy, ix]
+        # a start inside an obstacle's margin joins the route at the cheapest
+        # passable cell within that reach; one farther away is cut off from the goal (no route)
+        cell = self.coarse_.cell
+        ok = gap[iy, ix] * cell <= self.hard_ + 2.0 * cell
+        iy, ix = join_cells(field, iy, ix, math.ceil(self.hard_ / cell) + 2, cell)
         steps = max(1, math.ceil(self.look_ / self.coarse_.cell))
         ry, rx = descend(field, iy, ix, steps)
         path = self.coarse_.centres(ry.ravel(), rx.ravel()).reshape(len(p), steps + 1, 2)

@@ -23,7 +23,7 @@ import numpy as np
 from ..accel import PARALLEL_MIN, backend, njit_parallel, prange
 from .occupancy import GridSpec
 
-__all__ = ["clearance", "coarsen", "navigation_speed", "navigation_field", "descend", "farthest_visible",
+__all__ = ["clearance", "coarsen", "navigation_speed", "navigation_field", "join_cells", "descend", "farthest_visible",
            "segment_clear",
            "MIN_SPEED_FRACTION"]
 
@@ -140,6 +140,39 @@ def nearest_finite(field: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
         return iy, ix, np.where(bad, np.inf, 0.0)
     dist, (iy, ix) = ndimage.distance_transform_edt(bad, return_indices=True)
     return iy, ix, dist
+
+
+def join_cells(field: np.ndarray, iy: np.ndarray, ix: np.ndarray, reach: int,
+               cell: float) -> tuple[np.ndarray, np.ndarray]:
+    """Where each start cell joins the route: itself if its cost is finite, else the cheapest way on.
+
+    A start inside an obstacle's margin (infinite cost) joins at the finite
+    cell within ``reach`` cells (a square window) that minimises the cell's
+    cost (:func:`navigation_field`, length units) plus the straight distance
+    to it (``cell`` [length units] per cell). The nearest finite cell
+    alone may lie on the side away from the goal, and on either side of a
+    ridge of the field from one step to the next: an agent pressed against
+    an obstacle then turns back and forth between two ways round it.
+    Starts with no finite cell in the window keep their own cell.
+    """
+    iy = np.asarray(iy, dtype=np.int64).copy()
+    ix = np.asarray(ix, dtype=np.int64).copy()
+    bad = np.flatnonzero(~np.isfinite(field[iy, ix]))
+    if len(bad) == 0 or reach <= 0:
+        return iy, ix
+    ny, nx = field.shape
+    steps = np.arange(-reach, reach + 1)
+    oy, ox = (a.ravel() for a in np.meshgrid(steps, steps, indexing="ij"))
+    cy = iy[bad, None] + oy[None, :]
+    cx = ix[bad, None] + ox[None, :]
+    inside = (cy >= 0) & (cy < ny) & (cx >= 0) & (cx < nx)
+    cost = np.where(inside, field[np.clip(cy, 0, ny - 1), np.clip(cx, 0, nx - 1)], np.inf)
+    cost = cost + cell * np.hypot(oy, ox)[None, :]
+    best = np.argmin(cost, axis=1)
+    found = np.isfinite(cost[np.arange(len(bad)), best])
+    iy[bad[found]] = cy[found, best[found]]
+    ix[bad[found]] = cx[found, best[found]]
+    return iy, ix
 
 
 def descend(field: np.ndarray, start_iy: np.ndarray, start_ix: np.ndarray, steps: int,
