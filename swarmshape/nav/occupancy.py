@@ -110,7 +110,7 @@ def ray_cells(spec: GridSpec, origins: np.ndarray, angles: np.ndarray, ranges: n
         Sorted unique flat indices; a cell both crossed and hit counts as
         occupied (the samples, half a cell apart, reach into the hit's cell).
         A crossed cell next to a cell hit in the same scan
-        (:func:`surface_cells`) is not counted free: a ray grazing a wall
+        (:func:`clear_surface`) is not counted free: a ray grazing a wall
         crosses the wall's own cells on their open side before its hit.
     """
     r = np.asarray(ranges, dtype=float).ravel()
@@ -143,7 +143,7 @@ def ray_cells(spec: GridSpec, origins: np.ndarray, angles: np.ndarray, ranges: n
         free[fy[keep].astype(np.int64) * nx + fx[keep].astype(np.int64)] = True
     hit = informative & np.asarray(obstacle, dtype=bool).ravel() & np.isfinite(r) & (r <= range_max)
     occ_flat = spec.flat(o[hit] + r[hit, None] * np.stack([np.cos(ang[hit]), np.sin(ang[hit])], axis=1))
-    free[surface_cells(spec, occ_flat)] = False
+    clear_surface(free, spec, occ_flat)
     occ = np.zeros(spec.size, dtype=bool)
     occ[occ_flat] = True
     return np.flatnonzero(free), np.flatnonzero(occ)
@@ -155,18 +155,26 @@ def ray_cells(spec: GridSpec, origins: np.ndarray, angles: np.ndarray, ranges: n
 SURFACE_CELLS = 1
 
 
-def surface_cells(spec: GridSpec, cells: np.ndarray, reach: int = SURFACE_CELLS) -> np.ndarray:
-    """Flat indices of the grid cells within ``reach`` cells (8-neighbourhood steps) of the flat ``cells``."""
+def clear_surface(free: np.ndarray, spec: GridSpec, cells: np.ndarray, reach: int = SURFACE_CELLS) -> None:
+    """Set ``free`` (flat, in place) False at every cell within ``reach`` cells (8-neighbourhood) of the flat ``cells``.
+
+    One vector pass per offset, no sort: a 10,000-agent scan costs a few milliseconds.
+    """
     cells = np.asarray(cells, dtype=np.int64)
+    free[cells] = False
     if reach <= 0 or len(cells) == 0:
-        return cells
+        return
     ny, nx = spec.shape
-    iy, ix = np.divmod(np.unique(cells), nx)
-    steps = np.arange(-reach, reach + 1)
-    oy = (iy[:, None, None] + steps[None, :, None]).repeat(len(steps), axis=2)
-    ox = (ix[:, None, None] + steps[None, None, :]).repeat(len(steps), axis=1)
-    inside = (oy >= 0) & (oy < ny) & (ox >= 0) & (ox < nx)
-    return np.unique(oy[inside] * nx + ox[inside])
+    iy, ix = np.divmod(cells, nx)
+    for oy in range(-reach, reach + 1):
+        y = iy + oy
+        row_ok = (y >= 0) & (y < ny)
+        for ox in range(-reach, reach + 1):
+            if oy == 0 and ox == 0:
+                continue
+            x = ix + ox
+            inside = row_ok & (x >= 0) & (x < nx)
+            free[(y * nx + x)[inside]] = False
 
 
 def free_cells_loops(bx, by, dx, dy, tk, t, free_to, nx, ny, free):
