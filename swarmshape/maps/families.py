@@ -654,7 +654,7 @@ class Clutter(Family):
         for _ in range(draw_int(rng, self.movers)):
             r = draw(rng, self.mover_size)
             ends = _wander_ends(rng, side, r, [start, target], room, gap, sweeps)
-            speed = draw(rng, self.speed)
+            speed = draw(rng, self.speed)  # drawn for a left-out mover too: the later draws stay in place
             if ends is None:  # no sweep keeps a way out from the others: one mover fewer
                 continue
             a, b = ends
