@@ -386,6 +386,26 @@ def test_a_packed_member_cut_off_from_its_circle_follows_the_route():
     assert np.allclose(polygon._route_goals(obs, np.ones(1, bool), np.array([[6.0, 5.0]])), [[6.0, 5.0]])
 
 
+def test_apf_agents_that_see_the_swarms_waypoint_share_it_and_one_cut_off_goes_its_own_way():
+    import dataclasses
+
+    from swarmshape.control.apf import route_goals
+
+    route = Route(period=0.0)
+    route.reset(_context())
+    obs = _seeing_wall(10.0, 1.0, span=(3.5, 7.0), ys=(4.0, 5.0, 6.0))  # a divider 2 m ahead, y = 3.5..7 m
+    route.observe(obs)
+    target = np.array([35.0, 5.0])
+    own, _, _ = route.toward(obs.positions, target[None], 1.0)
+    assert own[0, 1] < 3.5 and own[2, 1] > 7.0  # on the ridge: each side of the swarm sent its own way
+    cut_off = np.array([[9.5, 12.0]])  # its line to a waypoint below the divider crosses it
+    obs = dataclasses.replace(obs, positions=np.vstack([obs.positions, cut_off]), alive=np.ones(4, bool))
+    goals, shared = route_goals(route, obs, np.array([8.0, 5.0]), target, observe=False)
+    assert shared[1] < 3.5  # the centre's waypoint: round the divider's lower end
+    assert np.array_equal(goals[:3], np.repeat(shared[None], 3, axis=0))  # the whole swarm one way
+    assert not np.allclose(goals[3], shared)
+
+
 def _two_targets(obstacles: list) -> dict:
     return {"name": "two-targets", "arena": {"width": 40, "height": 20}, "obstacles": obstacles,
             "targets": [[34.0, 4.0], [34.0, 16.0]], "goal_tolerance": 2.5,

@@ -395,16 +395,25 @@ def apf_control(
 
 def route_goals(route, obs: Observation, centre: np.ndarray, target: np.ndarray,
                 observe: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """``(N, 2)`` each agent's waypoint along ``route`` to ``target`` (the map fed ``obs`` first, unless
-    ``observe`` is false: the caller fed it), and the swarm centre's (``centre``); an agent not alive keeps
-    the target."""
+    """``(N, 2)`` the point each agent's goal term heads for along ``route`` to ``target``, and the swarm
+    centre's (``centre``) waypoint.
+
+    The map is fed ``obs`` first, unless ``observe`` is false (the caller fed it). Every alive agent
+    whose straight line to the centre's waypoint keeps a body radius from every known obstacle heads
+    for that one shared waypoint, as the thesis's goal term sends the whole swarm to one target; an
+    agent cut off from it follows its own waypoint round what is in the way. Per-agent waypoints alone
+    split a swarm on the ridge of the navigation function (a divider ahead sends each side to its own
+    lane) while the attraction terms hold it together. An agent not alive keeps the target.
+    """
     goals = np.repeat(target[None], obs.n, axis=0)
     if observe:
         route.observe(obs)
-    alive = np.asarray(obs.alive, dtype=bool)
-    wp, _, _ = route.toward(np.vstack([obs.positions[alive], centre[None]]), target[None], obs.t)
-    goals[alive] = wp[:-1]
-    return goals, wp[-1]
+    idx = np.flatnonzero(np.asarray(obs.alive, dtype=bool))
+    wp, _, _ = route.toward(np.vstack([obs.positions[idx], centre[None]]), target[None], obs.t)
+    shared = wp[-1]
+    sees = route.line_clear(obs.positions[idx], np.repeat(shared[None], len(idx), axis=0))
+    goals[idx] = np.where(sees[:, None], shared[None], wp[:-1])
+    return goals, shared
 
 
 def route_apart(route, obs: Observation, centre: np.ndarray) -> np.ndarray:
