@@ -386,7 +386,7 @@ def test_a_packed_member_cut_off_from_its_circle_follows_the_route():
     assert np.allclose(polygon._route_goals(obs, np.ones(1, bool), np.array([[6.0, 5.0]])), [[6.0, 5.0]])
 
 
-def test_apf_agents_that_see_the_swarms_waypoint_share_it_and_one_cut_off_goes_its_own_way():
+def test_apf_agents_sent_another_way_round_a_divider_take_the_swarms_way_when_they_see_it():
     import dataclasses
 
     from swarmshape.control.apf import route_goals
@@ -398,12 +398,14 @@ def test_apf_agents_that_see_the_swarms_waypoint_share_it_and_one_cut_off_goes_i
     target = np.array([35.0, 5.0])
     own, _, _ = route.toward(obs.positions, target[None], 1.0)
     assert own[0, 1] < 3.5 and own[2, 1] > 7.0  # on the ridge: each side of the swarm sent its own way
-    cut_off = np.array([[9.5, 12.0]])  # its line to a waypoint below the divider crosses it
+    cut_off = np.array([[9.5, 12.0]])  # above the divider: its line to a waypoint below it crosses it
     obs = dataclasses.replace(obs, positions=np.vstack([obs.positions, cut_off]), alive=np.ones(4, bool))
+    own = route.toward(obs.positions, target[None], 1.0)[0]
     goals, shared = route_goals(route, obs, np.array([8.0, 5.0]), target, observe=False)
     assert shared[1] < 3.5  # the centre's waypoint: round the divider's lower end
-    assert np.array_equal(goals[:3], np.repeat(shared[None], 3, axis=0))  # the whole swarm one way
-    assert not np.allclose(goals[3], shared)
+    assert np.array_equal(goals[2], shared)  # sent round the upper end, it takes the swarm's way
+    assert np.array_equal(goals[:2], own[:2])  # already on the swarm's way: its own waypoint
+    assert np.array_equal(goals[3], own[3])  # cut off from the swarm's waypoint: its own way
 
 
 def _two_targets(obstacles: list) -> dict:

@@ -21,6 +21,8 @@ docs/interpretation.md for every reading of the thesis's equations.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..accel import backend, njit
@@ -398,22 +400,67 @@ def route_goals(route, obs: Observation, centre: np.ndarray, target: np.ndarray,
     """``(N, 2)`` the point each agent's goal term heads for along ``route`` to ``target``, and the swarm
     centre's (``centre``) waypoint.
 
-    The map is fed ``obs`` first, unless ``observe`` is false (the caller fed it). Every alive agent
-    whose straight line to the centre's waypoint keeps a body radius from every known obstacle heads
-    for that one shared waypoint, as the thesis's goal term sends the whole swarm to one target; an
-    agent cut off from it follows its own waypoint round what is in the way. Per-agent waypoints alone
-    split a swarm on the ridge of the navigation function (a divider ahead sends each side to its own
-    lane) while the attraction terms hold it together. An agent not alive keeps the target.
+    The map is fed ``obs`` first, unless ``observe`` is false (the caller fed it). Each alive agent
+    follows its own waypoint, except where that waypoint lies on another way round a known obstacle than
+    the centre's (:func:`other_way_round`) while the agent sees the centre's waypoint: then it heads for
+    the centre's. On the ridge of the navigation function (a divider
+    ahead) per-agent waypoints send each side of the swarm to its own lane while the attraction terms
+    hold it together; the swarm then goes the centre's way. An agent not alive keeps the target.
     """
     goals = np.repeat(target[None], obs.n, axis=0)
     if observe:
         route.observe(obs)
     idx = np.flatnonzero(np.asarray(obs.alive, dtype=bool))
     wp, _, _ = route.toward(np.vstack([obs.positions[idx], centre[None]]), target[None], obs.t)
-    shared = wp[-1]
-    sees = route.line_clear(obs.positions[idx], np.repeat(shared[None], len(idx), axis=0))
-    goals[idx] = np.where(sees[:, None], shared[None], wp[:-1])
+    own, shared = wp[:-1], wp[-1]
+    x = obs.positions[idx]
+    ask = np.flatnonzero(apart_in_heading(x, own, shared))
+    toward_shared = np.repeat(shared[None], len(ask), axis=0)
+    join = np.zeros(len(idx), dtype=bool)
+    join[ask] = other_way_round(route, x[ask], own[ask], toward_shared)
+    goals[idx] = np.where(join[:, None], shared[None], own)
     return goals, shared
+
+
+#: Cosine of the angle between an agent's heading for its own waypoint and for the swarm's above which the two
+#: count as one way (45°): the agent then stays beside the swarm whichever side of a far obstacle it passes,
+#: and is spared :func:`other_way_round`'s line tests (most agents of a swarm on the move).
+SAME_HEADING_COS = math.cos(math.radians(45.0))
+
+#: Where the lines of :func:`other_way_round` end on the segment between two waypoints, as fractions of it:
+#: a known obstacle narrower than a quarter of that segment can slip between the lines.
+WAY_ROUND_FAN = (0.25, 0.5, 0.75)
+
+
+def apart_in_heading(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(N,)`` bool: the headings from ``x`` to ``a`` and to ``b`` part by more than 45° (:data:`SAME_HEADING_COS`)."""
+    u, v = a - x, b - x
+    dot = np.einsum("ij,ij->i", u, v)
+    norms = np.sqrt(np.einsum("ij,ij->i", u, u) * np.einsum("ij,ij->i", v, v))
+    return dot < SAME_HEADING_COS * norms
+
+
+def other_way_round(route, x: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(N,)`` bool: ``x`` sees ``b``, and heading for ``a`` goes another way round a known obstacle.
+
+    ``a`` is a waypoint ``x`` sees (its own, string-pulled). The straight
+    paths ``x → a → b`` and ``x → b`` go the same way round every obstacle
+    unless one lies in the triangle ``(x, a, b)``; the test is a fan of
+    straight lines from ``x`` to points of the segment ``a b``
+    (:data:`WAY_ROUND_FAN`) and the segment itself, each checked against
+    ``route``'s known obstacles (:meth:`line_clear`: a body radius of
+    clearance).
+    """
+    n = len(x)
+    if n == 0:
+        return np.zeros(0, dtype=bool)
+    t = np.asarray(WAY_ROUND_FAN)
+    fan = a[:, None, :] + t[None, :, None] * (b - a)[:, None, :]  # (N, F, 2)
+    # lines: x → b, x → each fan point, a → b
+    starts = np.concatenate([np.repeat(x[:, None, :], 1 + len(t), axis=1), a[:, None, :]], axis=1)
+    ends = np.concatenate([b[:, None, :], fan, b[:, None, :]], axis=1)
+    clear = route.line_clear(starts.reshape(-1, 2), ends.reshape(-1, 2)).reshape(n, len(t) + 2)
+    return clear[:, 0] & ~clear[:, 1:].all(axis=1)
 
 
 def route_apart(route, obs: Observation, centre: np.ndarray) -> np.ndarray:
