@@ -387,9 +387,7 @@ def test_a_packed_member_cut_off_from_its_circle_follows_the_route():
 
 
 def test_apf_agents_sent_another_way_round_a_divider_take_the_swarms_way_when_they_see_it():
-    import dataclasses
-
-    from swarmshape.control.apf import route_goals
+    from swarmshape.control.apf import other_way_round, route_goals
 
     route = Route(period=0.0)
     route.reset(_context())
@@ -398,14 +396,26 @@ def test_apf_agents_sent_another_way_round_a_divider_take_the_swarms_way_when_th
     target = np.array([35.0, 5.0])
     own, _, _ = route.toward(obs.positions, target[None], 1.0)
     assert own[0, 1] < 3.5 and own[2, 1] > 7.0  # on the ridge: each side of the swarm sent its own way
-    cut_off = np.array([[9.5, 12.0]])  # above the divider: its line to a waypoint below it crosses it
-    obs = dataclasses.replace(obs, positions=np.vstack([obs.positions, cut_off]), alive=np.ones(4, bool))
-    own = route.toward(obs.positions, target[None], 1.0)[0]
     goals, shared = route_goals(route, obs, np.array([8.0, 5.0]), target, observe=False)
     assert shared[1] < 3.5  # the centre's waypoint: round the divider's lower end
     assert np.array_equal(goals[2], shared)  # sent round the upper end, it takes the swarm's way
     assert np.array_equal(goals[:2], own[:2])  # already on the swarm's way: its own waypoint
-    assert np.array_equal(goals[3], own[3])  # cut off from the swarm's waypoint: its own way
+    cut_off = np.array([[9.5, 12.0]])  # above the divider: its line to a waypoint below it crosses it
+    cut_own = route.toward(cut_off, target[None], 1.0)[0]
+    assert not other_way_round(route, cut_off, cut_own, shared[None])[0]
+
+
+def test_apf_agents_round_an_obstacle_narrower_than_the_swarm_keep_their_own_ways():
+    from swarmshape.control.apf import route_goals
+
+    route = Route(period=0.0)
+    route.reset(_context())
+    ys = np.linspace(-1.0, 11.0, 13)  # a swarm 12 m wide before a 3.5 m post
+    route.observe(_seeing_wall(10.0, 1.0, span=(3.5, 7.0), ys=ys))
+    obs = _seeing_wall(10.0, 1.0, span=(3.5, 7.0), ys=ys)
+    own, _, _ = route.toward(obs.positions, np.array([[35.0, 5.0]]), 1.0)
+    goals, _ = route_goals(route, obs, obs.positions.mean(axis=0), np.array([35.0, 5.0]), observe=False)
+    assert np.array_equal(goals, own)
 
 
 def _two_targets(obstacles: list) -> dict:

@@ -401,11 +401,13 @@ def route_goals(route, obs: Observation, centre: np.ndarray, target: np.ndarray,
     centre's (``centre``) waypoint.
 
     The map is fed ``obs`` first, unless ``observe`` is false (the caller fed it). Each alive agent
-    follows its own waypoint, except where that waypoint lies on another way round a known obstacle than
-    the centre's (:func:`other_way_round`) while the agent sees the centre's waypoint: then it heads for
-    the centre's. On the ridge of the navigation function (a divider
-    ahead) per-agent waypoints send each side of the swarm to its own lane while the attraction terms
-    hold it together; the swarm then goes the centre's way. An agent not alive keeps the target.
+    follows its own waypoint, except where that waypoint lies farther from the centre's than the swarm
+    is wide (:func:`wider_than_swarm`) and on another way round a known obstacle
+    (:func:`other_way_round`) while the agent sees the centre's waypoint: then it heads for the
+    centre's. In front of a divider the ridge of the navigation function runs through the swarm, and
+    per-agent waypoints send each side to its own lane while the attraction terms hold it together;
+    the swarm then goes the centre's way. Round an obstacle narrower than the swarm the agents keep
+    their own ways and the swarm closes behind it. An agent not alive keeps the target.
     """
     goals = np.repeat(target[None], obs.n, axis=0)
     if observe:
@@ -414,7 +416,7 @@ def route_goals(route, obs: Observation, centre: np.ndarray, target: np.ndarray,
     wp, _, _ = route.toward(np.vstack([obs.positions[idx], centre[None]]), target[None], obs.t)
     own, shared = wp[:-1], wp[-1]
     x = obs.positions[idx]
-    ask = np.flatnonzero(apart_in_heading(x, own, shared))
+    ask = np.flatnonzero(wider_than_swarm(own - shared, x - centre))
     toward_shared = np.repeat(shared[None], len(ask), axis=0)
     join = np.zeros(len(idx), dtype=bool)
     join[ask] = other_way_round(route, x[ask], own[ask], toward_shared)
@@ -422,22 +424,25 @@ def route_goals(route, obs: Observation, centre: np.ndarray, target: np.ndarray,
     return goals, shared
 
 
-#: Cosine of the angle between an agent's heading for its own waypoint and for the swarm's above which the two
-#: count as one way (45°): the agent then stays beside the swarm whichever side of a far obstacle it passes,
-#: and is spared :func:`other_way_round`'s line tests (most agents of a swarm on the move).
-SAME_HEADING_COS = math.cos(math.radians(45.0))
+#: A uniform disc of RMS radius ρ is ``2 √2 ρ`` wide: the width of a swarm in units of its RMS distance from its
+#: centre.
+SWARM_WIDTH_RMS = 2.0 * math.sqrt(2.0)
 
 #: Where the lines of :func:`other_way_round` end on the segment between two waypoints, as fractions of it:
 #: a known obstacle narrower than a quarter of that segment can slip between the lines.
 WAY_ROUND_FAN = (0.25, 0.5, 0.75)
 
 
-def apart_in_heading(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``(N,)`` bool: the headings from ``x`` to ``a`` and to ``b`` part by more than 45° (:data:`SAME_HEADING_COS`)."""
-    u, v = a - x, b - x
-    dot = np.einsum("ij,ij->i", u, v)
-    norms = np.sqrt(np.einsum("ij,ij->i", u, u) * np.einsum("ij,ij->i", v, v))
-    return dot < SAME_HEADING_COS * norms
+def wider_than_swarm(gaps: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """``(N,)`` bool: each gap ``(N, 2)`` is longer than the swarm is wide.
+
+    The width is :data:`SWARM_WIDTH_RMS` times the RMS length of ``offsets``
+    (each agent's offset from the swarm centre). Two waypoints closer than that
+    lie round an obstacle the swarm flows past on both sides and closes
+    behind; farther apart, the two ways tear it.
+    """
+    width2 = SWARM_WIDTH_RMS**2 * float(np.einsum("ij,ij->", offsets, offsets)) / max(len(offsets), 1)
+    return np.einsum("ij,ij->i", gaps, gaps) > width2
 
 
 def other_way_round(route, x: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
