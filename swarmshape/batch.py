@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .accel import have_numba, njit
 from .control.base import Observation, Strategy
 from .control.tour import tour_needed
 from .errors import ScenarioError
@@ -287,6 +288,51 @@ class BatchPlant(SimulatedPlant):
 # ----------------------------------------------------------------------------- monitors
 
 
+def batch_arrivals(positions: np.ndarray, world_of: np.ndarray, targets: np.ndarray,
+                   tolerance: float) -> tuple[np.ndarray, np.ndarray]:
+    """Who has arrived, and how many agents are at each target, in every world of a batch.
+
+    ``targets`` is ``(B, K, 2)``, NaN where a world has fewer targets. Returns
+    ``(M,)`` bool: the agent's distance to a target of its world is within
+    ``tolerance`` (m; ``at_a_target``'s rule), and ``(B, K)`` int: agents of
+    each world whose squared distance to each of its targets is within
+    ``tolerance²`` (``agents_at_targets``' rule). Compiled when numba is
+    installed (:func:`batch_arrivals_loops`: one pass, the same numbers).
+    """
+    p = np.ascontiguousarray(positions, dtype=float)
+    if have_numba():
+        return _arrivals_compiled(p, np.ascontiguousarray(world_of, dtype=np.int64),
+                                  np.ascontiguousarray(targets, dtype=float), float(tolerance))
+    diff = p[:, None, :] - targets[world_of]
+    d2 = np.nan_to_num(np.einsum("ijk,ijk->ij", diff, diff), nan=np.inf)
+    counts = np.zeros(targets.shape[:2], dtype=np.int64)
+    np.add.at(counts, world_of, (d2 <= tolerance * tolerance).astype(np.int64))
+    return (np.sqrt(d2) <= tolerance).any(axis=1), counts
+
+
+def batch_arrivals_loops(p, world_of, targets, tolerance):
+    """:func:`batch_arrivals` as one pass over the agents and their world's targets."""
+    reached = np.zeros(p.shape[0], dtype=np.bool_)
+    counts = np.zeros((targets.shape[0], targets.shape[1]), dtype=np.int64)
+    tol2 = tolerance * tolerance
+    for a in range(p.shape[0]):
+        w = world_of[a]
+        for q in range(targets.shape[1]):
+            dx = p[a, 0] - targets[w, q, 0]
+            dy = p[a, 1] - targets[w, q, 1]
+            d2 = dx * dx + dy * dy
+            if d2 != d2:  # no such target in this world
+                continue
+            if np.sqrt(d2) <= tolerance:
+                reached[a] = True
+            if d2 <= tol2:
+                counts[w, q] += 1
+    return reached, counts
+
+
+_arrivals_compiled = njit(batch_arrivals_loops)
+
+
 class BatchMonitor:
     """Per-world figures of a batch, reduced from the agents' arrays with the world index.
 
@@ -460,11 +506,8 @@ class BatchMonitor:
         squared distances (``agents_at_targets``).
         """
         lay = self.layout
-        d2 = self.target_d2(positions)
-        self.reached_ = (np.sqrt(d2) <= self.tol_).any(axis=1)
+        self.reached_, counts = batch_arrivals(positions, lay.world_of, self.targets_, self.tol_)
         live = self.active_
-        counts = np.zeros(self.targets_.shape[:2], dtype=np.int64)
-        np.add.at(counts, lay.world_of, (d2 <= self.tol_ * self.tol_).astype(np.int64))
         group = np.maximum(1, np.ceil(SUB_SWARM_SHARE * lay.counts / np.maximum(self.n_targets_, 1)))
         self.targets_reached_ |= (counts >= group[:, None]) & live[:, None]
         arrived = np.bincount(lay.world_of[self.reached_], minlength=lay.size) == lay.counts

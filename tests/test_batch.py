@@ -373,3 +373,26 @@ def test_moving_edges_are_placed_at_their_references_as_numpy_places_them():
     Wm.place_mover_edges_numpy(*args, *bufs)
     Wm.place_mover_edges(*args, *other)
     assert all(np.array_equal(a, b) for a, b in zip(bufs, other, strict=True))
+
+
+def test_arrivals_are_counted_per_world_as_the_numpy_expression_counts_them(monkeypatch):
+    from swarmshape import batch as B
+
+    rng = np.random.default_rng(3)
+    worlds, tol = 6, 1.5
+    targets = rng.uniform(0.0, 10.0, (worlds, 3, 2))
+    targets[::2, 2] = np.nan  # worlds with two targets only
+    world_of = np.repeat(np.arange(worlds), 40)
+    near = targets[world_of, rng.integers(0, 2, len(world_of))]
+    ang = rng.uniform(0.0, 2 * np.pi, len(world_of))
+    radius = rng.choice([0.5 * tol, tol, 2.0 * tol], len(world_of))  # inside, on and outside the tolerance
+    p = near + radius[:, None] * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    auto = B.batch_arrivals(p, world_of, targets, tol)  # compiled where numba is installed
+    loops = B.batch_arrivals_loops(p, world_of, targets, tol)
+    monkeypatch.setenv("SWARMSHAPE_NO_NUMBA", "1")
+    reached, counts = B.batch_arrivals(p, world_of, targets, tol)
+    for other in (auto, loops):
+        assert np.array_equal(other[0], reached) and np.array_equal(other[1], counts)
+    assert 0 < reached.sum() < len(p) and counts[::2, 2].sum() == 0
+    d = np.linalg.norm(p[:, None] - targets[world_of], axis=2)
+    assert np.array_equal(reached, np.nanmin(d, axis=1) <= tol)
