@@ -401,9 +401,10 @@ def route_goals(route, obs: Observation, centre: np.ndarray, target: np.ndarray,
     centre's (``centre``) waypoint.
 
     The map is fed ``obs`` first, unless ``observe`` is false (the caller fed it). Each alive agent
-    follows its own waypoint, except where that waypoint lies farther from the centre's than the swarm
-    is wide (:func:`wider_than_swarm`) and on another way round a known obstacle
-    (:func:`other_way_round`) while the agent sees the centre's waypoint: then it heads for the
+    follows its own waypoint, except where it is routed (it does not see the target) and its heading
+    for that waypoint parts from its heading for the centre's waypoint, over the same reach
+    (:func:`equal_reach`), by more than the swarm is wide (:func:`wider_than_swarm`) and round a known
+    obstacle (:func:`other_way_round`), while it sees the centre's waypoint: then it heads for the
     centre's. In front of a divider the ridge of the navigation function runs through the swarm, and
     per-agent waypoints send each side to its own lane while the attraction terms hold it together;
     the swarm then goes the centre's way. Round an obstacle narrower than the swarm the agents keep
@@ -413,15 +414,26 @@ def route_goals(route, obs: Observation, centre: np.ndarray, target: np.ndarray,
     if observe:
         route.observe(obs)
     idx = np.flatnonzero(np.asarray(obs.alive, dtype=bool))
-    wp, _, _ = route.toward(np.vstack([obs.positions[idx], centre[None]]), target[None], obs.t)
+    wp, _, routed = route.toward(np.vstack([obs.positions[idx], centre[None]]), target[None], obs.t)
     own, shared = wp[:-1], wp[-1]
     x = obs.positions[idx]
-    ask = np.flatnonzero(wider_than_swarm(own - shared, x - centre))
-    toward_shared = np.repeat(shared[None], len(ask), axis=0)
+    a, b = equal_reach(x, own, shared)
+    ask = np.flatnonzero(routed[:-1] & wider_than_swarm(a - b, x - centre))
     join = np.zeros(len(idx), dtype=bool)
-    join[ask] = other_way_round(route, x[ask], own[ask], toward_shared)
+    join[ask] = other_way_round(route, x[ask], a[ask], b[ask])
+    join[join] = route.line_clear(x[join], np.repeat(shared[None], int(join.sum()), axis=0))
     goals[idx] = np.where(join[:, None], shared[None], own)
     return goals, shared
+
+
+def equal_reach(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The points along ``x → a`` and ``x → b`` (each ``(N, 2)``; ``b`` may be one point) at the nearer one's
+    distance from ``x``: two headings compared over the same reach."""
+    u, v = a - x, np.broadcast_to(b, x.shape) - x
+    du, dv = np.linalg.norm(u, axis=1), np.linalg.norm(v, axis=1)
+    reach = np.minimum(du, dv)
+    return (x + u * (reach / np.maximum(du, 1e-12))[:, None],
+            x + v * (reach / np.maximum(dv, 1e-12))[:, None])
 
 
 #: A uniform disc of RMS radius ρ is ``2 √2 ρ`` wide: the width of a swarm in units of its RMS distance from its
@@ -448,7 +460,7 @@ def wider_than_swarm(gaps: np.ndarray, offsets: np.ndarray) -> np.ndarray:
 def other_way_round(route, x: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``(N,)`` bool: ``x`` sees ``b``, and heading for ``a`` goes another way round a known obstacle.
 
-    ``a`` is a waypoint ``x`` sees (its own, string-pulled). The straight
+    ``a`` is a point ``x`` sees (along its own heading). The straight
     paths ``x → a → b`` and ``x → b`` go the same way round every obstacle
     unless one lies in the triangle ``(x, a, b)``; the test is a fan of
     straight lines from ``x`` to points of the segment ``a b``
