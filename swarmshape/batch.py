@@ -288,6 +288,72 @@ class BatchPlant(SimulatedPlant):
 # ----------------------------------------------------------------------------- monitors
 
 
+def outside_and_near_movers(positions: np.ndarray, layout: BatchLayout, sizes: np.ndarray, movers: np.ndarray,
+                            refs: np.ndarray, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Agents outside their world's walls, and the (agent, mover) pairs an agent may be inside.
+
+    ``sizes`` ``(B, 2)`` is each world's arena, ``movers`` ``(B, k)`` its
+    moving obstacles (-1 padded), ``refs`` ``(K, 2)`` and ``reach`` ``(K,)``
+    each mover's reference point and the radius about it that holds it.
+    Returns ``(M,)`` bool (outside ``[0, width] × [0, height]`` in its world's
+    frame) and two int arrays: agent and mover of each pair whose distance to
+    the reference is within the reach, agent by agent in the movers' table
+    order. Compiled when numba is installed (:func:`outside_and_near_movers_loops`:
+    one pass, the same numbers).
+    """
+    p = np.ascontiguousarray(positions, dtype=float)
+    if have_numba():
+        return _outside_near_compiled(p, np.ascontiguousarray(layout.world_of, dtype=np.int64),
+                                      np.ascontiguousarray(layout.offsets, dtype=float),
+                                      np.ascontiguousarray(sizes, dtype=float), movers,
+                                      np.ascontiguousarray(refs, dtype=float).reshape(-1, 2),
+                                      np.ascontiguousarray(reach, dtype=float))
+    local = layout.local(p)
+    outside = np.any((local < 0) | (local > sizes[layout.world_of]), axis=1)
+    none = np.zeros(0, dtype=np.int64)
+    if movers.shape[1] == 0:
+        return outside, none, none
+    cand = movers[layout.world_of]  # (M, k)
+    d = np.linalg.norm(p[:, None, :] - refs[np.maximum(cand, 0)], axis=-1)
+    agent, col = np.nonzero((cand >= 0) & (d <= reach[np.maximum(cand, 0)]))
+    return outside, agent.astype(np.int64), cand[agent, col].astype(np.int64)
+
+
+def outside_and_near_movers_loops(p, world_of, offsets, sizes, movers, refs, reach):
+    """:func:`outside_and_near_movers` as a count pass and a write pass over the agents."""
+    m, k = p.shape[0], movers.shape[1]
+    outside = np.zeros(m, dtype=np.bool_)
+    near = np.zeros((m, k), dtype=np.bool_)
+    count = 0
+    for a in range(m):
+        w = world_of[a]
+        lx = p[a, 0] - offsets[w, 0]
+        ly = p[a, 1] - offsets[w, 1]
+        outside[a] = lx < 0 or ly < 0 or lx > sizes[w, 0] or ly > sizes[w, 1]
+        for c in range(k):
+            q = movers[w, c]
+            if q < 0:
+                continue
+            dx = p[a, 0] - refs[q, 0]
+            dy = p[a, 1] - refs[q, 1]
+            if np.sqrt(dx * dx + dy * dy) <= reach[q]:
+                near[a, c] = True
+                count += 1
+    agent = np.empty(count, dtype=np.int64)
+    mover = np.empty(count, dtype=np.int64)
+    n = 0
+    for a in range(m):
+        for c in range(k):
+            if near[a, c]:
+                agent[n] = a
+                mover[n] = movers[world_of[a], c]
+                n += 1
+    return outside, agent, mover
+
+
+_outside_near_compiled = njit(outside_and_near_movers_loops)
+
+
 def batch_arrivals(positions: np.ndarray, world_of: np.ndarray, targets: np.ndarray,
                    tolerance: float) -> tuple[np.ndarray, np.ndarray]:
     """Who has arrived, and how many agents are at each target, in every world of a batch.
@@ -460,10 +526,9 @@ class BatchMonitor:
         """
         r = self.body_
         near = world.touching(positions, r - OVERLAP_SLACK)
-        local = self.layout.local(positions)
-        size = self.sizes_[self.layout.world_of]
-        outside = np.any((local < 0) | (local > size), axis=1)
-        return near | outside | self._inside_movers(positions, world)
+        outside, agent, mover = outside_and_near_movers(positions, self.layout, self.sizes_, self.movers_,
+                                                        world.moving_refs(), world.moving_radii())
+        return near | outside | self._inside_movers(positions, world, agent, mover)
 
     def agent_contacts(self, positions: np.ndarray, world) -> np.ndarray:
         """``(M,)`` bool: each body overlaps an obstacle (:meth:`overlapping`) or another agent's body."""
@@ -477,19 +542,16 @@ class BatchMonitor:
         same = self.overlap_at_ is positions
         return touching | (self.overlap_ if same else self.overlapping(positions, world))
 
-    def _inside_movers(self, positions: np.ndarray, world) -> np.ndarray:
-        """``(M,)`` bool: agent centres inside a moving obstacle of their own world."""
+    @staticmethod
+    def _inside_movers(positions: np.ndarray, world, agent: np.ndarray, mover: np.ndarray) -> np.ndarray:
+        """``(M,)`` bool: agent centres inside a moving obstacle of their own world, of the candidate pairs
+        ``(agent, mover)`` (:func:`outside_and_near_movers`)."""
         inside = np.zeros(len(positions), dtype=bool)
-        if self.movers_.shape[1] == 0:
+        if len(agent) == 0:
             return inside
         import shapely
 
-        refs = world.moving_refs()
-        reach = world.moving_radii()
-        cand = self.movers_[self.layout.world_of]  # (M, k)
-        d = np.linalg.norm(positions[:, None, :] - refs[np.maximum(cand, 0)], axis=-1)
-        agent, col = np.nonzero((cand >= 0) & (d <= reach[np.maximum(cand, 0)]))
-        for a, k in zip(agent, cand[agent, col], strict=True):
+        for a, k in zip(agent, mover, strict=True):
             inside[a] |= bool(shapely.contains_xy(shapely.Polygon(world.moving[k].vertices), *positions[a]))
         return inside
 

@@ -396,3 +396,30 @@ def test_arrivals_are_counted_per_world_as_the_numpy_expression_counts_them(monk
     assert 0 < reached.sum() < len(p) and counts[::2, 2].sum() == 0
     d = np.linalg.norm(p[:, None] - targets[world_of], axis=2)
     assert np.array_equal(reached, np.nanmin(d, axis=1) <= tol)
+
+
+@pytest.mark.parametrize("movers_per_world", [0, 2])
+def test_walls_and_movers_near_each_agent_are_found_as_the_numpy_expression_finds_them(monkeypatch,
+                                                                                       movers_per_world):
+    from swarmshape import batch as B
+
+    rng = np.random.default_rng(4)
+    worlds, per = 5, 30
+    layout = B.BatchLayout(offsets=np.stack([np.arange(worlds) * 30.0, np.zeros(worlds)], axis=1),
+                           counts=np.full(worlds, per), world_of=np.repeat(np.arange(worlds), per),
+                           starts=np.arange(worlds + 1) * per, pitch=np.array([30.0, 20.0]))
+    sizes = np.tile([20.0, 10.0], (worlds, 1))
+    p = layout.offsets[layout.world_of] + rng.uniform(-2.0, 22.0, (worlds * per, 2))  # some outside the walls
+    movers = np.arange(worlds * movers_per_world, dtype=np.int64).reshape(worlds, movers_per_world)
+    if movers_per_world:
+        movers[0, 1] = -1  # a world with one mover fewer
+    refs = layout.offsets[np.repeat(np.arange(worlds), movers_per_world)] + rng.uniform(0, 20, (movers.size, 2))
+    reach = rng.uniform(2.0, 6.0, movers.size)
+    auto = B.outside_and_near_movers(p, layout, sizes, movers, refs, reach)  # compiled where numba is installed
+    loops = B.outside_and_near_movers_loops(p, layout.world_of, layout.offsets, sizes, movers, refs, reach)
+    monkeypatch.setenv("SWARMSHAPE_NO_NUMBA", "1")
+    numpy = B.outside_and_near_movers(p, layout, sizes, movers, refs, reach)
+    for other in (auto, loops):
+        assert all(np.array_equal(a, b) for a, b in zip(other, numpy, strict=True))
+    assert 0 < numpy[0].sum() < len(p)
+    assert (len(numpy[1]) > 0) == bool(movers_per_world)
