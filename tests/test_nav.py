@@ -387,6 +387,8 @@ def test_a_packed_member_cut_off_from_its_circle_follows_the_route():
 
 
 def test_apf_agents_sent_another_way_round_a_divider_take_the_swarms_way_when_they_see_it():
+    import dataclasses
+
     from swarmshape.control.apf import other_way_round, route_goals
 
     route = Route(period=0.0)
@@ -403,6 +405,11 @@ def test_apf_agents_sent_another_way_round_a_divider_take_the_swarms_way_when_th
     cut_off = np.array([[9.5, 12.0]])  # above the divider: its line to a waypoint below it crosses it
     cut_own = route.toward(cut_off, target[None], 1.0)[0]
     assert not other_way_round(route, cut_off, cut_own, shared[None])[0]
+    in_sight = np.array([[6.0, 9.0]])  # sees the target over the divider's upper end, and the swarm's waypoint
+    assert other_way_round(route, in_sight, target[None], shared[None])[0]
+    obs = dataclasses.replace(obs, positions=np.vstack([obs.positions, in_sight]), alive=np.ones(4, bool))
+    goals, _ = route_goals(route, obs, np.array([8.0, 5.0]), target, observe=False)
+    assert np.array_equal(goals[3], target)  # in sight of the target: straight at it
 
 
 def test_apf_agents_round_an_obstacle_narrower_than_the_swarm_keep_their_own_ways():
