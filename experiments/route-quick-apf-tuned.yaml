@@ -1,0 +1,18 @@
+# Tuned apf (Chapter 3's gain tuning, tuner: pso, its default settings) with the route, on generated maps:
+# every map family x 20 agents x 5 maps (map seed = run seed) (docs/results/robustness.md, "Tuned apf").
+#   swarmshape sweep experiments/route-quick-apf-tuned.yaml && python experiments/report_robustness.py experiments/route-quick-apf-tuned.parquet
+strategies: [apf]
+params: {tuner: pso}
+agents: [20]
+seeds: 5
+workers: 2
+set: {run.record_every: 10}
+maps:
+  funnel: {}
+  bend: {}
+  field: {}
+  rooms: {}
+  fork: {family: fork, params: {targets: each}}
+  fork-one: {family: fork, params: {targets: one}}
+  crossing: {}
+  clutter: {}
