@@ -354,6 +354,12 @@ def outside_and_near_movers_loops(p, world_of, offsets, sizes, movers, refs, rea
 _outside_near_compiled = njit(outside_and_near_movers_loops)
 
 
+def world_target_d2(positions: np.ndarray, world_of: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """``(M, K)`` squared distance from each agent to each target of its world ``(B, K, 2)`` (``inf`` for none)."""
+    diff = positions[:, None, :] - targets[world_of]
+    return np.nan_to_num(np.einsum("ijk,ijk->ij", diff, diff), nan=np.inf)
+
+
 def batch_arrivals(positions: np.ndarray, world_of: np.ndarray, targets: np.ndarray,
                    tolerance: float) -> tuple[np.ndarray, np.ndarray]:
     """Who has arrived, and how many agents are at each target, in every world of a batch.
@@ -369,8 +375,7 @@ def batch_arrivals(positions: np.ndarray, world_of: np.ndarray, targets: np.ndar
     if have_numba():
         return _arrivals_compiled(p, np.ascontiguousarray(world_of, dtype=np.int64),
                                   np.ascontiguousarray(targets, dtype=float), float(tolerance))
-    diff = p[:, None, :] - targets[world_of]
-    d2 = np.nan_to_num(np.einsum("ijk,ijk->ij", diff, diff), nan=np.inf)
+    d2 = world_target_d2(p, world_of, targets)
     counts = np.zeros(targets.shape[:2], dtype=np.int64)
     np.add.at(counts, world_of, (d2 <= tolerance * tolerance).astype(np.int64))
     return (np.sqrt(d2) <= tolerance).any(axis=1), counts
@@ -557,8 +562,7 @@ class BatchMonitor:
 
     def target_d2(self, positions: np.ndarray) -> np.ndarray:
         """``(M, K)`` squared distance from each agent to each target of its world (``inf`` for none)."""
-        diff = positions[:, None, :] - self.targets_[self.layout.world_of]
-        return np.nan_to_num(np.einsum("ijk,ijk->ij", diff, diff), nan=np.inf)
+        return world_target_d2(positions, self.layout.world_of, self.targets_)
 
     def _arrivals(self, positions: np.ndarray, step: int) -> None:
         """``GoalMonitor``'s arrival rule per world (every agent of a world works: a batch has no faults).
