@@ -76,12 +76,17 @@ def test_no_tunnelling(y, x0, reach, angle, r):
     end = start + reach * np.array([[np.cos(angle), np.sin(angle)]])
     pos, blocked = resolve_motion(w, start, end, r, 0.05)
     segs, _ = w.segments()
-    # the centre never crosses a segment and the body never ends inside one
-    delta = pos - start
-    L = np.linalg.norm(delta)
-    if L > 0:
-        t = ray_segment_distance(start[:, None, :], (delta / L)[:, None, :], segs[None, :, 0], segs[None, :, 1])
-        assert np.all(t >= L - 1e-9)
+    # the centre's path (to the first contact, then the slide) never crosses
+    # a segment and the body never ends inside one
+    s = swept_contact_fraction(np.repeat(start, len(segs), 0), np.repeat(end - start, len(segs), 0),
+                               segs[:, 0], segs[:, 1], r).min()
+    contact = start + (end - start) * min(s, 1.0)
+    for a, b in ((start, contact), (contact, pos)):
+        leg = b - a
+        L = np.linalg.norm(leg)
+        if L > 1e-9:
+            t = ray_segment_distance(a[:, None, :], (leg / L)[:, None, :], segs[None, :, 0], segs[None, :, 1])
+            assert np.all(t >= L - 1e-9)
     assert w.clearance(pos, r)[0] >= r - 1e-6
     crosses = end[0, 0] > 9.95 - r
     if crosses and abs(np.tan(angle) * (10 - x0) + y - 10) < 7:
@@ -160,6 +165,28 @@ def test_moving_obstacle_passing_beside_does_not_drag_an_agent():
         assert w.clearance(pos, r)[0] >= r - 1e-6
     assert touched >= 5
     assert abs(pos[0, 1] - 10.0) < 0.2  # the obstacle moved 1.0 along y; carried, the agent would have too
+
+
+def test_agent_pressing_into_a_static_corner_slides_off_it():
+    """A frictionless contact with a still obstacle too: the part of the move into the corner is lost, the rest kept."""
+    w = make_world([{"polygon": [[5.0, 5.0], [8.0, 4.7], [8.0, 5.3]]}])  # a thin spike, its tip at (5, 5)
+    r, dt = 0.2, 0.05
+    pos = np.array([[4.8, 5.1]])  # just off the tip (0.22 from it), level with the spike's upper side
+    step = np.array([[1.0, 0.0]]) * dt  # to the right: into the tip, then along the upper face
+    touched = 0
+    for _ in range(60):
+        pos, blocked = resolve_motion(w, pos, pos + step, r, dt)
+        touched += int(blocked[0])
+        assert w.clearance(pos, r)[0] >= r - 1e-6
+    assert touched >= 1
+    assert pos[0, 0] > 7.0 and pos[0, 1] > 5.2  # it went on along the face (stopped at the tip: x < 5)
+
+
+def test_agent_driven_straight_at_a_face_stops_on_it():
+    w = make_world(THIN)
+    pos, blocked = resolve_motion(w, np.array([[9.0, 10.0]]), np.array([[10.5, 10.0]]), 0.3, 0.05)
+    assert blocked[0]
+    assert pos[0, 0] == pytest.approx(9.95 - 0.3, abs=1e-5) and pos[0, 1] == pytest.approx(10.0, abs=1e-9)
 
 
 def test_agent_moving_into_a_moving_obstacle_keeps_its_sliding_motion():

@@ -234,7 +234,7 @@ CONTACT_GAP = 1e-6
 def resolve_motion(
     world, start: np.ndarray, end: np.ndarray, body_radius: float, dt: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Stop each agent where its body first touches an obstacle; moving obstacles push.
+    """Move each agent until its body first touches an obstacle, then slide on it; moving obstacles push.
 
     Parameters
     ----------
@@ -256,6 +256,9 @@ def resolve_motion(
 
     Notes
     -----
+    Every contact is frictionless. An agent whose first contact in the step
+    is a static obstacle slides on it for the rest of the step
+    (:func:`slide_on_static`); one driven straight at a face stops there.
     An agent whose first contact in the step is a moving obstacle slides on
     it for the rest of the step (:func:`frictionless_push`): the part of its
     move into the obstacle's face is replaced by the face's own motion, so it
@@ -273,6 +276,10 @@ def resolve_motion(
     safe = np.where(blocked, np.maximum(frac - CONTACT_GAP / np.maximum(step, 1e-12), 0.0), 1.0)
     pos = start + delta * safe[:, None]
     n_static = len(world.static_segments)
+    slid = np.flatnonzero(blocked & (seg >= 0) & (seg < n_static))
+    if len(slid):
+        pos[slid] = slide_on_static(world, rows(pos, slid), rows(delta, slid), seg[slid], safe[slid],
+                                    body_radius, dt, moving_vel)
     pushed = np.flatnonzero(blocked & (seg >= n_static))
     if len(pushed):
         push = frictionless_push(world, rows(pos, pushed), rows(delta, pushed), seg[pushed],
@@ -283,6 +290,39 @@ def resolve_motion(
         s2 = np.where(f2 < 1.0, np.maximum(f2 - CONTACT_GAP / np.maximum(plen, 1e-12), 0.0), 1.0)
         pos[pushed] = clear_of_the_pusher(world, p0 + push * s2[:, None], seg[pushed], body_radius, dt)
     return pos, blocked
+
+
+def slide_on_static(world, contact: np.ndarray, delta: np.ndarray, seg: np.ndarray, done: np.ndarray,
+                    body_radius: float, dt: float, moving_vel: np.ndarray) -> np.ndarray:
+    """Where agents that touched a static obstacle end the step: sliding on it, a frictionless contact.
+
+    The rest of each move loses its component into the touched face (or,
+    at a vertex, into the circle round it) and keeps the rest
+    (:func:`frictionless_push` with the face at rest); the slide itself
+    stops at the first contact it meets, static or moving. So a body
+    pressing into a corner its sensors miss slides off it, as on a moving
+    obstacle, instead of standing on it for as long as its command points
+    into the corner; a body driven straight at a face still stops.
+
+    Parameters
+    ----------
+    contact, delta
+        ``(P, 2)`` centres at contact and each agent's intended move over the step.
+    seg, done
+        ``(P,)`` the static segment touched and the fraction of the step moved before it.
+    moving_vel
+        ``(k, 2)`` the moving obstacles' velocities (their faces stop a slide too).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(P, 2)`` positions at the end of the step.
+    """
+    slide = frictionless_push(world, contact, delta, seg, np.zeros_like(contact), done, dt)
+    frac, _ = _first_contact(world, contact, slide, body_radius, dt, moving_vel)
+    length = np.sqrt(rowdot(slide, slide))
+    safe = np.where(frac < 1.0, np.maximum(frac - CONTACT_GAP / np.maximum(length, 1e-12), 0.0), 1.0)
+    return contact + slide * safe[:, None]
 
 
 def frictionless_push(world, contact: np.ndarray, delta: np.ndarray, seg: np.ndarray, seg_vel: np.ndarray,
