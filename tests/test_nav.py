@@ -476,3 +476,37 @@ def test_a_start_inside_a_margin_joins_the_route_where_the_way_on_is_cheapest():
     assert (iy[1], ix[1]) == (7, 2)  # a start on the route stays where it is
     iy, ix = join_cells(np.full((5, 5), np.inf), np.array([2]), np.array([2]), 2, 1.0)
     assert (iy[0], ix[0]) == (2, 2)  # nothing finite in reach: the start's own cell
+
+
+def test_a_start_against_a_thin_wall_joins_the_route_on_its_own_side():
+    from swarmshape.nav.route import join_cells
+
+    # as above, but a wall fills row 5 (the margin's upper row): the cheaper cell above is behind it
+    field = np.tile((9.0 - np.arange(10))[:, None], (1, 10))
+    field[4:6, :] = np.inf
+
+    def visible(k, cy, cx):  # a cell is seen from the start (row 4) when no wall row lies between them
+        return ~((cy > 5) & (np.array([4, 7])[k][:, None] < 5))
+
+    iy, ix = join_cells(field, np.array([4, 7]), np.array([2, 2]), 4, 1.0, visible=visible)
+    assert (iy[0], ix[0]) == (3, 2)  # the way on this side of the wall
+    assert (iy[1], ix[1]) == (7, 2)
+    iy, ix = join_cells(field, np.array([4]), np.array([2]), 4, 1.0, visible=lambda k, cy, cx: cy < 0)
+    assert (iy[0], ix[0]) == (6, 2)  # seeing no finite cell: the cheapest, as without the test
+
+
+def test_an_agent_pressed_against_a_thin_wall_is_routed_along_its_own_side():
+    import dataclasses
+
+    route = Route(period=0.0, cell=0.4)  # cells as coarse as a large arena's: the far side is within the join's reach
+    route.reset(_context())
+    near = _seeing_wall(10.0, 1.0, span=(-6.0, 16.0))  # the wall at x = 10 m, seen from x = 8
+    mirror = np.array([-1.0, 1.0])
+    far = dataclasses.replace(near, positions=near.positions * mirror + [20.0, 0.0],  # and from x = 12
+                              hit_points=near.hit_points * mirror + [20.0, 0.0], ray_angles=np.pi - near.ray_angles)
+    route.observe(near)
+    route.observe(far)
+    goal = np.array([[11.0, 5.0]])  # just behind the wall, known free: straight through it is far cheaper
+    wp, _, ok = route.toward(np.array([[9.65, 5.0]]), goal, 1.0)  # inside the wall's margin, 0.35 m off it
+    assert ok[0]
+    assert wp[0, 0] < 10.0  # the waypoint stays on the agent's side of the wall

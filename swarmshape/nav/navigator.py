@@ -224,6 +224,7 @@ class Route(Parameters):
         self.speed_ = navigation_speed(clear, known, self.hard_, self.soft_, float(self.unknown_cost))
         self.los_ok_ = clear >= self.los_clear_
         self.sight_ok_ = self.speed_ > 0
+        self.open_ = ~occ
         self.fields_.clear()
         self.changed_ = False
         self.built_at_ = t
@@ -345,12 +346,20 @@ class Route(Parameters):
         # passable cell within that reach; one farther away is cut off from the goal (no route)
         cell = self.coarse_.cell
         ok = gap[iy, ix] * cell <= self.hard_ + 2.0 * cell
-        iy, ix = join_cells(field, iy, ix, math.ceil(self.hard_ / cell) + 2, cell)
+        iy, ix = join_cells(field, iy, ix, math.ceil(self.hard_ / cell) + 2, cell,
+                            visible=lambda k, cy, cx: self._sees(p[k], cy, cx))
         steps = max(1, math.ceil(self.look_ / self.coarse_.cell))
         ry, rx = descend(field, iy, ix, steps)
         path = self.coarse_.centres(ry.ravel(), rx.ravel()).reshape(len(p), steps + 1, 2)
         far = farthest_visible(self.coarse_, self.sight_ok_, p, path, skip=self.hard_)
         return path[np.arange(len(p)), far], field[iy, ix], ok
+
+    def _sees(self, p: np.ndarray, cy: np.ndarray, cx: np.ndarray) -> np.ndarray:
+        """Whether the straight line from each point ``p[k]`` to the centre of each coarse cell ``(cy[k], cx[k])``
+        crosses no occupied cell of the map (bool, the shape of ``cy``)."""
+        b = self.coarse_.centres(cy.ravel(), cx.ravel())
+        a = np.repeat(p, cy.shape[1], axis=0)
+        return segment_clear(self.spec_, self.open_, a, b).reshape(cy.shape)
 
     def _doubt(self) -> None:
         """No route reaches the goal: the map's occupied evidence is halved and the grids rebuilt soon."""

@@ -143,7 +143,7 @@ def nearest_finite(field: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
 
 
 def join_cells(field: np.ndarray, iy: np.ndarray, ix: np.ndarray, reach: int,
-               cell: float) -> tuple[np.ndarray, np.ndarray]:
+               cell: float, visible=None) -> tuple[np.ndarray, np.ndarray]:
     """Where each start cell joins the route: itself if its cost is finite, else the cheapest way on.
 
     A start inside an obstacle's margin (infinite cost) joins at the finite
@@ -154,6 +154,14 @@ def join_cells(field: np.ndarray, iy: np.ndarray, ix: np.ndarray, reach: int,
     ridge of the field from one step to the next: an agent pressed against
     an obstacle then turns back and forth between two ways round it.
     Starts with no finite cell in the window keep their own cell.
+
+    ``visible(k, cy, cx)``, where given, says for the margin starts
+    ``k`` ``(P,)`` (indices into ``iy``) whether each sees each candidate
+    cell ``(cy, cx)`` ``(P, W)`` (bool ``(P, W)``): only cells a start
+    sees are joined, so a start against a thin wall does not join the
+    route on the wall's far side, which is nearer the goal through the
+    wall. A start that sees no finite cell of its window takes the
+    cheapest one.
     """
     iy = np.asarray(iy, dtype=np.int64).copy()
     ix = np.asarray(ix, dtype=np.int64).copy()
@@ -168,11 +176,24 @@ def join_cells(field: np.ndarray, iy: np.ndarray, ix: np.ndarray, reach: int,
     inside = (cy >= 0) & (cy < ny) & (cx >= 0) & (cx < nx)
     cost = np.where(inside, field[np.clip(cy, 0, ny - 1), np.clip(cx, 0, nx - 1)], np.inf)
     cost = cost + cell * np.hypot(oy, ox)[None, :]
+    if visible is not None:
+        cost = _visible_costs(cost, bad, cy, cx, visible)
     best = np.argmin(cost, axis=1)
     found = np.isfinite(cost[np.arange(len(bad)), best])
     iy[bad[found]] = cy[found, best[found]]
     ix[bad[found]] = cx[found, best[found]]
     return iy, ix
+
+
+def _visible_costs(cost: np.ndarray, bad: np.ndarray, cy: np.ndarray, cx: np.ndarray, visible) -> np.ndarray:
+    """``cost`` ``(P, W)`` with the finite cells a start does not see made infinite (rows seeing none kept)."""
+    finite = np.isfinite(cost)
+    rows, cols = np.nonzero(finite)
+    seen = np.zeros_like(finite)
+    if len(rows):
+        seen[rows, cols] = visible(bad[rows], cy[rows, cols][:, None], cx[rows, cols][:, None])[:, 0]
+    keep = seen | ~seen.any(axis=1, keepdims=True)
+    return np.where(keep, cost, np.inf)
 
 
 def descend(field: np.ndarray, start_iy: np.ndarray, start_ix: np.ndarray, steps: int,
