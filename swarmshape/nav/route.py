@@ -17,6 +17,7 @@ speed ``F`` encodes the map:
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -143,7 +144,8 @@ def nearest_finite(field: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
 
 
 def join_cells(field: np.ndarray, iy: np.ndarray, ix: np.ndarray, reach: int,
-               cell: float, visible=None) -> tuple[np.ndarray, np.ndarray]:
+               cell: float, visible: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
     """Where each start cell joins the route: itself if its cost is finite, else the cheapest way on.
 
     A start inside an obstacle's margin (infinite cost) joins at the finite
@@ -185,7 +187,8 @@ def join_cells(field: np.ndarray, iy: np.ndarray, ix: np.ndarray, reach: int,
     return iy, ix
 
 
-def _visible_costs(cost: np.ndarray, bad: np.ndarray, cy: np.ndarray, cx: np.ndarray, visible) -> np.ndarray:
+def _visible_costs(cost: np.ndarray, bad: np.ndarray, cy: np.ndarray, cx: np.ndarray,
+                   visible: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]) -> np.ndarray:
     """``cost`` ``(P, W)`` with the finite cells a start does not see made infinite (rows seeing none kept)."""
     finite = np.isfinite(cost)
     rows, cols = np.nonzero(finite)
