@@ -268,12 +268,10 @@ def resolve_motion(
     overlapping, and the simulator counts the contact).
     """
     delta = end - start
-    step = np.sqrt(rowdot(delta, delta))
     moving_vel = world.moving_velocities()
     frac, seg = _first_contact(world, start, delta, body_radius, dt, moving_vel)
     blocked = frac < 1.0
-    # back off a hair so the body rests just outside the surface
-    safe = np.where(blocked, np.maximum(frac - CONTACT_GAP / np.maximum(step, 1e-12), 0.0), 1.0)
+    safe = short_of_contact(frac, delta)
     pos = start + delta * safe[:, None]
     n_static = len(world.static_segments)
     slid = np.flatnonzero(blocked & (seg >= 0) & (seg < n_static))
@@ -286,9 +284,7 @@ def resolve_motion(
                                  rows(moving_vel, seg[pushed] - n_static), safe[pushed], dt)
         p0 = rows(pos, pushed)
         f2, _ = _first_contact(world, p0, push, body_radius, dt, None)
-        plen = np.sqrt(rowdot(push, push))
-        s2 = np.where(f2 < 1.0, np.maximum(f2 - CONTACT_GAP / np.maximum(plen, 1e-12), 0.0), 1.0)
-        pos[pushed] = clear_of_the_pusher(world, p0 + push * s2[:, None], seg[pushed], body_radius, dt)
+        pos[pushed] = clear_of_the_pusher(world, p0 + push * short_of_contact(f2, push)[:, None], seg[pushed], body_radius, dt)
     return pos, blocked
 
 
@@ -320,9 +316,14 @@ def slide_on_static(world, contact: np.ndarray, delta: np.ndarray, seg: np.ndarr
     """
     slide = frictionless_push(world, contact, delta, seg, np.zeros_like(contact), done, dt)
     frac, _ = _first_contact(world, contact, slide, body_radius, dt, moving_vel)
-    length = np.sqrt(rowdot(slide, slide))
-    safe = np.where(frac < 1.0, np.maximum(frac - CONTACT_GAP / np.maximum(length, 1e-12), 0.0), 1.0)
-    return contact + slide * safe[:, None]
+    return contact + slide * short_of_contact(frac, slide)[:, None]
+
+
+def short_of_contact(frac: np.ndarray, move: np.ndarray) -> np.ndarray:
+    """The fraction ``(N,)`` of each move ``(N, 2)`` to make: all of it where ``frac`` is 1 (no contact),
+    else up to :data:`CONTACT_GAP` short of the contact at ``frac``, so the body rests just outside the surface."""
+    length = np.sqrt(rowdot(move, move))
+    return np.where(frac < 1.0, np.maximum(frac - CONTACT_GAP / np.maximum(length, 1e-12), 0.0), 1.0)
 
 
 def frictionless_push(world, contact: np.ndarray, delta: np.ndarray, seg: np.ndarray, seg_vel: np.ndarray,
