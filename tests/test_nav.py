@@ -123,6 +123,80 @@ def test_the_map_has_bounded_cells_at_any_arena_size():
     assert small.shape == (10, 20) and small.cell == 0.5
 
 
+
+def _faded_reference(lo, dyn, last, t, fade, threshold=0.0):
+    """The fading rule written over the whole grid."""
+    factor = np.where(dyn, np.exp2(-np.maximum(t - last, 0.0) / fade), 1.0)
+    return np.where(lo > 0, lo * factor, lo) > threshold
+
+
+def test_only_dynamic_cells_fade_and_the_rest_keep_their_evidence():
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        shape = tuple(rng.integers(1, 30, 2))
+        lo = rng.uniform(-3.5, 3.5, shape).astype(np.float32)
+        dyn = rng.random(shape) < rng.choice([0.0, 0.05, 0.5])
+        last = rng.uniform(0.0, 50.0, shape).astype(np.float32)
+        t, threshold = float(rng.uniform(0.0, 60.0)), float(rng.choice([0.0, 0.1]))
+        got = occupied(lo, dyn, last, t, fade=2.0, threshold=threshold)
+        assert np.array_equal(got, _faded_reference(lo, dyn, last, t, 2.0, threshold))
+        assert np.array_equal(occupied(lo, dyn, last, t, fade=0.0), lo > 0)
+
+
+def _exact_clearance(occ, cell, walls):
+    from scipy import ndimage
+
+    grid = np.pad(occ, 1, constant_values=True) if walls else occ
+    if not grid.any():
+        return np.full(occ.shape, np.inf)
+    d = ndimage.distance_transform_edt(~grid) * cell
+    return d[1:-1, 1:-1] if walls else d
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_clearance_within_its_reach_is_the_exact_distance_transform(compiled):
+    from swarmshape.nav.route import stamped_clearance_loops
+
+    if compiled:
+        pytest.importorskip("numba")
+    rng = np.random.default_rng(5)
+    for _ in range(60 if compiled else 15):
+        shape = tuple(int(k) for k in rng.integers(1, 40 if compiled else 16, 2))
+        occ = rng.random(shape) < rng.choice([0.0, 0.01, 0.05, 0.3])
+        cell, walls, reach = float(rng.choice([0.1, 0.25, 1 / 3])), bool(rng.integers(2)), float(rng.uniform(0, 3))
+        r = math.floor(reach / cell)
+        exact = _exact_clearance(occ, cell, walls)
+        want = np.where(exact > r * cell, np.inf, exact)
+        # the capped transform, whichever way it is computed, and the stamping loop itself
+        assert np.array_equal(clearance(occ, cell, walls, reach=reach), want)
+        if compiled:
+            from swarmshape.nav.route import _stamped_compiled as stamp
+        else:
+            stamp = stamped_clearance_loops
+        cells = np.flatnonzero(occ.reshape(-1))
+        assert np.array_equal(stamp(cells, shape[0], shape[1], r, walls, cell), want)
+    assert np.array_equal(clearance(occ, cell, walls), _exact_clearance(occ, cell, walls))  # no reach: exact
+
+
+def test_block_reductions_pool_whole_and_partial_blocks():
+    from swarmshape.nav.route import block_mean, block_min
+
+    rng = np.random.default_rng(7)
+    for _ in range(40):
+        ny, nx = (int(k) for k in rng.integers(1, 30, 2))
+        f = int(rng.integers(1, 6))
+        a = rng.random((ny, nx))
+        a[a > 0.8] = np.inf
+        seen = rng.random((ny, nx)) < 0.5
+        py, px = -(-ny // f) * f, -(-nx // f) * f
+        pa = np.zeros((py, px))
+        pa[:ny, :nx] = a
+        ps = np.zeros((py, px), np.float32)
+        ps[:ny, :nx] = seen
+        assert np.array_equal(block_min(a, f), pa.reshape(py // f, f, px // f, f).min(axis=(1, 3)))
+        assert np.array_equal(block_mean(seen, f), ps.reshape(py // f, f, px // f, f).sum(axis=(1, 3)) / (f * f))
+
+
 # ---------------------------------------------------------------- the route
 def _wall_world():
     """A 40 x 20 grid of 0.5 m cells with a wall across x = 10 m from y = 0 to 15 m (a way round above)."""

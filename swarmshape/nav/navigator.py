@@ -44,6 +44,9 @@ __all__ = ["Route", "make_route", "route_problems"]
 MAX_FIELDS = 8
 #: Points whose line-of-sight test runs in one batch (bounds the samples held in memory).
 LOS_BATCH = 512
+#: Cells beyond the soft clearance up to which the map's clearance is computed exactly: two, so that a
+#: distance read as inf (beyond the reach) is still at least ``soft`` after the half-cell shift of ``_build``.
+CLEARANCE_REACH_CELLS = 2
 #: A block of the map counts as known when this fraction of its cells has evidence.
 KNOWN_FRACTION = 0.5
 #: Evidence of occupied cells kept when no route reaches the goal (the map's old evidence is doubted).
@@ -219,7 +222,9 @@ class Route(Parameters):
         """Clearance, speed and line-of-sight grids of the map as it is now; the old fields dropped."""
         t0 = time.perf_counter()
         occ = self._occupied_now(t)
-        clear = block_min(clearance(occ, self.spec_.cell), self.factor_) - 0.5 * self.spec_.cell
+        # the speed is flat beyond the soft clearance: farther distances are not needed
+        reach = self.soft_ + CLEARANCE_REACH_CELLS * self.spec_.cell
+        clear = block_min(clearance(occ, self.spec_.cell, reach=reach), self.factor_) - 0.5 * self.spec_.cell
         known = block_mean(self.seen_, self.factor_) >= KNOWN_FRACTION
         self.speed_ = navigation_speed(clear, known, self.hard_, self.soft_, float(self.unknown_cost))
         self.los_ok_ = clear >= self.los_clear_

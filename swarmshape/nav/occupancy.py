@@ -227,8 +227,12 @@ def occupied(log_odds: np.ndarray, dynamic: np.ndarray, last_hit: np.ndarray, t:
     A dynamic cell's occupied evidence halves every ``fade`` seconds since
     its last hit; other cells keep theirs.
     """
-    lo = log_odds
-    if fade > 0 and dynamic.any():
-        factor = np.where(dynamic, np.exp2(-np.maximum(t - last_hit, 0.0) / fade), 1.0)
-        lo = np.where(lo > 0, lo * factor, lo)
-    return lo > threshold
+    occ = np.asarray(log_odds > threshold)
+    if fade > 0:
+        # only dynamic cells with occupied evidence fade: the others keep their log-odds
+        fading = np.flatnonzero((np.asarray(dynamic) & (np.asarray(log_odds) > 0)).reshape(-1))
+        if len(fading):
+            lo = log_odds.reshape(-1)[fading]
+            factor = np.exp2(-np.maximum(t - last_hit.reshape(-1)[fading], 0.0) / fade)
+            occ.reshape(-1)[fading] = lo * factor > threshold
+    return occ

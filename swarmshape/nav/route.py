@@ -21,7 +21,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..accel import PARALLEL_MIN, backend, njit_parallel, prange
+from ..accel import PARALLEL_MIN, backend, njit, njit_parallel, prange
 from .occupancy import GridSpec
 
 __all__ = ["clearance", "coarsen", "navigation_speed", "navigation_field", "join_cells", "descend", "farthest_visible",
@@ -34,17 +34,87 @@ MIN_SPEED_FRACTION = 0.2
 NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)], dtype=np.int64)
 
 
-def clearance(occupied: np.ndarray, cell: float, walls: bool = True) -> np.ndarray:
-    """Distance [length units] from each cell centre to the nearest occupied cell (or the arena edge)."""
+def clearance(occupied: np.ndarray, cell: float, walls: bool = True, reach: float | None = None) -> np.ndarray:
+    """Distance [length units] from each cell centre to the nearest occupied cell (or the arena edge).
+
+    Parameters
+    ----------
+    occupied
+        ``(ny, nx)`` bool grid.
+    cell
+        Cell side [length units].
+    walls
+        The arena edge counts as occupied (a ring of cells just outside the grid).
+    reach
+        Distances beyond ``reach`` [length units] read ``inf`` (a route's
+        speed stops growing at its ``soft`` clearance, so nothing farther is
+        needed); None: exact everywhere. With few occupied cells and numba
+        installed, the capped distances are stamped round each occupied cell
+        (:func:`stamped_clearance_loops`) instead of transforming the whole
+        grid; both give the same numbers.
+    """
     from scipy import ndimage  # imported on use: importing swarmshape stays light
 
     occ = np.asarray(occupied, dtype=bool)
+    if reach is not None:
+        r = int(math.floor(reach / cell))
+        cells = np.flatnonzero(occ.reshape(-1))
+        if backend("auto") == "numba" and len(cells) * (2 * r + 1) ** 2 <= STAMP_WORK_PER_CELL * occ.size:
+            return _stamped_compiled(cells, occ.shape[0], occ.shape[1], r, bool(walls), float(cell))
     if walls:
         occ = np.pad(occ, 1, constant_values=True)
     if not occ.any():
         return np.full(np.asarray(occupied).shape, np.inf)
     d = ndimage.distance_transform_edt(~occ) * cell
-    return d[1:-1, 1:-1] if walls else d
+    d = d[1:-1, 1:-1] if walls else d
+    if reach is not None:
+        d[d > math.floor(reach / cell) * cell] = np.inf
+    return d
+
+
+#: Stamping discs round the occupied cells is used while it touches at most this many cells per grid cell; the
+#: whole-grid transform (scipy's) costs about as much as 4-8 stamped cells per grid cell here.
+STAMP_WORK_PER_CELL = 4
+
+
+def stamped_clearance_loops(cells, ny, nx, r, walls, cell):
+    """:func:`clearance` capped at ``r`` cells: ``sqrt(d²) · cell`` where ``d² <= r²``, else inf, ``(ny, nx)``.
+
+    ``d²`` is the least squared distance in cells to an occupied cell
+    (``cells``, flat indices) or, with ``walls``, to the ring just outside
+    the grid (``k²`` for a cell ``k`` cells from it). Each ``d²`` is an
+    exact integer and the square root is IEEE's, so the distance is the
+    same number as scipy's exact transform gives.
+    """
+    d2 = np.full((ny, nx), np.inf)
+    if walls:
+        for y in range(ny):
+            ky = min(y + 1, ny - y)
+            near = ky <= r
+            for x in range(nx):
+                if not near and r <= x < nx - r:
+                    continue  # far from every edge
+                k = min(ky, x + 1, nx - x)
+                if k <= r:
+                    d2[y, x] = k * k
+    for c in cells:
+        cy = c // nx
+        cx = c - cy * nx
+        for oy in range(max(-r, -cy), min(r, ny - 1 - cy) + 1):
+            rest = r * r - oy * oy
+            y = cy + oy
+            for ox in range(max(-r, -cx), min(r, nx - 1 - cx) + 1):
+                q = ox * ox
+                if q <= rest and q + oy * oy < d2[y, cx + ox]:
+                    d2[y, cx + ox] = q + oy * oy
+    for y in range(ny):
+        for x in range(nx):
+            if d2[y, x] != np.inf:
+                d2[y, x] = np.sqrt(d2[y, x]) * cell
+    return d2
+
+
+_stamped_compiled = njit(stamped_clearance_loops)
 
 
 def coarsen(spec: GridSpec, factor: int) -> GridSpec:
@@ -54,26 +124,37 @@ def coarsen(spec: GridSpec, factor: int) -> GridSpec:
 
 
 def _padded(a: np.ndarray, factor: int, fill) -> np.ndarray:
+    """``a`` padded with ``fill`` at its far edges to whole ``factor × factor`` blocks (``a`` itself if it fits)."""
     ny, nx = a.shape
-    return np.pad(a, ((0, (-ny) % factor), (0, (-nx) % factor)), constant_values=fill)
+    py, px = (-ny) % factor, (-nx) % factor
+    if py == 0 and px == 0:
+        return a
+    out = np.full((ny + py, nx + px), fill, dtype=a.dtype)
+    out[:ny, :nx] = a
+    return out
+
+
+def _block_reduce(p: np.ndarray, factor: int, ufunc) -> np.ndarray:
+    """``ufunc`` over ``factor × factor`` blocks of ``p`` (whole blocks), as strided slices: rows, then columns."""
+    rows = ufunc.reduce([p[k::factor] for k in range(factor)]) if factor > 1 else p
+    return ufunc.reduce([rows[:, k::factor] for k in range(factor)]) if factor > 1 else rows
 
 
 def block_min(a: np.ndarray, factor: int) -> np.ndarray:
     """Minimum over ``factor × factor`` blocks (padding counts as 0: the edge is a wall)."""
     if factor == 1:
         return a
-    p = _padded(a, factor, 0.0)
-    rows = p.reshape(p.shape[0] // factor, factor, p.shape[1]).min(axis=1)  # contiguous reductions, rows first
-    return rows.reshape(rows.shape[0], rows.shape[1] // factor, factor).min(axis=2)
+    return _block_reduce(_padded(a, factor, 0.0), factor, np.minimum)
 
 
 def block_mean(a: np.ndarray, factor: int) -> np.ndarray:
-    """Mean over ``factor × factor`` blocks (padding counts as 0)."""
+    """Mean over ``factor × factor`` blocks (padding counts as 0).
+
+    Summed in float32: exact for 0/1 grids (the map's seen cells), whatever the order.
+    """
     if factor == 1:
         return a.astype(float)
-    p = _padded(a.astype(np.float32), factor, 0.0)
-    rows = p.reshape(p.shape[0] // factor, factor, p.shape[1]).sum(axis=1)
-    return rows.reshape(rows.shape[0], rows.shape[1] // factor, factor).sum(axis=2) / float(factor * factor)
+    return _block_reduce(_padded(a.astype(np.float32), factor, 0.0), factor, np.add) / float(factor * factor)
 
 
 def navigation_speed(clear: np.ndarray, known: np.ndarray, hard: float, soft: float,
