@@ -232,21 +232,21 @@ def test_separation_kernels_agree_exactly(crowd):
     ref = safety.separate_agents(x, u, v, 0.23, 10.0, NeighborList(0.6, kernel="numpy"))
     import swarmshape.neighbors as nb
 
-    compiled, filt = safety._sweeps_compiled, nb._filter_compiled
-    impls = [safety.separation_sweeps] + ([compiled] if have_numba() else [])
+    compiled, deadlock, filt = safety._sweeps_compiled, safety._deadlock_compiled, nb._filter_compiled
+    impls = [(safety.separation_sweeps, safety.deadlock_rule_loops)] + ([(compiled, deadlock)] if have_numba() else [])
     try:
         nb._filter_compiled = filt if have_numba() else nb.filter_pairs_loops
-        for impl in impls:
-            safety._sweeps_compiled = impl
+        for impl, rule in impls:
+            safety._sweeps_compiled, safety._deadlock_compiled = impl, rule
             nl = NeighborList(0.6, kernel="numpy")
             nl.force_kernel("numba")  # route through the loop entry points
             got = safety.separate_agents(x, u, v, 0.23, 10.0, nl)
             assert np.array_equal(got, ref)
         i, j, diff, d2 = NeighborList(0.6, kernel="numpy").pairs(x)
-        _, converged = safety.separation_sweeps(u.copy(), i, j, diff, d2, v, 0.23, 10.0, 6)
+        _, converged, _ = safety.separation_sweeps(u.copy(), i, j, diff, d2, v, 0.23, 10.0, 6)
         assert converged == (crowd > 1.0)  # the hemmed-in case reaches the deadlock rule
     finally:
-        safety._sweeps_compiled, nb._filter_compiled = compiled, filt
+        safety._sweeps_compiled, safety._deadlock_compiled, nb._filter_compiled = compiled, deadlock, filt
 
 
 def test_sensing_verlet_list_matches_fresh_world():

@@ -26,6 +26,16 @@ __all__ = ["SafetyFilter", "separate_agents", "keep_off_obstacles", "min_separat
            "plant_errors"]
 
 
+def deadlock_creep(gamma: float, min_distance: float) -> float:
+    """Speed [m/s] at which the deadlock rule backs an agent away: a hundredth of the barrier speed ``γ · d_min``.
+
+    Slow enough that backing away from one neighbour cannot close on another
+    within a step; computed as ``0.1 · γ · d_min · 0.1`` (the rounding every
+    recorded result used).
+    """
+    return 0.1 * gamma * min_distance * 0.1
+
+
 def separate_agents(
     positions: np.ndarray,
     u: np.ndarray,
@@ -67,12 +77,13 @@ def separate_agents(
     i, j, diff, d2 = neighbors.pairs(positions) if pairs is None else pairs
     if len(i) == 0:
         return u
+    creep = deadlock_creep(gamma, min_distance)
     if neighbors.backend == "numba":
-        u, converged = _sweeps_compiled(u, i, j, diff, d2, np.ascontiguousarray(velocities, dtype=float),
-                                        float(min_distance), float(gamma), int(sweeps))
-        if converged:
-            return u
-        sweeps = 0  # the sweeps ran; what is left is the rare deadlock rule below
+        u, converged, directions = _sweeps_compiled(u, i, j, diff, d2, np.ascontiguousarray(velocities, dtype=float),
+                                                    float(min_distance), float(gamma), int(sweeps))
+        if not converged:
+            _deadlock_compiled(u, *directions, float(creep))
+        return u
     d = np.sqrt(np.maximum(d2, 1e-24))
     nrm = diff / d[:, None]  # from j to i
     allowed = gamma * (d - min_distance)
@@ -100,7 +111,6 @@ def separate_agents(
         still = np.unique(me[viol])
         away = rows(scatter_add(len(u), me[viol], where_rows(viol, n_away)), still)
         norm = np.linalg.norm(away, axis=1, keepdims=True)
-        creep = 0.1 * gamma * min_distance * 0.1
         u[still] = np.where(norm > 1e-9, away / np.maximum(norm, 1e-9) * creep, 0.0)
         u = _stop_creep_into_others(u, still, me, n_away, lim)
     return u
@@ -129,7 +139,10 @@ def separation_sweeps(u, i, j, diff, d2, vel, min_distance, gamma, sweeps):
     Same arithmetic in the same order as the numpy expression (the pair
     directions ``i → j`` then ``j → i``; each sweep's corrections summed per
     agent in pair order, as ``np.bincount`` does), so the result is
-    bit-identical. Updates ``u`` in place; returns ``(u, converged)``.
+    bit-identical. Updates ``u`` in place; returns ``(u, converged,
+    directions)``: ``directions = (me, nx, ny, lim, toward)`` over both
+    directions of every pair, for :func:`deadlock_rule_loops` where the
+    sweeps did not converge.
     """
     p = len(i)
     n = u.shape[0]
@@ -168,14 +181,53 @@ def separation_sweeps(u, i, j, diff, d2, vel, min_distance, gamma, sweeps):
                 acc[a, 1] += excess * ny[k]
                 any_bad = True
         if not any_bad:
-            return u, True
+            return u, True, (me, nx, ny, lim, toward)
         for a in range(n):
             u[a, 0] += acc[a, 0]
             u[a, 1] += acc[a, 1]
-    return u, False
+    return u, False, (me, nx, ny, lim, toward)
+
+
+def deadlock_rule_loops(u, me, nx, ny, lim, toward, creep):
+    """The deadlock rule of :func:`separate_agents` over both directions of every pair, ``u`` in place.
+
+    An agent still closing on a neighbour too fast backs away at ``creep``
+    along the sum of the directions it violates (summed in pair order, as
+    ``np.bincount``), and stops instead where that creep closes on any
+    neighbour faster than its barrier allows.
+    """
+    n = u.shape[0]
+    away = np.zeros((n, 2))
+    still = np.zeros(n, dtype=np.bool_)
+    for k in range(len(me)):
+        a = me[k]
+        closing = toward[k] - (u[a, 0] * nx[k] + u[a, 1] * ny[k])
+        if closing - lim[k] > 1e-9 and closing > 0:
+            away[a, 0] += nx[k]
+            away[a, 1] += ny[k]
+            still[a] = True
+    for a in range(n):
+        if still[a]:
+            norm = np.sqrt(away[a, 0] * away[a, 0] + away[a, 1] * away[a, 1])
+            if norm > 1e-9:
+                u[a, 0] = away[a, 0] / norm * creep
+                u[a, 1] = away[a, 1] / norm * creep
+            else:
+                u[a, 0] = 0.0
+                u[a, 1] = 0.0
+    stop = np.zeros(n, dtype=np.bool_)
+    for k in range(len(me)):
+        a = me[k]
+        if still[a] and -(u[a, 0] * nx[k] + u[a, 1] * ny[k]) > max(lim[k], 0.0) + 1e-12:
+            stop[a] = True
+    for a in range(n):
+        if stop[a]:
+            u[a, 0] = 0.0
+            u[a, 1] = 0.0
 
 
 _sweeps_compiled = njit(separation_sweeps)
+_deadlock_compiled = njit(deadlock_rule_loops)
 
 
 def keep_off_obstacles(

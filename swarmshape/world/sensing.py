@@ -201,6 +201,9 @@ def _cast_compiled(origins, cos, sin, crow, pi, si, sax, say, sex, sey, owner, r
                  np.array([0, len(pi)], dtype=np.int64))
 
 
+#: Relative and absolute slack [length units] on the range in the ray cast's box test: a segment is skipped only
+#: when it lies beyond the range by more than any rounding of the hit distance.
+REACH_SLACK = 1e-9
 #: (agent, segment) pairs from which the ray cast is shared among threads
 CAST_PARALLEL_MIN = 4096
 
@@ -214,19 +217,22 @@ def cast_rays_groups(origins, cos, sin, crow, pi, si, sax, say, sex, sey, owner,
     writes that agent's row of ``ranges`` and ``ids``.
     """
     m = cos.shape[1]
+    # a segment wholly farther than the range along an axis is skipped (no ray reaches it)
+    reach = range_max * (1.0 + REACH_SLACK) + REACH_SLACK
     for g in prange(len(groups) - 1):
         for p in range(groups[g], groups[g + 1]):
             a = pi[p]
             s = si[p]
-            c = crow[p]
-            ox = origins[a, 0]
-            oy = origins[a, 1]
             ex = sex[s]
             ey = sey[s]
-            if not ex * (oy - say[s]) - ey * (ox - sax[s]) <= 0:
+            wx = sax[s] - origins[a, 0]
+            wy = say[s] - origins[a, 1]
+            if not ex * -wy - ey * -wx <= 0:
                 continue  # back face
-            wx = sax[s] - ox
-            wy = say[s] - oy
+            if (wx > reach and wx + ex > reach) or (wx < -reach and wx + ex < -reach) \
+                    or (wy > reach and wy + ey > reach) or (wy < -reach and wy + ey < -reach):
+                continue
+            c = crow[p]
             for r in range(m):
                 dx = cos[c, r]
                 dy = sin[c, r]
@@ -234,8 +240,10 @@ def cast_rays_groups(origins, cos, sin, crow, pi, si, sax, say, sex, sey, owner,
                 if not abs(den) > 1e-12:
                     continue
                 t = (wx * ey - wy * ex) / den
+                if not (t >= 0.0 and t <= range_max):
+                    continue  # the second division only for a hit within range
                 u = (wx * dy - wy * dx) / den
-                if t >= 0.0 and t <= range_max and u >= -1e-12 and u <= 1.0 + 1e-12:
+                if u >= -1e-12 and u <= 1.0 + 1e-12:
                     cur = ranges[a, r]
                     if t < cur:
                         ranges[a, r] = t
