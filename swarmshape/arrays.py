@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["rows", "where_rows", "rowdot"]
+__all__ = ["rows", "where_rows", "rowdot", "exp_decay"]
 
 
 def rows(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
@@ -27,3 +27,14 @@ def where_rows(mask: np.ndarray, a: np.ndarray) -> np.ndarray:
 def rowdot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise dot product of two ``(P, 2)`` arrays, ``(P,)``."""
     return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]
+
+
+def exp_decay(x: np.ndarray, scale: float) -> np.ndarray:
+    """``np.exp(-x / scale)`` in one new array (the same numbers).
+
+    For pair-sized arrays: each fresh temporary of a few megabytes costs
+    its page faults, and the plain expression makes three.
+    """
+    out = np.negative(x)
+    out /= scale
+    return np.exp(out, out=out)

@@ -260,7 +260,9 @@ def decay_pair_sum(
             i, j, diff, s = _kept_blocks.parallel(x, i, j, c2, scale, True)
         else:
             i, j, diff, s = _decay_compiled(x, i, j, c2, scale)
-        return _sum_compiled(n, i, j, gain * np.exp(s), diff)
+        np.exp(s, out=s)  # the kept pairs' own array: no temporaries
+        s *= gain
+        return _sum_compiled(n, i, j, s, diff)
     i, j, diff, d2 = filter_pairs(x, i, j, c2)
     rp = 0.5 * (scale[i] + scale[j])
     return pair_sum(n, i, j, (gain * np.exp(-np.sqrt(d2) / rp))[:, None] * diff)

@@ -218,6 +218,15 @@ def test_pair_filter_kernels_agree_exactly():
         nb.NeighborList(1.0, kernel="cuda")
 
 
+def test_exp_decay_is_the_plain_expression():
+    from swarmshape.arrays import exp_decay
+
+    d2 = np.random.default_rng(2).uniform(0.0, 9.0, 1000)
+    for scale in (0.125, 0.3, 2.0):
+        assert np.array_equal(exp_decay(d2, scale), np.exp(-d2 / scale))
+    assert d2.min() >= 0.0  # the input is left as it was
+
+
 @pytest.mark.parametrize("crowd", [2.0, 0.25], ids=["spread", "hemmed-in"])
 def test_separation_kernels_agree_exactly(crowd):
     import swarmshape.control.safety as safety

@@ -26,7 +26,7 @@ import math
 import numpy as np
 
 from ..accel import backend, njit
-from ..arrays import rows
+from ..arrays import exp_decay, rows
 from ..nav import make_route, route_problems
 from ..neighbors import NeighborList, pair_sum, scatter_add
 from .base import Observation, Plan, Strategy, booleans, integers, positive
@@ -88,7 +88,7 @@ def apf_terms(
     if neighbors is None:
         neighbors = NeighborList(neighbor_radius, skin=0.0)
     i, j, diff, d2 = neighbors.pairs(x, alive)
-    rep, deg, vsum = repulsion_and_velocity_sums(n, i, j, diff, np.exp(-d2 / (delta * r_s * r_s)), v,
+    rep, deg, vsum = repulsion_and_velocity_sums(n, i, j, diff, exp_decay(d2, delta * r_s * r_s), v,
                                                  neighbors.backend)
     vbar = np.where(deg[:, None] > 0, vsum / np.maximum(deg, 1)[:, None], v)
 
