@@ -16,6 +16,7 @@ speed ``F`` encodes the map:
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 
@@ -136,8 +137,8 @@ def _padded(a: np.ndarray, factor: int, fill) -> np.ndarray:
 
 def _block_reduce(p: np.ndarray, factor: int, ufunc) -> np.ndarray:
     """``ufunc`` over ``factor × factor`` blocks of ``p`` (whole blocks), as strided slices: rows, then columns."""
-    rows = ufunc.reduce([p[k::factor] for k in range(factor)]) if factor > 1 else p
-    return ufunc.reduce([rows[:, k::factor] for k in range(factor)]) if factor > 1 else rows
+    rows = functools.reduce(ufunc, (p[k::factor] for k in range(factor)))
+    return functools.reduce(ufunc, (rows[:, k::factor] for k in range(factor)))
 
 
 def block_min(a: np.ndarray, factor: int) -> np.ndarray:
