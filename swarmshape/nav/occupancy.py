@@ -227,7 +227,7 @@ def occupied(log_odds: np.ndarray, dynamic: np.ndarray, last_hit: np.ndarray, t:
     A dynamic cell's occupied evidence halves every ``fade`` seconds since
     its last hit; other cells keep theirs.
     """
-    occ = np.asarray(log_odds > threshold)
+    occ = log_odds > threshold
     if fade > 0:
         # only dynamic cells with occupied evidence fade: the others keep their log-odds
         fading = np.flatnonzero((np.asarray(dynamic) & (np.asarray(log_odds) > 0)).reshape(-1))

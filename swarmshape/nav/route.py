@@ -57,8 +57,8 @@ def clearance(occupied: np.ndarray, cell: float, walls: bool = True, reach: floa
     from scipy import ndimage  # imported on use: importing swarmshape stays light
 
     occ = np.asarray(occupied, dtype=bool)
-    if reach is not None:
-        r = int(math.floor(reach / cell))
+    r = None if reach is None else int(math.floor(reach / cell))  # the reach in whole cells
+    if r is not None:
         cells = np.flatnonzero(occ.reshape(-1))
         if backend("auto") == "numba" and len(cells) * (2 * r + 1) ** 2 <= STAMP_WORK_PER_CELL * occ.size:
             return _stamped_compiled(cells, occ.shape[0], occ.shape[1], r, bool(walls), float(cell))
@@ -68,14 +68,15 @@ def clearance(occupied: np.ndarray, cell: float, walls: bool = True, reach: floa
         return np.full(np.asarray(occupied).shape, np.inf)
     d = ndimage.distance_transform_edt(~occ) * cell
     d = d[1:-1, 1:-1] if walls else d
-    if reach is not None:
-        d[d > math.floor(reach / cell) * cell] = np.inf
+    if r is not None:
+        d[d > r * cell] = np.inf
     return d
 
 
-#: Stamping discs round the occupied cells is used while it touches at most this many cells per grid cell; the
-#: whole-grid transform (scipy's) costs about as much as 4-8 stamped cells per grid cell here.
-STAMP_WORK_PER_CELL = 4
+#: Stamping discs round the occupied cells is used while it touches at most this many cells per grid cell. On
+#: this project's machine scipy's whole-grid transform costs as much as about 48 stamped cells per grid cell
+#: (844² and 300² grids, reaches of 14 and 6 cells); 32 keeps a margin below that.
+STAMP_WORK_PER_CELL = 32
 
 
 def stamped_clearance_loops(cells, ny, nx, r, walls, cell):
