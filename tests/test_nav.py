@@ -123,7 +123,6 @@ def test_the_map_has_bounded_cells_at_any_arena_size():
     assert small.shape == (10, 20) and small.cell == 0.5
 
 
-
 def _faded_reference(lo, dyn, last, t, fade, threshold=0.0):
     """The fading rule written over the whole grid."""
     factor = np.where(dyn, np.exp2(-np.maximum(t - last, 0.0) / fade), 1.0)

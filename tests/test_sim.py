@@ -222,9 +222,10 @@ def test_exp_decay_is_the_plain_expression():
     from swarmshape.arrays import exp_decay
 
     d2 = np.random.default_rng(2).uniform(0.0, 9.0, 1000)
+    before = d2.copy()
     for scale in (0.125, 0.3, 2.0):
         assert np.array_equal(exp_decay(d2, scale), np.exp(-d2 / scale))
-    assert d2.min() >= 0.0  # the input is left as it was
+    assert np.array_equal(d2, before)  # the input is left as it was
 
 
 @pytest.mark.parametrize("crowd", [2.0, 0.25], ids=["spread", "hemmed-in"])
