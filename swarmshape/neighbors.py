@@ -90,6 +90,20 @@ class NeighborList:
         self._mask: np.ndarray | None = None
         self._i = self._j = np.zeros(0, dtype=np.int64)
         self.rebuilds_ = 0
+        self._ends_key: tuple[int, int] | None = None
+        self._ends: tuple[np.ndarray, np.ndarray] | None = None
+
+    def ends_by_agent(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """The stored pairs' ends grouped by agent, for ``n`` agents: ``(start, ends)`` (:func:`pair_ends_by_agent`).
+
+        Computed once per rebuild of the list; call :meth:`candidates` first
+        so that the list is current.
+        """
+        key = (self.rebuilds_, int(n))
+        if self._ends_key != key:
+            self._ends = pair_ends_by_agent(n, self._i, self._j)
+            self._ends_key = key
+        return self._ends
 
     def pairs(self, positions: np.ndarray, mask: np.ndarray | None = None):
         """Pairs ``(i, j, diff, d2)`` with ``|x_i - x_j| <= cutoff``; ``diff = x_i - x_j``."""
@@ -127,6 +141,50 @@ class NeighborList:
             self._mask = None if mask is None else np.asarray(mask).copy()
             self.rebuilds_ += 1
         return self._i, self._j
+
+
+def pair_ends_by_agent(n: int, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Both ends of the pairs ``(i, j)`` grouped by agent: ``(start (n + 1,), ends (2P,))``.
+
+    Agent ``a``'s entries are ``ends[start[a]:start[a + 1]]``: ``k < P`` is
+    pair ``k`` seen from its ``i`` end, ``k >= P`` pair ``k - P`` seen from
+    its ``j`` end; first the pairs where ``a`` is ``i``, then those where it
+    is ``j``, each in list order (a stable counting sort of ``[i, j]``).
+    That is the order ``np.bincount`` adds the pairs' terms to ``a`` in, so
+    a sum gathered per agent over its ends is bit-identical to the
+    pair-ordered one.
+    """
+    i = np.ascontiguousarray(i, dtype=np.int64)
+    j = np.ascontiguousarray(j, dtype=np.int64)
+    if have_numba():
+        return _ends_compiled(int(n), i, j)
+    me = np.concatenate([i, j])
+    start = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(me, minlength=n), out=start[1:])
+    return start, np.argsort(me, kind="stable").astype(np.int64)
+
+
+def pair_ends_by_agent_loops(n, i, j):
+    """:func:`pair_ends_by_agent` as a counting sort (compiled with numba when installed)."""
+    p = len(i)
+    start = np.zeros(n + 1, dtype=np.int64)
+    for k in range(p):
+        start[i[k] + 1] += 1
+        start[j[k] + 1] += 1
+    for a in range(n):
+        start[a + 1] += start[a]
+    fill = start[:n].copy()
+    ends = np.empty(2 * p, dtype=np.int64)
+    for k in range(p):
+        ends[fill[i[k]]] = k
+        fill[i[k]] += 1
+    for k in range(p):
+        ends[fill[j[k]]] = p + k
+        fill[j[k]] += 1
+    return start, ends
+
+
+_ends_compiled = njit(pair_ends_by_agent_loops)
 
 
 def filter_pairs(x: np.ndarray, i: np.ndarray, j: np.ndarray, cutoff2: float):

@@ -228,35 +228,74 @@ def test_exp_decay_is_the_plain_expression():
     assert np.array_equal(d2, before)  # the input is left as it was
 
 
+def _loop_twin(fn):
+    """``fn`` as a plain-Python kernel with the ``.parallel`` entry point of ``accel.njit_parallel``."""
+    def call(*args):
+        return fn(*args)
+
+    call.parallel = call
+    return call
+
+
 @pytest.mark.parametrize("crowd", [2.0, 0.25], ids=["spread", "hemmed-in"])
-def test_separation_kernels_agree_exactly(crowd):
+def test_separation_kernels_agree_exactly(crowd, monkeypatch):
+    """The agent-by-agent sweeps (plain loops, compiled serial and threaded) give the pair-ordered numbers."""
     import swarmshape.control.safety as safety
-    from swarmshape.accel import have_numba
-    from swarmshape.neighbors import NeighborList
+    from swarmshape import accel
+    from swarmshape.neighbors import NeighborList, pair_ends_by_agent, pair_ends_by_agent_loops
 
     rng = np.random.default_rng(6)
     n = 300
     x = rng.uniform(0, np.sqrt(n) * crowd, (n, 2))
     u = rng.normal(0, 1.0, (n, 2))
+    u[rng.random(n) < 0.2] = -0.0  # signed zeros are kept as the numpy expression keeps them
     v = rng.normal(0, 0.5, (n, 2))
     ref = safety.separate_agents(x, u, v, 0.23, 10.0, NeighborList(0.6, kernel="numpy"))
-    import swarmshape.neighbors as nb
 
-    compiled, deadlock, filt = safety._sweeps_compiled, safety._deadlock_compiled, nb._filter_compiled
-    impls = [(safety.separation_sweeps, safety.deadlock_rule_loops)] + ([(compiled, deadlock)] if have_numba() else [])
-    try:
-        nb._filter_compiled = filt if have_numba() else nb.filter_pairs_loops
-        for impl, rule in impls:
-            safety._sweeps_compiled, safety._deadlock_compiled = impl, rule
-            nl = NeighborList(0.6, kernel="numpy")
-            nl.force_kernel("numba")  # route through the loop entry points
-            got = safety.separate_agents(x, u, v, 0.23, 10.0, nl)
-            assert np.array_equal(got, ref)
-        i, j, diff, d2 = NeighborList(0.6, kernel="numpy").pairs(x)
-        _, converged, _ = safety.separation_sweeps(u.copy(), i, j, diff, d2, v, 0.23, 10.0, 6)
-        assert converged == (crowd > 1.0)  # the hemmed-in case reaches the deadlock rule
-    finally:
-        safety._sweeps_compiled, safety._deadlock_compiled, nb._filter_compiled = compiled, deadlock, filt
+    def agent_by_agent():
+        nl = NeighborList(0.6, kernel="numpy")
+        nl.force_kernel("numba")  # route through the agent-by-agent entry points
+        return safety.separate_agents(x, u, v, 0.23, 10.0, nl)
+
+    runs = []
+    if accel.have_numba():
+        before = accel.threads()
+        for count in (1, 2):
+            accel.set_threads(count)
+            monkeypatch.setattr(safety, "PARALLEL_ENDS", 1)  # threaded from the first pair
+            runs.append(agent_by_agent())
+            monkeypatch.setattr(safety, "PARALLEL_ENDS", 10**9)
+            runs.append(agent_by_agent())
+        accel.set_threads(before)
+    for name in ("limits", "agent_sweeps", "agent_deadlock"):
+        kernel = getattr(safety, f"_{name}_compiled")
+        monkeypatch.setattr(safety, f"_{name}_compiled", _loop_twin(kernel.py_func))
+    monkeypatch.setattr(safety, "_settle_compiled", safety.settle_signed_zeros)
+    runs.append(agent_by_agent())
+    for got in runs:
+        assert np.array_equal(got, ref)
+        assert np.array_equal(np.signbit(got), np.signbit(ref))
+    # the hemmed-in crowd reaches the deadlock rule: some agent violates a limit in every sweep
+    nl = NeighborList(0.6, kernel="numpy")
+    i, j = nl.candidates(x)
+    start, ends = pair_ends_by_agent_loops(n, i, j)
+    assert all(np.array_equal(a, b) for a, b in zip((start, ends), pair_ends_by_agent(n, i, j), strict=True))
+    nl.force_kernel("numba")
+    limits = safety.PairLimits().compute(x, v, nl, 0.23, 10.0)
+    used = np.empty(n, dtype=np.int64)
+    safety.agent_sweeps_loops(u.copy(), limits.start_, limits.kept_, *limits.buffers_, 6, used)
+    assert (used.max() == 6) == (crowd < 1.0)
+
+
+def test_pair_ends_by_agent_by_hand():
+    from swarmshape.neighbors import pair_ends_by_agent, pair_ends_by_agent_loops
+
+    i, j = np.array([2, 0, 2, 1]), np.array([3, 2, 0, 3])
+    for impl in (pair_ends_by_agent, pair_ends_by_agent_loops):
+        start, ends = impl(4, i, j)
+        # agent 0: i of pair 1, then j of pair 2; agent 2: i of pairs 0 and 2, then j of pair 1
+        assert start.tolist() == [0, 2, 3, 6, 8]
+        assert ends.tolist() == [1, 6, 3, 0, 2, 5, 4, 7]
 
 
 def test_sensing_verlet_list_matches_fresh_world():

@@ -18,12 +18,16 @@ import math
 
 import numpy as np
 
-from ..accel import have_numba, njit
+from ..accel import have_numba, njit, njit_parallel, prange
 from ..arrays import rowdot, rows, where_rows
 from ..neighbors import NeighborList, scatter_add
 
-__all__ = ["SafetyFilter", "separate_agents", "keep_off_obstacles", "min_separation", "delayed_barrier_rate",
+__all__ = ["SafetyFilter", "PairLimits", "separate_agents", "keep_off_obstacles", "min_separation", "delayed_barrier_rate",
            "plant_errors"]
+
+
+#: Jacobi sweeps of :func:`separate_agents` before its deadlock rule.
+SWEEPS = 6
 
 
 def deadlock_creep(gamma: float, min_distance: float) -> float:
@@ -43,7 +47,7 @@ def separate_agents(
     min_distance: float,
     gamma: float,
     neighbors: NeighborList,
-    sweeps: int = 6,
+    sweeps: int = SWEEPS,
     pairs: tuple | None = None,
 ) -> np.ndarray:
     """Velocity commands ``(N, 2)`` with no agent closing on a neighbour faster than allowed.
@@ -65,24 +69,22 @@ def separate_agents(
     neighbors
         Verlet list whose cutoff covers the pairs that can come close in a step.
         Its ``kernel_`` also picks how the sweeps run: the numpy expression
-        below, or the same arithmetic compiled (:func:`separation_sweeps`),
-        with bit-identical results.
+        below over both directions of every pair, or compiled agent by agent
+        (:class:`PairLimits`; threaded from ``PARALLEL_ENDS`` pair ends), with
+        bit-identical results.
     sweeps
         Jacobi sweeps before the deadlock rule.
     pairs
         ``neighbors.pairs(positions)`` when the caller already has them (the
-        filter chain separates twice at the same positions).
+        numpy expression only).
     """
+    creep = deadlock_creep(gamma, min_distance)
+    if neighbors.backend == "numba":
+        limits = PairLimits().compute(positions, velocities, neighbors, min_distance, gamma)
+        return limits.separate(u, creep, sweeps)
     u = np.array(u, dtype=float, copy=True)
     i, j, diff, d2 = neighbors.pairs(positions) if pairs is None else pairs
     if len(i) == 0:
-        return u
-    creep = deadlock_creep(gamma, min_distance)
-    if neighbors.backend == "numba":
-        u, converged, directions = _sweeps_compiled(u, i, j, diff, d2, np.ascontiguousarray(velocities, dtype=float),
-                                                    float(min_distance), float(gamma), int(sweeps))
-        if not converged:
-            _deadlock_compiled(u, *directions, float(creep))
         return u
     d = np.sqrt(np.maximum(d2, 1e-24))
     nrm = diff / d[:, None]  # from j to i
@@ -133,101 +135,196 @@ def _stop_creep_into_others(u: np.ndarray, still: np.ndarray, me: np.ndarray, n_
     return u
 
 
-def separation_sweeps(u, i, j, diff, d2, vel, min_distance, gamma, sweeps):
-    """The Jacobi sweeps of :func:`separate_agents` as loops (compiled with numba when installed).
+def pair_ends_limits_loops(x, i, j, start, ends, vel, cutoff2, min_distance, gamma, nx, ny, lim, toward, kept):
+    """Each agent's barrier limits against its neighbours within ``sqrt(cutoff2)``, grouped by agent.
 
-    Same arithmetic in the same order as the numpy expression (the pair
-    directions ``i → j`` then ``j → i``; each sweep's corrections summed per
-    agent in pair order, as ``np.bincount`` does), so the result is
-    bit-identical. Updates ``u`` in place; returns ``(u, converged,
-    directions)``: ``directions = (me, nx, ny, lim, toward)`` over both
-    directions of every pair, for :func:`deadlock_rule_loops` where the
-    sweeps did not converge.
+    ``start``, ``ends``: the candidate pairs' ends by agent
+    (:meth:`~swarmshape.neighbors.NeighborList.ends_by_agent`). For agent
+    ``a`` the kept ends are written to ``nx, ny, lim, toward[start[a]:
+    start[a] + kept[a]]`` in that order: the unit direction from the
+    neighbour to ``a``, the allowed closing speed ``gamma (d - min_distance)``
+    and the neighbour's observed speed toward ``a`` (never negative). The
+    distances are computed as :func:`~swarmshape.neighbors.filter_pairs_loops`
+    computes them, so the numbers are those of the pair-ordered expression of
+    :func:`separate_agents`. A ``prange`` loop over the agents, each writing
+    its own slots: the same numbers for any thread count.
     """
+    n = len(start) - 1
     p = len(i)
-    n = u.shape[0]
-    m = 2 * p
-    me = np.empty(m, dtype=np.int64)
-    nx = np.empty(m)
-    ny = np.empty(m)
-    lim = np.empty(m)
-    toward = np.empty(m)
-    for k in range(p):
-        d = np.sqrt(max(d2[k], 1e-24))
-        ax = diff[k, 0] / d
-        ay = diff[k, 1] / d
-        al = gamma * (d - min_distance)
-        me[k] = i[k]
-        me[p + k] = j[k]
-        nx[k] = ax
-        ny[k] = ay
-        nx[p + k] = -ax
-        ny[p + k] = -ay
-        lim[k] = al
-        lim[p + k] = al
-        o = j[k]
-        toward[k] = max(vel[o, 0] * ax + vel[o, 1] * ay, 0.0)
-        o = i[k]
-        toward[p + k] = max(vel[o, 0] * -ax + vel[o, 1] * -ay, 0.0)
-    acc = np.zeros((n, 2))
-    for _ in range(sweeps):
-        acc[:] = 0.0
-        any_bad = False
-        for k in range(m):
-            a = me[k]
-            excess = toward[k] - (u[a, 0] * nx[k] + u[a, 1] * ny[k]) - lim[k]
-            if excess > 1e-12:
-                acc[a, 0] += excess * nx[k]
-                acc[a, 1] += excess * ny[k]
-                any_bad = True
-        if not any_bad:
-            return u, True, (me, nx, ny, lim, toward)
-        for a in range(n):
-            u[a, 0] += acc[a, 0]
-            u[a, 1] += acc[a, 1]
-    return u, False, (me, nx, ny, lim, toward)
+    for a in prange(n):
+        c = start[a]
+        for s in range(start[a], start[a + 1]):
+            k = ends[s]
+            q = k if k < p else k - p
+            dx = x[i[q], 0] - x[j[q], 0]
+            dy = x[i[q], 1] - x[j[q], 1]
+            d2 = dx * dx + dy * dy
+            if not d2 <= cutoff2:
+                continue
+            d = np.sqrt(max(d2, 1e-24))
+            ax = dx / d
+            ay = dy / d
+            o = j[q]
+            if k >= p:  # the pair seen from its j end
+                ax = -ax
+                ay = -ay
+                o = i[q]
+            nx[c] = ax
+            ny[c] = ay
+            lim[c] = gamma * (d - min_distance)
+            toward[c] = max(vel[o, 0] * ax + vel[o, 1] * ay, 0.0)
+            c += 1
+        kept[a] = c - start[a]
 
 
-def deadlock_rule_loops(u, me, nx, ny, lim, toward, creep):
-    """The deadlock rule of :func:`separate_agents` over both directions of every pair, ``u`` in place.
+def agent_sweeps_loops(u, start, kept, nx, ny, lim, toward, sweeps, used):
+    """The Jacobi sweeps of :func:`separate_agents`, agent by agent; ``u`` in place.
 
-    An agent still closing on a neighbour too fast backs away at ``creep``
-    along the sum of the directions it violates (summed in pair order, as
-    ``np.bincount``), and stops instead where that creep closes on any
-    neighbour faster than its barrier allows.
+    An agent's correction in a sweep depends on its own command only, so
+    each agent runs its sweeps until it violates nothing (``used[a]``: the
+    sweeps it changed its command in), summing its corrections in the order
+    of its ends (:func:`pair_ends_limits_loops`), which is the order
+    ``np.bincount`` sums the pair-ordered expression in. A ``prange`` loop,
+    each agent writing its own row.
     """
     n = u.shape[0]
-    away = np.zeros((n, 2))
-    still = np.zeros(n, dtype=np.bool_)
-    for k in range(len(me)):
-        a = me[k]
-        closing = toward[k] - (u[a, 0] * nx[k] + u[a, 1] * ny[k])
-        if closing - lim[k] > 1e-9 and closing > 0:
-            away[a, 0] += nx[k]
-            away[a, 1] += ny[k]
-            still[a] = True
-    for a in range(n):
-        if still[a]:
-            norm = np.sqrt(away[a, 0] * away[a, 0] + away[a, 1] * away[a, 1])
-            if norm > 1e-9:
-                u[a, 0] = away[a, 0] / norm * creep
-                u[a, 1] = away[a, 1] / norm * creep
-            else:
-                u[a, 0] = 0.0
-                u[a, 1] = 0.0
-    stop = np.zeros(n, dtype=np.bool_)
-    for k in range(len(me)):
-        a = me[k]
-        if still[a] and -(u[a, 0] * nx[k] + u[a, 1] * ny[k]) > max(lim[k], 0.0) + 1e-12:
-            stop[a] = True
-    for a in range(n):
-        if stop[a]:
+    for a in prange(n):
+        s0 = start[a]
+        s1 = s0 + kept[a]
+        ux = u[a, 0]
+        uy = u[a, 1]
+        count = 0
+        for _ in range(sweeps):
+            accx = 0.0
+            accy = 0.0
+            bad = False
+            for s in range(s0, s1):
+                excess = toward[s] - (ux * nx[s] + uy * ny[s]) - lim[s]
+                if excess > 1e-12:
+                    accx += excess * nx[s]
+                    accy += excess * ny[s]
+                    bad = True
+            if not bad:
+                break
+            ux += accx
+            uy += accy
+            count += 1
+        used[a] = count
+        u[a, 0] = ux
+        u[a, 1] = uy
+
+
+def agent_deadlock_loops(u, start, kept, nx, ny, lim, toward, sweeps, creep, used):
+    """The deadlock rule of :func:`separate_agents` for the agents that changed their command in every sweep.
+
+    Such an agent still closing on a neighbour too fast backs away at
+    ``creep`` along the sum of the directions it violates (in the order of
+    its ends), and stops instead where that creep closes on any neighbour
+    faster than its barrier allows. A ``prange`` loop, ``u`` in place.
+    """
+    n = u.shape[0]
+    for a in prange(n):
+        if used[a] < sweeps:
+            continue
+        s0 = start[a]
+        s1 = s0 + kept[a]
+        awx = 0.0
+        awy = 0.0
+        still = False
+        for s in range(s0, s1):
+            closing = toward[s] - (u[a, 0] * nx[s] + u[a, 1] * ny[s])
+            if closing - lim[s] > 1e-9 and closing > 0:
+                awx += nx[s]
+                awy += ny[s]
+                still = True
+        if not still:
+            continue
+        norm = np.sqrt(awx * awx + awy * awy)
+        if norm > 1e-9:
+            u[a, 0] = awx / norm * creep
+            u[a, 1] = awy / norm * creep
+        else:
             u[a, 0] = 0.0
             u[a, 1] = 0.0
+        for s in range(s0, s1):
+            if -(u[a, 0] * nx[s] + u[a, 1] * ny[s]) > max(lim[s], 0.0) + 1e-12:
+                u[a, 0] = 0.0
+                u[a, 1] = 0.0
+                break
 
 
-_sweeps_compiled = njit(separation_sweeps)
-_deadlock_compiled = njit(deadlock_rule_loops)
+def settle_signed_zeros(u, used):
+    """Add ``+0.0`` to the agents that stopped before the last sweep any agent took, in place.
+
+    The pair-ordered expression adds every sweep's (zero) correction to
+    every agent, which turns a ``-0.0`` component into ``+0.0``; this keeps
+    the results bit-identical to it.
+    """
+    last = 0
+    for a in range(len(used)):
+        last = max(last, used[a])
+    for a in range(len(used)):
+        if used[a] < last:
+            u[a, 0] += 0.0
+            u[a, 1] += 0.0
+
+
+#: Pair ends (two per candidate pair) from which :class:`PairLimits` runs threaded. Measured on this project's
+#: 2-core machine: the threads cost as much as they save at about 8,000 ends (1.4x faster at 10,000 in a packed
+#: crowd of 200 agents, 1.2x slower at 4,400-5,800 ends).
+PARALLEL_ENDS = 8192
+
+_limits_compiled = njit_parallel(pair_ends_limits_loops)
+_agent_sweeps_compiled = njit_parallel(agent_sweeps_loops)
+_agent_deadlock_compiled = njit_parallel(agent_deadlock_loops)
+_settle_compiled = njit(settle_signed_zeros)
+
+
+class PairLimits:
+    """The barrier limits of every agent against its neighbours, grouped by agent (one step's positions).
+
+    Built by :meth:`compute`; :meth:`separate` runs the sweeps of
+    :func:`separate_agents` on a command with them, so the two separations
+    of :class:`SafetyFilter` share one pass over the pairs. The buffers are
+    kept between steps (a fresh array of a few megabytes costs its page
+    faults).
+    """
+
+    def __init__(self):
+        self.start_ = np.zeros(1, dtype=np.int64)
+        self.kept_ = np.zeros(0, dtype=np.int64)
+        self.buffers_ = np.zeros((4, 0))
+        self.wide_ = False
+
+    def compute(self, positions: np.ndarray, velocities: np.ndarray, neighbors: NeighborList, min_distance: float,
+                gamma: float) -> PairLimits:
+        """The limits at ``positions`` for neighbours' observed ``velocities`` (scenario units, per second)."""
+        x = np.ascontiguousarray(positions, dtype=float)
+        i, j = neighbors.candidates(x)
+        start, ends = neighbors.ends_by_agent(len(x))
+        if self.buffers_.shape[1] < len(ends):
+            self.buffers_ = np.empty((4, len(ends)))
+        if len(self.kept_) != len(x):
+            self.kept_ = np.empty(len(x), dtype=np.int64)
+        self.wide_ = len(ends) >= PARALLEL_ENDS
+        kernel = _limits_compiled.parallel if self.wide_ else _limits_compiled
+        nx, ny, lim, toward = self.buffers_
+        kernel(x, i, j, start, ends, np.ascontiguousarray(velocities, dtype=float),
+               neighbors.cutoff * neighbors.cutoff, float(min_distance), float(gamma), nx, ny, lim, toward, self.kept_)
+        self.start_ = start
+        return self
+
+    def separate(self, u: np.ndarray, creep: float, sweeps: int) -> np.ndarray:
+        """:func:`separate_agents` of a copy of ``u`` ``(N, 2)`` with these limits."""
+        u = np.array(u, dtype=float, copy=True)
+        used = np.empty(len(u), dtype=np.int64)
+        sweep = _agent_sweeps_compiled.parallel if self.wide_ else _agent_sweeps_compiled
+        deadlock = _agent_deadlock_compiled.parallel if self.wide_ else _agent_deadlock_compiled
+        args = (self.start_, self.kept_, *self.buffers_)
+        sweep(u, *args, int(sweeps), used)
+        deadlock(u, *args, int(sweeps), float(creep), used)
+        _settle_compiled(u, used)
+        return u
 
 
 def keep_off_obstacles(
@@ -436,12 +533,21 @@ class SafetyFilter:
                     self.min_separation + 2.0 * max_speed / self.gamma)
         # a wide skin: the list is short, and rebuilding it is the dearer part
         self.neighbors = NeighborList(reach, skin=0.5 * reach)
+        self.limits_ = PairLimits()
 
     def __call__(self, positions, u, velocities, hit_points, pre=None) -> np.ndarray:
         """Filtered commands ``(N, 2)``; ``pre(u)`` may adjust them after the first saturation."""
         u = self._clip(np.asarray(u, dtype=float), self.max_speed)
         if pre is not None:
             u = pre(u)
+        if self.neighbors.backend == "numba":
+            # both separations at the same positions share one pass over the pairs
+            limits = self.limits_.compute(positions, velocities, self.neighbors, self.min_separation, self.gamma)
+            creep = deadlock_creep(self.gamma, self.min_separation)
+            u = limits.separate(u, creep, SWEEPS)
+            u = keep_off_obstacles(positions, u, hit_points, self.obstacle_distance, self.gamma)
+            u = limits.separate(u, creep, SWEEPS)
+            return self._clip(u, self.max_speed)
         close = self.neighbors.pairs(positions)
         u = separate_agents(positions, u, velocities, self.min_separation, self.gamma, self.neighbors, pairs=close)
         u = keep_off_obstacles(positions, u, hit_points, self.obstacle_distance, self.gamma)
