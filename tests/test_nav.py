@@ -287,6 +287,28 @@ def _seeing_wall(x_wall: float, t: float, span=(0.0, 20.0), ys=(5.0,)):
                        ray_angles=ang)
 
 
+def test_an_obstacle_seen_where_the_map_was_sure_of_free_space_is_a_mover():
+    from swarmshape.nav.navigator import MOVER_FREE_SCANS, MOVER_MEMORY
+
+    route = Route(period=0.0)
+    route.reset(_context())
+    t = 0.0
+    for _ in range(MOVER_FREE_SCANS + 3):  # a wall 4 m ahead, the way to it seen free again and again
+        t += 0.25
+        route.observe(_seeing_wall(12.0, t, span=(-100.0, 100.0)))
+        assert len(route.moving_points()) == 0  # a wall seen from the first scan on is no mover
+    t += 0.25
+    route.observe(_seeing_wall(10.0, t, span=(3.0, 7.0)))  # something came into the free space
+    movers = route.moving_points()
+    assert len(movers) > 0
+    assert np.all(np.abs(movers[:, 0] - 10.0) <= route.spec_.cell)
+    assert np.all((movers[:, 1] > 2.5) & (movers[:, 1] < 7.5))
+    for _ in range(3):  # it stays: its cells' evidence turns occupied, and after MOVER_MEMORY it is forgotten
+        t += MOVER_MEMORY / 2
+        route.observe(_seeing_wall(10.0, t, span=(3.0, 7.0)))
+    assert len(route.moving_points()) == 0
+
+
 def test_with_no_route_on_the_map_the_planner_heads_straight_and_doubts_the_map():
     route = Route(period=0.0)
     route.reset(_context())
@@ -408,6 +430,63 @@ def test_a_routed_region_clear_only_where_it_stands_steps_on():
         moved[route] = planner.center - centre
     assert np.allclose(moved[True], [0.3, 0.0])  # with a route: one step along it
     assert np.allclose(moved[False], [0.0, 0.0])  # the thesis's planner stays where it fits
+
+
+def _planner_seeing_a_mover(mover: bool):
+    """A routed planner whose swarm saw the way ahead free, then (``mover``) something come into it at x = 10 m."""
+    from swarmshape.nav.navigator import MOVER_FREE_SCANS
+
+    planner = strategies.make("ellipse", {"route": True})
+    planner.reset(_context(), np.random.default_rng(0))
+    t = 0.0
+    for _ in range(MOVER_FREE_SCANS + 3):
+        t += 0.25
+        planner.navigator().observe(_seeing_wall(12.0, t, span=(-100.0, 100.0)))
+    obs = _seeing_wall(10.0 if mover else 12.0, t + 0.25, span=(3.0, 7.0) if mover else (-100.0, 100.0))
+    planner.navigator().observe(obs)
+    return planner, obs.hit_points[np.isfinite(obs.ranges)]
+
+
+def test_ringed_points_circle_each_point():
+    from swarmshape.regions.ellipse import ringed
+
+    ring = ringed(np.array([[0.0, 0.0], [5.0, 1.0]]), 2.0, 8)
+    assert ring.shape == (18, 2) and np.allclose(ring[:2], [[0.0, 0.0], [5.0, 1.0]])
+    assert np.allclose(np.linalg.norm(ring[2:10], axis=1), 2.0)
+    assert np.allclose(np.linalg.norm(ring[10:] - [5.0, 1.0], axis=1), 2.0)
+
+
+def test_paired_cells_keep_hits_with_a_neighbour():
+    from swarmshape.nav.navigator import paired_cells
+
+    shape = (5, 6)
+    cells = np.array([0, 7, 20, 29, 23])  # (0,0)-(1,1) touch diagonally; (3,2) and (3,5) stand alone; (4,5) by (3,5)
+    assert sorted(paired_cells(cells, shape).tolist()) == [0, 7, 23, 29]
+    assert paired_cells(np.array([5, 6]), shape).size == 0  # (0,5) and (1,0): neighbours in the flat index only
+    assert paired_cells(np.array([3]), shape).size == 0
+
+
+@pytest.mark.parametrize("mover", [True, False], ids=["mover", "wall"])
+def test_a_routed_region_keeps_a_movers_way_clear(mover):
+    from swarmshape.control.ellipse import MOVER_LOOKAHEAD
+
+    east = np.array([1.0, 0.0])
+    planner, seen = _planner_seeing_a_mover(mover)
+    movers = planner.navigator().moving_points()
+    assert (len(movers) > 0) == mover
+    # the region's edge stops short of the ring round the reading at x = 10 m (top speed 1 m/s)
+    inner = 10.0 + 0.5 * planner.navigator().spec_.cell - MOVER_LOOKAHEAD * 1.0
+    margin = 0.5 * planner.clearance_margin
+    centre = np.array([inner - 1.0 - margin - 0.15, 5.0])
+    planner.set_region(center=centre, a=1.0, b=1.0, theta=0.0)
+    planner._move_region(planner._with_movers(seen), np.tile(centre, (4, 1)), np.ones(4, bool), east, 0.3,
+                         (1.0, 1.0, 0.0))
+    moved = planner.center - centre
+    if mover:
+        assert moved[0] < 0.3 - 1e-9  # the full step east would enter the mover's ring
+        assert planner.center[0] + 1.0 + margin <= inner + 1e-9
+    else:
+        assert np.allclose(moved, [0.3, 0.0])  # a wall seen from the first scan on is no mover
 
 
 def _planner_seeing_wall(route=True):

@@ -47,6 +47,7 @@ from ..regions.ellipse import (
     initial_radius,
     normalized_radius,
     outside_region,
+    ringed,
     search_region_move,
 )
 from .base import Observation, Plan, Strategy, VirtualRegion, booleans, positive
@@ -94,6 +95,12 @@ DETOUR_SPEED = 0.8
 FULL_GAIN_AGENTS = 50.0
 #: A candidate region must stay this fraction of the clearance off every sensed point.
 REGION_MARGIN = 0.5
+#: Seconds of travel at the swarm's top speed kept between a routed region and where a moving obstacle was seen
+#: coming (:meth:`~swarmshape.nav.navigator.Route.moving_points`): the region leaves a mover's way before
+#: the mover reaches its members, who cannot part faster than the barrier lets them yield link by link.
+MOVER_LOOKAHEAD = 2.0
+#: Points on the circle of that radius round each point where a moving obstacle was seen.
+MOVER_RING = 8
 #: ``max_aspect`` without a route: a gap needing a longer ellipse is treated as closed and the region goes round it.
 STRAIGHT_MAX_ASPECT = 8.0
 #: ``max_aspect`` with a route: going round is the route's job, and where it leads through a gap the
@@ -679,7 +686,7 @@ class EllipseStrategy(Strategy):
         self._update_waiting(gap, pts)
         a_new, b_new, th_new = self._relaxed_shape(*target_shape)
         step = self._region_speed(x, members, oe, dist) * self.period_
-        self._move_region(pts_all, x, members, steer, step, (a_new, b_new, th_new))
+        self._move_region(self._with_movers(pts_all), x, members, steer, step, (a_new, b_new, th_new))
         info = {"b_fs": b_fs, "obstacle_points": float(len(pts_all)), "region_waiting": float(self.waiting_),
                 "stuck_agents": float(self.stuck_.sum())}
         if self.formation_ is not None:
@@ -888,6 +895,15 @@ class EllipseStrategy(Strategy):
             follow = 0.0
         v = min(self.k_v * dist, self.region_speed * self.vmax_) * follow
         return 0.0 if self.waiting_ else v
+
+    def _with_movers(self, pts_all: np.ndarray) -> np.ndarray:
+        """The sensed points and, with a route, a ring of :data:`MOVER_LOOKAHEAD` s of travel round every moving obstacle seen."""
+        if self.route_ is None:
+            return pts_all
+        movers = self.route_.moving_points()
+        if len(movers) == 0:
+            return pts_all
+        return np.vstack([pts_all, ringed(movers, MOVER_LOOKAHEAD * self.vmax_, MOVER_RING)])
 
     def _move_region(self, pts_all: np.ndarray, x: np.ndarray, members: np.ndarray, steer: np.ndarray,
                      step: float, new_shape: tuple[float, float, float]) -> None:

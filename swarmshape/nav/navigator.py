@@ -51,6 +51,12 @@ CLEARANCE_REACH_CELLS = 2
 KNOWN_FRACTION = 0.5
 #: Evidence of occupied cells kept when no route reaches the goal (the map's old evidence is doubted).
 DOUBT_FACTOR = 0.5
+#: A hit in a cell whose evidence says free by at least this many more crossings than hits (log-odds at or
+#: below this many ``l_free``) is a moving obstacle's face: a wall's cells are hit more often than a grazing ray
+#: crosses them, so they never gather that much free evidence.
+MOVER_FREE_SCANS = 5
+#: Seconds the cells where a moving obstacle was seen are remembered (:meth:`Route.moving_points`).
+MOVER_MEMORY = 1.0
 
 
 class Route(Parameters):
@@ -164,6 +170,7 @@ class Route(Parameters):
         self.changed_ = True
         self.built_at_ = -math.inf
         self.t_ = 0.0  # time of the last observation [s]
+        self.movers_: list[tuple[float, np.ndarray]] = []  # (time, cell centres) of moving obstacles seen
         self.stats_ = {"map_updates": 0, "route_builds": 0, "route_fields": 0, "route_blocked": 0,
                        "map_time": 0.0, "route_time": 0.0}
 
@@ -186,6 +193,7 @@ class Route(Parameters):
                               u.mask[idx], *self.range_, trace=self._traced(len(idx), obs.ranges.shape[1]))
         touched = np.concatenate([free, occ])
         before = self._occupied_at(touched, obs.t)
+        self._note_movers(occ, float(obs.t))
         update_log_odds(self.log_odds_, self.seen_, self.dynamic_, self.last_hit_, free, occ, float(obs.t),
                         l_free=float(self.l_free), l_occ=float(self.l_occ), l_min=-float(self.l_max),
                         l_max=float(self.l_max))
@@ -194,6 +202,27 @@ class Route(Parameters):
         self.t_ = float(obs.t)
         self.stats_["map_updates"] += 1
         self.stats_["map_time"] += time.perf_counter() - t0
+
+    def _note_movers(self, occ: np.ndarray, t: float) -> None:
+        """Remember this scan's hits that the map was sure were free (before it adds the scan), in pairs."""
+        sure_free = self.log_odds_.reshape(-1)[occ] <= MOVER_FREE_SCANS * float(self.l_free)
+        cells = paired_cells(occ[sure_free], self.spec_.shape)
+        iy, ix = np.divmod(cells, self.spec_.shape[1])
+        self.movers_ = [(u, p) for u, p in self.movers_ if t - u < MOVER_MEMORY] + [(t, self.spec_.centres(iy, ix))]
+
+    def moving_points(self) -> np.ndarray:
+        """``(P, 2)`` centres of the cells where a moving obstacle was seen in the last ``MOVER_MEMORY`` seconds.
+
+        A cell counts when a hit lands where the map had gathered at least
+        ``MOVER_FREE_SCANS`` crossings' more free evidence than hits, next to
+        another such hit of the same scan (:func:`paired_cells`): what lies
+        there now came after the swarm had seen the place empty. A
+        moving obstacle's face that comes toward the swarm is seen this way;
+        one that moves away uncovers cells the map held occupied, and is not.
+        """
+        if not self.movers_:
+            return np.zeros((0, 2))
+        return np.vstack([p for _, p in self.movers_])
 
     def _occupied_now(self, t: float) -> np.ndarray:
         return occupied(self.log_odds_, self.dynamic_, self.last_hit_, t, self.fade)
@@ -404,6 +433,28 @@ class Route(Parameters):
         return {"map_update_ms_mean": 1e3 * s["map_time"] / max(1, s["map_updates"]),
                 "route_build_ms_mean": 1e3 * s["route_time"] / max(1, builds),
                 "map_update_ms_total": 1e3 * s["map_time"], "route_ms_total": 1e3 * s["route_time"]}
+
+
+def paired_cells(cells: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """The flat ``cells`` with another of them among their eight neighbours (grid ``shape = (ny, nx)``).
+
+    A moving obstacle's face enters several cells at once; a wall's cell
+    that a grazing ray had crossed often enough is hit alone.
+    """
+    cells = np.asarray(cells, dtype=np.int64)
+    if len(cells) < 2:
+        return cells[:0]
+    ny, nx = shape
+    iy, ix = np.divmod(cells, nx)
+    paired = np.zeros(len(cells), dtype=bool)
+    for oy in (-1, 0, 1):
+        for ox in (-1, 0, 1):
+            if oy == 0 and ox == 0:
+                continue
+            y, x = iy + oy, ix + ox
+            inside = (y >= 0) & (y < ny) & (x >= 0) & (x < nx)
+            paired |= inside & np.isin(y * nx + x, cells)
+    return cells[paired]
 
 
 def route_problems(spec) -> list[str]:

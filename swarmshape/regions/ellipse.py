@@ -27,6 +27,7 @@ __all__ = [
     "cohesion_distance",
     "candidate_shapes",
     "search_region_move",
+    "ringed",
     "back_away",
     "centre_slide",
     "centre_step",
@@ -251,6 +252,18 @@ def candidate_shapes(target: tuple[float, float, float], current: tuple[float, f
     """
     a, b, th = current
     return [target, current] + [(a, b, th + da) for da in ROTATION_TRIALS]
+
+
+def ringed(points: np.ndarray, radius: float, k: int) -> np.ndarray:
+    """``points`` ``(P, 2)`` and ``k`` points on the circle of ``radius`` round each: ``(P (k + 1), 2)``.
+
+    A region kept clear of these keeps about ``radius`` from every point
+    (the ring's chords come within ``radius cos(pi / k)``).
+    """
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    ang = 2.0 * np.pi * np.arange(k) / k
+    ring = radius * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    return np.vstack([p, (p[:, None, :] + ring[None]).reshape(-1, 2)])
 
 
 def search_region_move(points: np.ndarray, center: np.ndarray, steer: np.ndarray, step: float,
