@@ -53,7 +53,7 @@ KNOWN_FRACTION = 0.5
 DOUBT_FACTOR = 0.5
 #: A hit in a cell whose evidence says free by at least this many more crossings than hits (log-odds at or
 #: below this many ``l_free``) is a moving obstacle's face: a wall's cells are hit more often than a grazing ray
-#: crosses them, so they never gather that much free evidence.
+#: crosses them, so they seldom gather that much free evidence (and such a cell is hit alone: :func:`paired_cells`).
 MOVER_FREE_SCANS = 5
 #: Seconds the cells where a moving obstacle was seen are remembered (:meth:`Route.moving_points`).
 MOVER_MEMORY = 1.0
