@@ -447,6 +447,38 @@ def _planner_seeing_a_mover(mover: bool):
     return planner, obs.hit_points[np.isfinite(obs.ranges)]
 
 
+def test_a_movers_velocity_is_its_faces_displacement_between_scans():
+    from swarmshape.nav.navigator import MOVER_BASELINE, MOVER_FREE_SCANS
+
+    route = Route(period=0.0)
+    route.reset(_context())
+    t = 0.0
+    for _ in range(MOVER_FREE_SCANS + 3):
+        t += 0.25
+        route.observe(_seeing_wall(12.0, t, span=(-100.0, 100.0)))
+    route.observe(_seeing_wall(10.6, t + 0.25, span=(3.0, 7.0)))  # a face comes toward the agents at x = 8 m
+    pts, vel = route.movers()
+    assert len(pts) and np.isnan(vel).all()  # one scan: no velocity yet
+    route.observe(_seeing_wall(10.2, t + 0.25 + MOVER_BASELINE, span=(3.0, 7.0)))
+    pts, vel = route.movers()
+    assert len(pts) and np.all(np.abs(pts[:, 0] - 10.2) <= route.spec_.cell)
+    known = np.isfinite(vel[:, 0])
+    assert known.mean() > 0.5
+    assert np.allclose(vel[known, 0], -0.4 / MOVER_BASELINE, atol=route.spec_.cell / MOVER_BASELINE)
+    # averaged over the face, each cell's heading is within 20 degrees of the face's true motion
+    assert np.all(np.abs(vel[known, 1]) < np.tan(np.radians(20.0)) * np.abs(vel[known, 0]))
+
+
+def test_the_side_behind_a_mover_is_the_side_it_has_left():
+    from swarmshape.regions.ellipse import behind_side
+
+    north = np.array([0.0, 1.0])  # left of north is west
+    assert behind_side(north, np.array([[0.5, 0.0], [0.4, 0.1]])) == 1.0  # it goes east: pass it on the west
+    assert behind_side(north, np.array([[-0.5, 0.0], [np.nan, np.nan]])) == -1.0
+    assert behind_side(north, np.full((2, 2), np.nan)) is None  # no velocity known
+    assert behind_side(north, np.array([[0.0, -0.5]])) is None  # it comes head on: no side is behind it
+
+
 def test_ringed_points_circle_each_point():
     from swarmshape.regions.ellipse import ringed
 

@@ -39,6 +39,7 @@ from ..neighbors import NeighborList, decay_pair_sum, pair_sum
 from ..regions.ellipse import (
     average_distance,
     back_away,
+    behind_side,
     candidate_shapes,
     centre_slide,
     cohesion_distance,
@@ -686,6 +687,7 @@ class EllipseStrategy(Strategy):
         self._update_waiting(gap, pts)
         a_new, b_new, th_new = self._relaxed_shape(*target_shape)
         step = self._region_speed(x, members, oe, dist) * self.period_
+        self._pass_behind_movers(steer)
         self._move_region(self._with_movers(pts_all), x, members, steer, step, (a_new, b_new, th_new))
         info = {"b_fs": b_fs, "obstacle_points": float(len(pts_all)), "region_waiting": float(self.waiting_),
                 "stuck_agents": float(self.stuck_.sum())}
@@ -895,6 +897,19 @@ class EllipseStrategy(Strategy):
             follow = 0.0
         v = min(self.k_v * dist, self.region_speed * self.vmax_) * follow
         return 0.0 if self.waiting_ else v
+
+    def _pass_behind_movers(self, steer: np.ndarray) -> None:
+        """With a route, slide toward the side the moving obstacles seen have left (:func:`behind_side`).
+
+        A region whose way on a mover's ring blocks slides sideways; sliding
+        the way the mover goes keeps it beside the mover along its lane.
+        """
+        if self.route_ is None:
+            return
+        _, vel = self.route_.movers()
+        side = behind_side(steer, vel)
+        if side is not None:
+            self.slide_side_ = side
 
     def _with_movers(self, pts_all: np.ndarray) -> np.ndarray:
         """The sensed points and, with a route, a ring of :data:`MOVER_LOOKAHEAD` s of travel round every moving obstacle seen."""

@@ -20,6 +20,7 @@ from collections import OrderedDict
 from typing import Any
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..limits import MAX_INT, short_repr
 from ..registry import Parameters, check_keyword_params
@@ -57,6 +58,16 @@ DOUBT_FACTOR = 0.5
 MOVER_FREE_SCANS = 5
 #: Seconds the cells where a moving obstacle was seen are remembered (:meth:`Route.moving_points`).
 MOVER_MEMORY = 1.0
+#: Shortest time between the two scans a moving obstacle's velocity is estimated from [s]: two replans of
+#: the default period, so that a mover of a third of the swarm's speed has crossed a cell of a body radius.
+MOVER_BASELINE = 0.5
+#: Cells round each cell of a moving obstacle's face whose velocities are averaged (:func:`face_mean`): a
+#: metre at the default cell of a body radius, the size of the smallest generated movers.
+MOVER_FACE_CELLS = 5
+#: A moving obstacle's face is matched between those scans only within this many times the swarm's top
+#: speed of travel (movers faster than that are not told from two different faces).
+MOVER_MATCH_SPEED = 2.0
+
 
 
 class Route(Parameters):
@@ -164,6 +175,7 @@ class Route(Parameters):
         self.look_ = float(self.lookahead if self.lookahead is not None else context.range_max)
         self.range_ = (float(context.range_min), float(context.range_max))
         self.body_ = body
+        self.max_speed_ = float(context.max_speed)
         self.speed_: np.ndarray | None = None
         self.los_ok_: np.ndarray | None = None
         self.fields_: OrderedDict[tuple, tuple[np.ndarray, tuple[np.ndarray, ...]]] = OrderedDict()
@@ -223,6 +235,35 @@ class Route(Parameters):
         if not self.movers_:
             return np.zeros((0, 2))
         return np.vstack([p for _, p in self.movers_])
+
+    def movers(self) -> tuple[np.ndarray, np.ndarray]:
+        """Where moving obstacles were seen and how fast they move: ``(points (P, 2), velocities (P, 2))``.
+
+        The latest scan's cells of :meth:`moving_points`, each with the
+        velocity of its face: the displacement from the nearest such cell of
+        a scan at least ``MOVER_BASELINE`` earlier, over the time between
+        them (a face seen head on moves along its normal), averaged over the
+        cells of the face within ``MOVER_FACE_CELLS`` cells (a cell's match
+        is off by up to a cell sideways, a face's ends to opposite sides). A cell with no
+        match within ``MOVER_MATCH_SPEED`` times the top speed has a NaN
+        velocity; with no such earlier scan every remembered cell is
+        returned, with NaN velocities.
+        """
+        seen = [(u, p) for u, p in self.movers_ if len(p)]
+        if not seen:
+            return np.zeros((0, 2)), np.zeros((0, 2))
+        t1, p1 = seen[-1]
+        earlier = [(u, p) for u, p in seen if t1 - u >= MOVER_BASELINE - 1e-9]
+        if not earlier:
+            pts = np.vstack([p for _, p in seen])
+            return pts, np.full(pts.shape, np.nan)
+        t0, p0 = earlier[0]
+        dt = t1 - t0
+        dist, k = cKDTree(p0).query(p1, distance_upper_bound=MOVER_MATCH_SPEED * self.max_speed_ * dt)
+        raw = np.full(p1.shape, np.nan)
+        ok = np.isfinite(dist)
+        raw[ok] = (p1[ok] - p0[k[ok]]) / dt
+        return p1, face_mean(p1, raw, MOVER_FACE_CELLS * self.spec_.cell)
 
     def _occupied_now(self, t: float) -> np.ndarray:
         return occupied(self.log_odds_, self.dynamic_, self.last_hit_, t, self.fade)
@@ -433,6 +474,22 @@ class Route(Parameters):
         return {"map_update_ms_mean": 1e3 * s["map_time"] / max(1, s["map_updates"]),
                 "route_build_ms_mean": 1e3 * s["route_time"] / max(1, builds),
                 "map_update_ms_total": 1e3 * s["map_time"], "route_ms_total": 1e3 * s["route_time"]}
+
+
+def face_mean(points: np.ndarray, values: np.ndarray, radius: float) -> np.ndarray:
+    """Each row of ``values`` ``(P, 2)`` replaced by the mean of the finite rows whose ``points`` lie within ``radius``.
+
+    NaN where none does.
+    """
+    out = np.full(values.shape, np.nan)
+    ok = np.isfinite(values[:, 0])
+    if not ok.any():
+        return out
+    tree = cKDTree(points[ok])
+    for i, near in enumerate(tree.query_ball_point(points, radius)):
+        if near:
+            out[i] = values[ok][near].mean(axis=0)
+    return out
 
 
 def paired_cells(cells: np.ndarray, shape: tuple[int, int]) -> np.ndarray:

@@ -28,6 +28,7 @@ __all__ = [
     "candidate_shapes",
     "search_region_move",
     "ringed",
+    "behind_side",
     "back_away",
     "centre_slide",
     "centre_step",
@@ -264,6 +265,23 @@ def ringed(points: np.ndarray, radius: float, k: int) -> np.ndarray:
     ang = 2.0 * np.pi * np.arange(k) / k
     ring = radius * np.stack([np.cos(ang), np.sin(ang)], axis=1)
     return np.vstack([p, (p[:, None, :] + ring[None]).reshape(-1, 2)])
+
+
+def behind_side(steer: np.ndarray, velocities: np.ndarray) -> float | None:
+    """The side (+1: left of ``steer``) behind moving obstacles of ``velocities`` ``(P, 2)``, NaN rows unknown.
+
+    Their mean velocity's component across ``steer`` points the way they go;
+    the side behind them is the other one. None when no velocity is known
+    or it runs along ``steer``.
+    """
+    v = np.asarray(velocities, dtype=float).reshape(-1, 2)
+    v = v[np.isfinite(v[:, 0])]
+    if len(v) == 0:
+        return None
+    across = float(-steer[1] * v[:, 0].mean() + steer[0] * v[:, 1].mean())
+    if across == 0.0:
+        return None
+    return -1.0 if across > 0 else 1.0
 
 
 def search_region_move(points: np.ndarray, center: np.ndarray, steer: np.ndarray, step: float,
