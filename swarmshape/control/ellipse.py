@@ -901,8 +901,9 @@ class EllipseStrategy(Strategy):
     def _pass_behind_movers(self, steer: np.ndarray) -> None:
         """With a route, slide toward the side the moving obstacles seen have left (:func:`behind_side`).
 
-        A region whose way on a mover's ring blocks slides sideways; sliding
-        the way the mover goes keeps it beside the mover along its lane.
+        A region whose way on is blocked by a mover's ring slides sideways;
+        sliding the way the mover goes would keep it beside the mover along
+        its lane.
         """
         if self.route_ is None:
             return

@@ -183,6 +183,7 @@ class Route(Parameters):
         self.built_at_ = -math.inf
         self.t_ = 0.0  # time of the last observation [s]
         self.movers_: list[tuple[float, np.ndarray]] = []  # (time, cell centres) of moving obstacles seen
+        self.mover_motion_: tuple[np.ndarray, np.ndarray] | None = None  # movers() since the last scan
         self.stats_ = {"map_updates": 0, "route_builds": 0, "route_fields": 0, "route_blocked": 0,
                        "map_time": 0.0, "route_time": 0.0}
 
@@ -221,6 +222,7 @@ class Route(Parameters):
         cells = paired_cells(occ[sure_free], self.spec_.shape)
         iy, ix = np.divmod(cells, self.spec_.shape[1])
         self.movers_ = [(u, p) for u, p in self.movers_ if t - u < MOVER_MEMORY] + [(t, self.spec_.centres(iy, ix))]
+        self.mover_motion_ = None  # every planner sharing the map asks after this scan: estimated once
 
     def moving_points(self) -> np.ndarray:
         """``(P, 2)`` centres of the cells where a moving obstacle was seen in the last ``MOVER_MEMORY`` seconds.
@@ -249,6 +251,12 @@ class Route(Parameters):
         velocity; with no such earlier scan every remembered cell is
         returned, with NaN velocities.
         """
+        if self.mover_motion_ is None:
+            self.mover_motion_ = self._mover_motion()
+        return self.mover_motion_
+
+    def _mover_motion(self) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`movers` computed from the remembered scans."""
         seen = [(u, p) for u, p in self.movers_ if len(p)]
         if not seen:
             return np.zeros((0, 2)), np.zeros((0, 2))
