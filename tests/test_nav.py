@@ -479,6 +479,72 @@ def test_the_side_behind_a_mover_is_the_side_it_has_left():
     assert behind_side(north, np.array([[0.0, -0.5]])) is None  # it comes head on: no side is behind it
 
 
+def test_a_region_that_may_slide_one_way_only_waits_instead_of_sliding_the_other_way():
+    from swarmshape.regions.ellipse import search_region_move
+
+    # a wall ahead (east) and one to the left: the only clear step is to the right
+    ahead = np.c_[np.full(36, 0.9), np.linspace(-0.6, 3.0, 36)]
+    left = np.c_[np.linspace(-3.0, 0.9, 40), np.full(40, 1.0)]
+    pts = np.vstack([ahead, left])
+    east, shapes = np.array([1.0, 0.0]), [(0.7, 0.7, 0.0)]
+    (centre, *_), side = search_region_move(pts, np.zeros(2), east, 1.0, 1.0, shapes, 1.0, 0.0)
+    assert np.allclose(centre, [0.0, -0.5]) and side == -1.0  # both sides: it slides right
+    (centre, *_), side = search_region_move(pts, np.zeros(2), east, 1.0, 1.0, shapes, 1.0, 0.0, one_side=True)
+    assert np.allclose(centre, [0.0, 0.0]) and side == 1.0  # the left only: it stays where it fits
+
+
+def test_a_region_backing_from_a_mover_is_never_pushed_along_its_lane():
+    from swarmshape.regions.ellipse import square_to_mover
+
+    east, centre, above = np.array([1.0, 0.0]), np.zeros(2), np.array([0.0, 1.0])
+    back = square_to_mover(np.array([0.5, 0.1]), east, above, centre)
+    assert np.allclose(back, [0.0, math.hypot(0.5, 0.1)])  # the part along the mover's way is taken out
+    assert np.allclose(square_to_mover(np.array([-0.5, 0.2]), east, above, centre), [-0.5, 0.2])  # back: kept
+    assert np.allclose(square_to_mover(np.array([0.5, 0.0]), east, above, centre), [0.0, -0.5])  # square, away
+
+
+def test_a_region_is_beside_a_movers_path_when_its_centre_is_off_the_line_of_travel():
+    from swarmshape.regions.ellipse import beside_path
+
+    east = np.array([1.0, 0.0])
+    assert beside_path(np.array([-8.0, 3.0]), np.zeros(2), east, 2.5)  # 3 m off the lane, ahead or behind
+    assert beside_path(np.array([8.0, -3.0]), np.zeros(2), east, 2.5)
+    assert not beside_path(np.array([8.0, 2.0]), np.zeros(2), east, 2.5)  # in its path
+
+
+def _seeing_blob(t: float, x_face: float | None):
+    """Agents at x = 8 m whose rays see nothing within range (``x_face`` None) or a face at ``x_face`` over y 3-7 m."""
+    return _seeing_wall(30.0 if x_face is None else x_face, t, span=(3.0, 7.0))
+
+
+@pytest.mark.parametrize("history", [True, False], ids=["mover", "wall"])
+def test_the_route_plans_through_a_moving_obstacle_not_round_it(history):
+    from swarmshape.nav.navigator import MOVER_FREE_SCANS
+
+    route = Route(period=0.0)
+    route.reset(_context())
+    t = 0.0
+    if history:  # the way ahead seen free again and again before the obstacle comes into it
+        for _ in range(MOVER_FREE_SCANS + 3):
+            t += 0.25
+            route.observe(_seeing_blob(t, None))
+    for _ in range(4):  # the obstacle stays in view until its cells' evidence says occupied
+        t += 0.25
+        route.observe(_seeing_blob(t, 10.0))
+    occ = route.arrays()["occupied"]
+    iy, ix, _ = route.spec_.index(np.array([[10.0 + 1e-6, 5.0]]))
+    assert occ[iy[0], ix[0]]  # the face's cell at y = 5 m is believed occupied either way
+    assert (len(route.moving_points()) > 0) == history
+    kept = route.without_movers(occ)
+    assert kept[iy[0], ix[0]] != history  # a mover's cells are left out of what the route plans over
+    assert np.array_equal(kept, occ) != history
+    wp, _, routed = route.toward(np.array([[8.0, 5.0]]), np.array([[35.0, 5.0]]), t)
+    if history:
+        assert not routed[0] and np.allclose(wp[0], [35.0, 5.0])  # straight on: the region waits for it
+    else:
+        assert routed[0] and abs(wp[0, 1] - 5.0) > 1.5  # round the wall
+
+
 def test_ringed_points_circle_each_point():
     from swarmshape.regions.ellipse import ringed
 

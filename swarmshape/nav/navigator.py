@@ -67,6 +67,10 @@ MOVER_FACE_CELLS = 5
 #: A moving obstacle's face is matched between those scans only within this many times the swarm's top
 #: speed of travel (movers faster than that are not told from two different faces).
 MOVER_MATCH_SPEED = 2.0
+#: Cells round the cells where moving obstacles were seen within which the route looks for their bodies and
+#: trails (:meth:`Route.without_movers`): 10 m at the default cell of a body radius, a generated mover's
+#: size and the trail a mover of the swarm's speed leaves in one fade half-life.
+MOVER_WINDOW_CELLS = 50
 
 
 
@@ -281,6 +285,43 @@ class Route(Parameters):
         return occupied(self.log_odds_.reshape(-1)[cells], self.dynamic_.reshape(-1)[cells],
                         self.last_hit_.reshape(-1)[cells], t, self.fade)
 
+    def without_movers(self, occ: np.ndarray) -> np.ndarray:
+        """``occ`` less the cells of moving obstacles: what the route plans over.
+
+        A moving obstacle's cells are the occupied cells marked dynamic (seen
+        free before they were hit) that are 8-connected to a cell next to
+        one where a mover was seen (:meth:`moving_points`), within
+        :data:`MOVER_WINDOW_CELLS` of those: its face, its sides and the
+        trail it leaves while the evidence fades. A route round a mover runs
+        along its lane as the mover moves on; the region keeps out of the
+        mover's way itself (docs/interpretation.md, "A region keeps out of a
+        moving obstacle's way"). A new array when anything is removed.
+        """
+        pts = self.moving_points()
+        if len(pts) == 0:
+            return occ
+        from scipy import ndimage
+
+        iy, ix = self.spec_.clamped(pts)
+        ny, nx = occ.shape
+        y0, y1 = max(int(iy.min()) - MOVER_WINDOW_CELLS, 0), min(int(iy.max()) + MOVER_WINDOW_CELLS + 1, ny)
+        x0, x1 = max(int(ix.min()) - MOVER_WINDOW_CELLS, 0), min(int(ix.max()) + MOVER_WINDOW_CELLS + 1, nx)
+        body = occ[y0:y1, x0:x1] & self.dynamic_[y0:y1, x0:x1]
+        labels, count = ndimage.label(body, structure=np.ones((3, 3), dtype=bool))
+        if count == 0:
+            return occ
+        seen = np.zeros(body.shape, dtype=bool)
+        seen[iy - y0, ix - x0] = True
+        near = ndimage.binary_dilation(seen, structure=np.ones((3, 3), dtype=bool))
+        movers = np.zeros(count + 1, dtype=bool)
+        movers[labels[near]] = True
+        movers[0] = False
+        if not movers.any():
+            return occ
+        out = occ.copy()
+        out[y0:y1, x0:x1] &= ~movers[labels]
+        return out
+
     def _traced(self, n: int, rays: int) -> np.ndarray | None:
         """Agents whose rays are traced this update: all, or a rotating share of ``max_rays`` rays.
 
@@ -299,7 +340,7 @@ class Route(Parameters):
     def _build(self, t: float) -> None:
         """Clearance, speed and line-of-sight grids of the map as it is now; the old fields dropped."""
         t0 = time.perf_counter()
-        occ = self._occupied_now(t)
+        occ = self.without_movers(self._occupied_now(t))
         # the speed is flat beyond the soft clearance: farther distances are not needed
         reach = self.soft_ + CLEARANCE_REACH_CELLS * self.spec_.cell
         clear = block_min(clearance(occ, self.spec_.cell, reach=reach), self.factor_) - 0.5 * self.spec_.cell
