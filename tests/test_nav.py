@@ -479,37 +479,22 @@ def test_the_side_behind_a_mover_is_the_side_it_has_left():
     assert behind_side(north, np.array([[0.0, -0.5]])) is None  # it comes head on: no side is behind it
 
 
-def test_a_region_that_may_slide_one_way_only_waits_instead_of_sliding_the_other_way():
-    from swarmshape.regions.ellipse import search_region_move
+@pytest.mark.parametrize("far", [False, True], ids=["near", "far"])
+def test_only_a_mover_near_the_region_sets_the_side_it_slides_to(far):
+    from swarmshape.nav.navigator import MOVER_BASELINE, MOVER_FREE_SCANS
 
-    # a wall ahead (east) and one to the left: the only clear step is to the right
-    ahead = np.c_[np.full(36, 0.9), np.linspace(-0.6, 3.0, 36)]
-    left = np.c_[np.linspace(-3.0, 0.9, 40), np.full(40, 1.0)]
-    pts = np.vstack([ahead, left])
-    east, shapes = np.array([1.0, 0.0]), [(0.7, 0.7, 0.0)]
-    (centre, *_), side = search_region_move(pts, np.zeros(2), east, 1.0, 1.0, shapes, 1.0, 0.0)
-    assert np.allclose(centre, [0.0, -0.5]) and side == -1.0  # both sides: it slides right
-    (centre, *_), side = search_region_move(pts, np.zeros(2), east, 1.0, 1.0, shapes, 1.0, 0.0, one_side=True)
-    assert np.allclose(centre, [0.0, 0.0]) and side == 1.0  # the left only: it stays where it fits
-
-
-def test_a_region_backing_from_a_mover_is_never_pushed_along_its_lane():
-    from swarmshape.regions.ellipse import square_to_mover
-
-    east, centre, above = np.array([1.0, 0.0]), np.zeros(2), np.array([0.0, 1.0])
-    back = square_to_mover(np.array([0.5, 0.1]), east, above, centre)
-    assert np.allclose(back, [0.0, math.hypot(0.5, 0.1)])  # the part along the mover's way is taken out
-    assert np.allclose(square_to_mover(np.array([-0.5, 0.2]), east, above, centre), [-0.5, 0.2])  # back: kept
-    assert np.allclose(square_to_mover(np.array([0.5, 0.0]), east, above, centre), [0.0, -0.5])  # square, away
-
-
-def test_a_region_is_beside_a_movers_path_when_its_centre_is_off_the_line_of_travel():
-    from swarmshape.regions.ellipse import beside_path
-
-    east = np.array([1.0, 0.0])
-    assert beside_path(np.array([-8.0, 3.0]), np.zeros(2), east, 2.5)  # 3 m off the lane, ahead or behind
-    assert beside_path(np.array([8.0, -3.0]), np.zeros(2), east, 2.5)
-    assert not beside_path(np.array([8.0, 2.0]), np.zeros(2), east, 2.5)  # in its path
+    planner = strategies.make("ellipse", {"route": True})
+    planner.reset(_context(), np.random.default_rng(0))
+    route, t = planner.navigator(), 0.0
+    for _ in range(MOVER_FREE_SCANS + 3):
+        t += 0.25
+        route.observe(_seeing_wall(12.0, t, span=(-100.0, 100.0)))
+    route.observe(_seeing_wall(10.6, t + 0.25, span=(3.0, 7.0)))  # a face comes west, toward the agents
+    route.observe(_seeing_wall(10.2, t + 0.25 + MOVER_BASELINE, span=(3.0, 7.0)))
+    planner.set_region(center=np.array([8.0, 45.0 if far else 5.0]), a=1.0, b=1.0)
+    planner.slide_side_ = 1.0  # west, the way the mover goes
+    planner._pass_behind_movers(np.array([0.0, 1.0]))  # the way on is north: the mover has left the east
+    assert planner.slide_side_ == (1.0 if far else -1.0)  # far off, the side the region chose stands
 
 
 def _seeing_blob(t: float, x_face: float | None):

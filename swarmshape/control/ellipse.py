@@ -40,7 +40,6 @@ from ..regions.ellipse import (
     average_distance,
     back_away,
     behind_side,
-    beside_path,
     candidate_shapes,
     centre_slide,
     cohesion_distance,
@@ -51,7 +50,6 @@ from ..regions.ellipse import (
     outside_region,
     ringed,
     search_region_move,
-    square_to_mover,
 )
 from .base import Observation, Plan, Strategy, VirtualRegion, booleans, positive
 from .pooling import pooled_points
@@ -472,7 +470,6 @@ class EllipseStrategy(Strategy):
         self.prev_ad_: float | None = None
         self.waiting_ = False
         self.slide_side_ = 1.0
-        self.mover_way_ = None  # (unit way, point) of the moving obstacles near the region (_pass_behind_movers)
         self.lost_ = 0  # replans with no member near the region (recentre_if_lost)
         self.stuck_ = np.zeros(self.n_, dtype=bool)
         self.detour_dir_ = np.full(self.n_, -1, dtype=np.int64)
@@ -694,8 +691,8 @@ class EllipseStrategy(Strategy):
         self._update_waiting(gap, pts)
         a_new, b_new, th_new = self._relaxed_shape(*target_shape)
         step = self._region_speed(x, members, oe, dist) * self.period_
-        behind = self._pass_behind_movers(steer)
-        self._move_region(self._with_movers(pts_all), x, members, steer, step, (a_new, b_new, th_new), behind)
+        self._pass_behind_movers(steer)
+        self._move_region(self._with_movers(pts_all), x, members, steer, step, (a_new, b_new, th_new))
         info = {"b_fs": b_fs, "obstacle_points": float(len(pts_all)), "region_waiting": float(self.waiting_),
                 "stuck_agents": float(self.stuck_.sum())}
         if self.formation_ is not None:
@@ -905,42 +902,23 @@ class EllipseStrategy(Strategy):
         v = min(self.k_v * dist, self.region_speed * self.vmax_) * follow
         return 0.0 if self.waiting_ else v
 
-    def _pass_behind_movers(self, steer: np.ndarray) -> bool:
-        """With a route, slide toward the side the moving obstacles near the region have left; beside
-        their path, only that way.
+    def _pass_behind_movers(self, steer: np.ndarray) -> None:
+        """With a route, slide toward the side the moving obstacles near the region have left (:func:`behind_side`).
 
         The movers near the region are those seen within its major half-axis
-        plus :data:`MOVER_NEAR_RINGS` ring radii of its centre; the side
-        behind them is :func:`behind_side` of their velocities. A region
-        whose way on is blocked by a mover's ring slides sideways. In the
-        mover's path (its centre within the major half-axis of the line
-        through the movers' points along their mean velocity,
-        :func:`beside_path`) it gets out of the way on whichever side is
-        clear. Beside the path, sliding the way the mover goes, on either
-        side of the way on, or being pushed back that way by its ring,
-        keeps the region in front of the mover along its lane: returns True,
-        and the region then steps sideways only toward the side behind the
-        mover and backs away square to its way (:func:`square_to_mover`),
-        waiting for it to pass.
+        plus :data:`MOVER_NEAR_RINGS` ring radii of its centre (a mover far
+        off says nothing about this region's way). A region whose way on is
+        blocked by a mover's ring slides sideways; sliding the way the mover
+        goes would keep it beside the mover along its lane.
         """
         if self.route_ is None:
-            return False
-        self.mover_way_ = None
+            return
         pts, vel = self.route_.movers()
         reach = self.a_ + MOVER_NEAR_RINGS * MOVER_LOOKAHEAD * self.vmax_
         near = np.einsum("ij,ij->i", pts - self.center_, pts - self.center_) <= reach * reach
         side = behind_side(steer, vel[near])
-        if side is None:
-            return False
-        self.slide_side_ = side
-        known = near & np.isfinite(vel[:, 0])
-        way = vel[known].mean(axis=0)
-        way = way / max(float(np.linalg.norm(way)), 1e-12)
-        point = pts[known].mean(axis=0)
-        if not beside_path(self.center_, point, way, self.a_):
-            return False  # in the mover's path: it gets out of the way on whichever side is clear
-        self.mover_way_ = (way, point)
-        return True
+        if side is not None:
+            self.slide_side_ = side
 
     def _with_movers(self, pts_all: np.ndarray) -> np.ndarray:
         """The sensed points and, with a route, a ring of :data:`MOVER_LOOKAHEAD` s of travel round every moving obstacle seen."""
@@ -952,35 +930,28 @@ class EllipseStrategy(Strategy):
         return np.vstack([pts_all, ringed(movers, MOVER_LOOKAHEAD * self.vmax_, MOVER_RING)])
 
     def _move_region(self, pts_all: np.ndarray, x: np.ndarray, members: np.ndarray, steer: np.ndarray,
-                     step: float, new_shape: tuple[float, float, float], one_side: bool = False) -> None:
-        """Move and reshape the region to the first clear candidate, or back away from the intruders.
-
-        With ``one_side`` the candidates step sideways only toward the side
-        the region slides to (:meth:`_pass_behind_movers`).
-        """
+                     step: float, new_shape: tuple[float, float, float]) -> None:
+        """Move and reshape the region to the first clear candidate, or back away from the intruders."""
         oe = self.center_
         margin = self.clear_ * REGION_MARGIN
         shapes = candidate_shapes(new_shape, (self.a_, self.b_, self.theta_))
         lateral_step = max(step, LATERAL_STEP * new_shape[1])
         chosen, self.slide_side_ = search_region_move(
-            pts_all, oe, steer, step, lateral_step, shapes, self.slide_side_, margin, one_side
+            pts_all, oe, steer, step, lateral_step, shapes, self.slide_side_, margin
         )
         if self.route_ is not None and step > 0 and (chosen is None or np.array_equal(chosen[0], oe)):
             # no clear candidate moves: a routed region steps on along the route if its centre
             # stays clear, whether or not it would still fit where it stands
-            chosen = self._overlap_move(pts_all, steer, step, new_shape, one_side) or chosen
+            chosen = self._overlap_move(pts_all, steer, step, new_shape) or chosen
         if chosen is None:
             centroid = x[members].mean(axis=0) if np.any(members) else None
-            away = back_away(pts_all, oe, self.a_, self.b_, self.theta_, margin, centroid, step)
-            if one_side and self.mover_way_ is not None:
-                away = oe + square_to_mover(away - oe, *self.mover_way_, oe)  # never pushed along a mover's lane
-            chosen = (away, *new_shape)
+            chosen = (back_away(pts_all, oe, self.a_, self.b_, self.theta_, margin, centroid, step), *new_shape)
         self.center_, self.a_, self.b_, self.theta_ = (
             np.asarray(chosen[0], float), float(chosen[1]), float(chosen[2]), float(chosen[3])
         )
 
     def _overlap_move(self, pts_all: np.ndarray, steer: np.ndarray, step: float,
-                      new_shape: tuple[float, float, float], one_side: bool = False):
+                      new_shape: tuple[float, float, float]):
         """A routed region that fits nowhere: one step along the route, overlapping the obstacles.
 
         Taken when the centre keeps :data:`ROUTE_CENTRE_CLEARANCE` minimum
@@ -992,7 +963,7 @@ class EllipseStrategy(Strategy):
         part. None when it would come closer (the region backs away).
         """
         clear = ROUTE_CENTRE_CLEARANCE * self.b_min_ + self.clear_ * REGION_MARGIN
-        cand, self.slide_side_ = centre_slide(pts_all, self.center_, steer, step, clear, self.slide_side_, one_side)
+        cand, self.slide_side_ = centre_slide(pts_all, self.center_, steer, step, clear, self.slide_side_)
         return None if cand is None else (cand, *new_shape)
 
     def _update_formation(self, t: float) -> list[dict]:

@@ -14,8 +14,6 @@ from scipy.spatial import cKDTree
 from ..accel import have_numba, njit
 
 __all__ = [
-    "beside_path",
-    "square_to_mover",
     "to_local",
     "normalized_radius",
     "ellipse_polygon",
@@ -287,17 +285,15 @@ def behind_side(steer: np.ndarray, velocities: np.ndarray) -> float | None:
 
 
 def search_region_move(points: np.ndarray, center: np.ndarray, steer: np.ndarray, step: float,
-                       lateral_step: float, shapes: list[tuple], side: float, margin: float,
-                       one_side: bool = False):
+                       lateral_step: float, shapes: list[tuple], side: float, margin: float):
     """The first candidate region clear of ``points`` (Eq. 4.32's motion, searched).
 
     Candidates move ``step * scale`` along ``steer`` (each of
     :data:`STEP_SCALES`) and ``lateral * lateral_step`` across it (each of
     :data:`LATERAL_TRIALS`, mirrored to the ``side`` the region last slid
-    to; with ``one_side`` only those toward ``side``), in each of
-    ``shapes``. With no step to take nothing moves. If no moving candidate
-    is clear, the region stays where it is in the first shape that fits
-    there.
+    to), in each of ``shapes``. With no step to take nothing moves. If no
+    moving candidate is clear, the region stays where it is in the first
+    shape that fits there.
 
     Returns
     -------
@@ -307,7 +303,7 @@ def search_region_move(points: np.ndarray, center: np.ndarray, steer: np.ndarray
         The side to slide to next time (changed by a purely sideways move).
     """
     across = np.array([-steer[1], steer[0]])
-    laterals = tuple(v * side if v else v for v in LATERAL_TRIALS if v >= 0 or not one_side)
+    laterals = tuple(v * side if v else v for v in LATERAL_TRIALS)
     if have_numba():
         return _search_compiled_path(points, center, steer, step, lateral_step, shapes, side, margin, across,
                                      laterals)
@@ -415,55 +411,17 @@ def back_away(points: np.ndarray, center: np.ndarray, a: float, b: float, theta:
 CENTRE_TURNS = (0.0, np.pi / 6, np.pi / 3, np.pi / 2)
 
 
-#: A move left with less than this fraction of its length once its part along a mover's way is taken out
-#: (:func:`square_to_mover`) is turned square to that way instead: what is left points nowhere in particular.
-SQUARE_MIN_FRACTION = 0.1
-
-
-def beside_path(center: np.ndarray, point: np.ndarray, way: np.ndarray, reach: float) -> bool:
-    """Whether ``center`` lies at least ``reach`` off the line through ``point`` along the unit ``way``.
-
-    The line is a moving obstacle's path (``point`` where it was seen,
-    ``way`` its direction of travel); a region whose centre is within its
-    major half-axis of it is in the mover's path.
-    """
-    off = np.asarray(center, dtype=float) - np.asarray(point, dtype=float)
-    return abs(float(off[0] * way[1] - off[1] * way[0])) >= reach
-
-
-def square_to_mover(move: np.ndarray, way: np.ndarray, mover: np.ndarray, center: np.ndarray) -> np.ndarray:
-    """``move`` without its part along a moving obstacle's unit direction of travel ``way``, as long as before.
-
-    A region that backs away from a mover's ring along the mover's way stays
-    in front of it, pushed along its lane. Only a part along ``way`` is
-    taken out (a move back toward where the mover has been is kept); where
-    less than :data:`SQUARE_MIN_FRACTION` of the move is left, it goes
-    square to ``way``, away from the mover's point ``mover``.
-    """
-    length = float(np.linalg.norm(move))
-    along = float(move @ way)
-    if length == 0.0 or along <= 0.0:
-        return move
-    rest = move - along * way
-    if float(np.linalg.norm(rest)) < SQUARE_MIN_FRACTION * length:
-        rest = np.array([-way[1], way[0]])
-        if float(rest @ (center - mover)) < 0.0:
-            rest = -rest
-    return rest / max(float(np.linalg.norm(rest)), 1e-12) * length
-
-
 def centre_slide(points: np.ndarray, center: np.ndarray, steer: np.ndarray, step: float, clearance: float,
-                 side: float, one_side: bool = False) -> tuple[np.ndarray | None, float]:
+                 side: float) -> tuple[np.ndarray | None, float]:
     """:func:`centre_step` along ``steer`` turned by each of :data:`CENTRE_TURNS`, the first that keeps ``clearance``.
 
     Each turn is tried toward ``side`` (+1: to the left of ``steer``) first,
-    then the other way (with ``one_side``, not). Returns the new centre (None
-    when every turn comes too close) and the side it slid to (``side`` when
-    it went straight).
+    then the other way. Returns the new centre (None when every turn comes
+    too close) and the side it slid to (``side`` when it went straight).
     """
     sx, sy = float(steer[0]), float(steer[1])
     for turn in CENTRE_TURNS:
-        for sign in ((side,) if turn == 0.0 or one_side else (side, -side)):
+        for sign in ((side,) if turn == 0.0 else (side, -side)):
             c, s = np.cos(sign * turn), np.sin(sign * turn)
             cand = centre_step(points, center, np.array([sx * c - sy * s, sx * s + sy * c]), step, clearance)
             if cand is not None:
