@@ -20,6 +20,7 @@ from collections import OrderedDict
 from typing import Any
 
 import numpy as np
+from scipy import ndimage
 from scipy.spatial import cKDTree
 
 from ..limits import MAX_INT, short_repr
@@ -300,8 +301,6 @@ class Route(Parameters):
         pts = self.moving_points()
         if len(pts) == 0:
             return occ
-        from scipy import ndimage
-
         iy, ix = self.spec_.clamped(pts)
         ny, nx = occ.shape
         y0, y1 = max(int(iy.min()) - MOVER_WINDOW_CELLS, 0), min(int(iy.max()) + MOVER_WINDOW_CELLS + 1, ny)
