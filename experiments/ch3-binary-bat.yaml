@@ -10,4 +10,4 @@ set:
   controller.params.kernel: numpy
 # the thesis's behaviour: straight at the target, no shared map (docs/interpretation.md, "Navigating the unknown"),
 # and Θ_i matching v̄_i of Eq. 3.3 also beside arrived neighbours ("Arrived neighbours leave Θ_i's velocity term")
-params: {route: false, arrival_consensus: false}
+params: {route: false, arrival_consensus: false, velocity_consensus: now}

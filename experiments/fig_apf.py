@@ -43,7 +43,8 @@ def main() -> None:
     for label, params in RUNS.items():
         # the thesis's pure model (no safety filter, no route, Θ_i's v̄_i of Eq. 3.3), as Chapter 3 measured it
         res = Simulation(load_scenario("ch3-open-40"),
-                         APFStrategy(**params, safety=False, route=False, arrival_consensus=False), seed=0).run()
+                         APFStrategy(**params, safety=False, route=False, arrival_consensus=False,
+                                     velocity_consensus="now"), seed=0).run()
         s = res.summary
         print(f"{label}: success {s['success']} at {s['mission_time']} s, CI {s['cohesion_index_mean']:.3f}, "
               f"path {s['path_length_mean']:.1f}, wall {s['wall_time']:.1f} s", flush=True)

@@ -311,3 +311,36 @@ def test_arrival_consensus_parameter_validated():
     with pytest.raises(ParameterError, match="controller.params.arrival_consensus: must be true or false"):
         strategies.make("apf", {"tuner": "bat", "arrival_consensus": "yes"}, "controller.params")
     assert strategies.make("apf", {"arrival_consensus": False}).arrival_consensus is False
+
+
+def test_goal_consensus_moves_the_reference_on_by_the_neighbours_goal_terms():
+    from swarmshape.tuning.objective import goal_consensus
+
+    G = np.array([[1.0, 0.0], [0.0, 1.0], [4.0, 0.0], [0.0, -2.0]])
+    reference = np.array([[0.1, 0.0], [0.2, 0.0], [0.9, 0.0]])
+    agents = np.array([0, 1, 3])
+    nb = np.array([[1, 2], [-1, -1], [2, -1]])
+    got = goal_consensus(reference, G, agents, nb, horizon=0.5, max_accel=2.0, max_speed=1.0)
+    # agent 0: neighbours' goal terms [0, 1] and [4, 0] clipped to a_max = 2 -> mean [1, 0.5]
+    assert np.allclose(got[0], [0.1 + 0.5 * 1.0, 0.5 * 0.5])
+    assert np.allclose(got[1], [0.2, 0.5])  # no neighbour: its own goal term
+    assert np.allclose(got[2], [1.0, 0.0])  # [0.9 + 1.0, 0] clipped to v_max = 1
+
+
+def test_velocity_consensus_parameter_validated():
+    with pytest.raises(ParameterError, match="controller.params.velocity_consensus: must be one of goal, now"):
+        strategies.make("apf", {"tuner": "pso", "velocity_consensus": "later"}, "controller.params")
+    assert strategies.make("apf", {}).velocity_consensus == "goal"
+    assert strategies.make("binary_bat", {"velocity_consensus": "now"}).velocity_consensus == "now"
+
+
+def test_tuned_swarm_gets_up_to_speed():
+    """From rest in the open, the tuned swarm moves on at speed: Θ_i's reference moves with the neighbours."""
+    progress = []
+    for seed in range(4):
+        sc = load_scenario("ch3-open-40", ["run.max_time=8"])
+        st = strategies.make("apf", {"tuner": "pso", "tuner_params": {"particles": 10, "iterations": 10},
+                                     "route": False, "arrival_consensus": False})
+        p = Simulation(sc, st, seed=seed).run().frames["positions"]
+        progress.append(np.linalg.norm(p[-1].mean(axis=0) - p[0].mean(axis=0)))
+    assert min(progress) >= 3.0, progress  # 8 s at 0.375 m/s on average, from rest

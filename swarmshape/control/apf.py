@@ -40,6 +40,9 @@ GAIN_NAMES = ("k_a", "k_v", "k_r", "k_oa")
 #: runs with at most this many agents record every agent's gains
 GAINS_PER_AGENT_MAX = 32
 
+#: what Θ_i's velocity term matches: the neighbours' velocity at the end of the look-ahead, or now
+VELOCITY_CONSENSUS = ("goal", "now")
+
 
 def apf_terms(
     positions: np.ndarray,
@@ -554,6 +557,12 @@ class APFStrategy(Strategy):
         (:func:`~swarmshape.tuning.objective.arrival_consensus`), so a
         tuned straggler does not stop beside a swarm at rest at the target;
         ``false``: Θ_i matches ``v̄_i`` of Eq. 3.3 always (Chapter 3's tables).
+    velocity_consensus
+        ``goal`` (default): Θ_i's velocity term matches the neighbours'
+        velocity at the end of the look-ahead, moved on by their own goal
+        terms (:func:`~swarmshape.tuning.objective.goal_consensus`), so the
+        tuner lets the swarm speed up together; ``now``: their velocity now,
+        as Eq. 3.22 prints it (Chapter 3's tables).
     route
         ``true`` (default): each agent's goal term points along the route
         over the swarm's shared occupancy map (:class:`~swarmshape.nav.Route`)
@@ -601,6 +610,7 @@ class APFStrategy(Strategy):
         neighbour_motion: str = "static",
         safety: bool = True,
         arrival_consensus: bool = True,
+        velocity_consensus: str = "goal",
         route=True,
         tour: bool = True,
     ):
@@ -624,6 +634,7 @@ class APFStrategy(Strategy):
         self.neighbour_motion = neighbour_motion
         self.safety = safety
         self.arrival_consensus = arrival_consensus
+        self.velocity_consensus = velocity_consensus
         self.route = route
         self.tour = tour
 
@@ -678,6 +689,9 @@ class APFStrategy(Strategy):
             or not all(isinstance(v, int | float) and not isinstance(v, bool) and v >= 0 for v in tw)
         ):
             problems.append(f"theta_weights: must be 4 numbers >= 0, got {tw!r}")
+        if p["velocity_consensus"] not in VELOCITY_CONSENSUS:
+            problems.append(f"velocity_consensus: must be one of {', '.join(VELOCITY_CONSENSUS)}, "
+                            f"got {p['velocity_consensus']!r}")
         if p["neighbour_motion"] not in ("static", "constant_velocity"):
             problems.append(f"neighbour_motion: must be 'static' or 'constant_velocity', got {p['neighbour_motion']!r}")
         problems += booleans(p, ("tour",))
@@ -851,7 +865,7 @@ class APFStrategy(Strategy):
         """Each working agent's gains minimising Θ_i (Eq. 3.22) on the look-ahead state."""
         import time
 
-        from ..tuning.objective import GainObjective, arrival_consensus
+        from ..tuning.objective import GainObjective, arrival_consensus, goal_consensus
 
         agents = np.flatnonzero(obs.alive)
         if len(agents) == 0:
@@ -870,6 +884,10 @@ class APFStrategy(Strategy):
         if self.arrival_consensus:
             reference, weight = arrival_consensus(x, obs.velocities, agents, nb, terms["vbar"], target,
                                                   self.tol_)
+        if self.velocity_consensus == "goal":
+            reference = goal_consensus(terms["vbar"][agents] if reference is None else reference, terms["G"],
+                                       agents, nb, horizon=self.lookahead, max_accel=self.amax_,
+                                       max_speed=self.vmax_)
         objective = GainObjective(
             terms, x, obs.velocities, obs.hit_points, agents, nb, self.swarm_goal_, horizon=self.lookahead,
             max_speed=self.vmax_, max_accel=self.amax_, r_s=self.r_s_, n_alive=len(agents), weights=self.weights_,

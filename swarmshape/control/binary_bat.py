@@ -43,6 +43,7 @@ class BinaryBatStrategy(APFStrategy):
         neighbour_motion: str = "static",
         safety: bool = True,
         arrival_consensus: bool = True,
+        velocity_consensus: str = "goal",
         route=True,
         tour: bool = True,
     ):
@@ -51,6 +52,6 @@ class BinaryBatStrategy(APFStrategy):
             goal_slow_radius=goal_slow_radius, neighbor_radius=neighbor_radius, tuner=tuner,
             tuner_params=tuner_params, tune_every=tune_every, lookahead=lookahead, gain_bounds=gain_bounds,
             theta_weights=theta_weights, neighbours_k=neighbours_k, kernel=kernel,
-            neighbour_motion=neighbour_motion, safety=safety, arrival_consensus=arrival_consensus, route=route,
-            tour=tour,
+            neighbour_motion=neighbour_motion, safety=safety, arrival_consensus=arrival_consensus,
+            velocity_consensus=velocity_consensus, route=route, tour=tour,
         )

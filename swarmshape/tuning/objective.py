@@ -36,7 +36,7 @@ import numpy as np
 
 from ..accel import backend, forced_kernel, njit
 
-__all__ = ["GainObjective", "arrival_consensus", "theta_loops"]
+__all__ = ["GainObjective", "arrival_consensus", "goal_consensus", "theta_loops"]
 
 
 def _planar(a: np.ndarray) -> np.ndarray:
@@ -339,3 +339,47 @@ def arrival_consensus(positions: np.ndarray, velocities: np.ndarray, agents: np.
     reference[change] = mean[change]
     weight[change & (count == 0)] = 0.0
     return reference, weight
+
+
+def goal_consensus(reference: np.ndarray, goal_accel: np.ndarray, agents: np.ndarray, neighbours: np.ndarray, *,
+                   horizon: float, max_accel: float, max_speed: float) -> np.ndarray:
+    """Θ_i's velocity reference at the end of the look-ahead: moved on by the neighbours' goal terms.
+
+    Eq. 3.22's ``‖v_i' − v̄_i‖`` compares agent ``i``'s velocity *after* the
+    look-ahead with its neighbours' velocity *now*. Every agent feels the goal
+    term, so the neighbours speed up too; against their present velocity,
+    every acceleration costs in this term twice what it buys in the progress
+    term (the look-ahead moves an agent by the mean of its start and end
+    speeds), and the tuner holds the whole swarm at the speed it has — where
+    a door or a wall slows some members, the consensus slows all. The
+    reference here is where the neighbours' own goal terms take them in the
+    same look-ahead: ``v̄_i + h mean_j clip(G_j, a_max)``, clipped to
+    ``v_max`` (Eq. 3.1's limits), over agent ``i``'s Θ_i neighbours ``j``
+    (its own ``G_i`` when it has none).
+
+    Parameters
+    ----------
+    reference
+        ``(B, 2)`` velocities the term matches now (``v̄_i``, or
+        :func:`arrival_consensus`'s).
+    goal_accel
+        ``(N, 2)`` goal term ``G`` of every agent, m/s².
+    agents, neighbours
+        ``(B,)`` tuned agents and ``(B, K)`` their Θ_i neighbours (``-1``: none).
+    horizon, max_accel, max_speed
+        Look-ahead (s) and the agents' limits (m/s², m/s).
+
+    Returns
+    -------
+    ``(B, 2)`` reference velocities, m/s.
+    """
+    from ..world.dynamics import clip_norm
+
+    a = np.asarray(agents, dtype=np.int64)
+    nb = np.asarray(neighbours, dtype=np.int64).reshape(len(a), -1)
+    g = clip_norm(np.asarray(goal_accel, dtype=float), max_accel)
+    real = nb >= 0
+    count = real.sum(axis=1)
+    mean = (g[np.maximum(nb, 0)] * real[..., None]).sum(axis=1) / np.maximum(count, 1)[:, None]
+    mean = np.where(count[:, None] > 0, mean, g[a])
+    return clip_norm(np.asarray(reference, dtype=float) + float(horizon) * mean, max_speed)
