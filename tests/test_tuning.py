@@ -344,3 +344,73 @@ def test_tuned_swarm_gets_up_to_speed():
         p = Simulation(sc, st, seed=seed).run().frames["positions"]
         progress.append(np.linalg.norm(p[-1].mean(axis=0) - p[0].mean(axis=0)))
     assert min(progress) >= 3.0, progress  # 8 s at 0.375 m/s on average, from rest
+
+
+def test_progress_origin_scores_the_own_goal_where_one_is_given():
+    """Θ_i's first term: the swarm centre's approach to T, or the agent's own approach to its own goal."""
+    from swarmshape.tuning.objective import progress_origin
+
+    x = np.array([[0.0, 0.0], [5.0, 0.0]])
+    xbar, target, n = np.array([2.5, 0.0]), np.array([2.5, 10.0]), 2
+    g0, d0 = progress_origin(x, xbar, target, n, np.array([[np.nan, np.nan], [5.0, -10.0]]))
+    rng = np.random.default_rng(0)
+    for delta in rng.normal(0, 1, (5, 2)):
+        first = n * (np.linalg.norm(delta / n + g0, axis=1) - d0)
+        centre = n * (np.linalg.norm(xbar + delta / n - target) - np.linalg.norm(xbar - target))
+        own = np.linalg.norm(x[1] + delta - [5.0, -10.0]) - np.linalg.norm(x[1] - [5.0, -10.0])
+        np.testing.assert_allclose(first, [centre, own], atol=1e-12)
+    same, d_same = progress_origin(x, xbar, target, n)  # no own goals: the centre's form everywhere
+    np.testing.assert_array_equal(same, np.repeat((xbar - target)[None], 2, axis=0))
+    np.testing.assert_array_equal(d_same, [10.0, 10.0])
+
+
+def test_an_agent_with_its_own_goal_is_scored_on_its_own_way():
+    """A move toward its own goal costs an agent given one less than a move toward the swarm's target."""
+    x = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])
+    own = np.full((3, 2), np.nan)
+    own[2] = [2.0, -50.0]  # agent 2's own goal below; the swarm's target above
+
+    def cost(goal_accel_y: float) -> np.ndarray:
+        terms = {key: np.zeros((3, 2)) for key in ("A", "W", "R", "O", "vbar")}
+        terms["G"] = np.tile([0.0, goal_accel_y], (3, 1))  # gains 0: the goal term alone moves each agent
+        terms["xbar"] = x.mean(axis=0)
+        obj = GainObjective(terms, x, np.zeros((3, 2)), np.full((3, 1, 2), np.nan), np.arange(3),
+                            np.full((3, 0), -1), np.array([1.0, 50.0]), horizon=0.5, max_speed=1.0, max_accel=4.0,
+                            r_s=0.8, n_alive=3, weights=[1, 0, 0, 0], kernel="numpy", own_goals=own)
+        return obj(np.zeros((3, 1, 4)), np.arange(3))[:, 0]
+
+    down, up = cost(-4.0), cost(4.0)
+    assert down[2] < 0 < up[2]  # its own goal below: down is progress
+    assert np.all(up[:2] < 0) and np.all(down[:2] > 0)  # the others: toward the swarm's target
+    # from rest to full speed within the look-ahead: half a full-speed move straight at its goal, as the centre's
+    np.testing.assert_allclose(down[2], -0.5)
+
+
+def test_theta_loops_agree_with_numpy_with_own_goals():
+    from swarmshape.tuning.objective import theta_loops
+
+    own = np.full((6, 2), np.nan)
+    own[[1, 4]] = [[-3.0, 2.0], [6.0, -1.0]]
+    X = np.random.default_rng(9).uniform(0, 10, (4, 30, 4))
+    rows = np.array([1, 0, 4, 2])
+    ref = _random_objective(np.random.default_rng(5), 6, 5, 3, 1.2, "numpy", own_goals=own)(X, rows)
+    obj = _random_objective(np.random.default_rng(5), 6, 5, 3, 1.2, "numpy", own_goals=own)
+    obj.force_kernel("numba")
+    import swarmshape.tuning.objective as objective
+
+    compiled = objective._theta_compiled
+    try:
+        objective._theta_compiled = theta_loops
+        np.testing.assert_allclose(obj(X, rows), ref, rtol=1e-12, atol=1e-12)
+    finally:
+        objective._theta_compiled = compiled
+    plain = _random_objective(np.random.default_rng(5), 6, 5, 3, 1.2, "numpy")(X, rows)
+    assert not np.allclose(plain[[0, 2]], ref[[0, 2]])  # rows 1 and 4 scored on their own goals
+    np.testing.assert_array_equal(plain[[1, 3]], ref[[1, 3]])  # the others as before, to the bit
+
+
+def test_apart_progress_parameter_validated():
+    with pytest.raises(ParameterError, match="controller.params.apart_progress: must be one of own, swarm"):
+        strategies.make("apf", {"tuner": "pso", "apart_progress": "mine"}, "controller.params")
+    assert strategies.make("apf", {}).apart_progress == "own"
+    assert strategies.make("binary_bat", {"apart_progress": "swarm"}).apart_progress == "swarm"

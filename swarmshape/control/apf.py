@@ -42,6 +42,9 @@ GAINS_PER_AGENT_MAX = 32
 
 #: what Θ_i's velocity term matches: the neighbours' velocity at the end of the look-ahead, or now
 VELOCITY_CONSENSUS = ("goal", "now")
+#: What Θ_i's progress term scores for an agent cut off from the swarm by a known wall: its own approach to its
+#: own goal, or the swarm centre's approach to the centre's waypoint.
+APART_PROGRESS = ("own", "swarm")
 
 
 def apf_terms(
@@ -563,12 +566,19 @@ class APFStrategy(Strategy):
         terms (:func:`~swarmshape.tuning.objective.goal_consensus`), so the
         tuner lets the swarm speed up together; ``now``: their velocity now,
         as Eq. 3.22 prints it (Chapter 3's tables).
+    apart_progress
+        ``own`` (default): for an agent cut off from the swarm by a known wall
+        (the route on), Θ_i's progress term scores the agent's own approach
+        to its own goal along its route
+        (:func:`~swarmshape.tuning.objective.progress_origin`); ``swarm``: the
+        swarm centre's approach to the centre's waypoint, as for every other
+        agent. Without the route no agent is cut off.
     route
         ``true`` (default): each agent's goal term points along the route
         over the swarm's shared occupancy map (:class:`~swarmshape.nav.Route`)
         where the straight line to the target crosses a known obstacle, and
         the tuner's Θ_i measures progress toward the swarm centre's
-        waypoint; a mapping sets the route's options; ``false``: straight at
+        waypoint (an agent cut off: see ``apart_progress``); a mapping sets the route's options; ``false``: straight at
         the target (the thesis's model).
     tour
         ``true`` (default): under ``mission.targets: all`` with two targets
@@ -611,6 +621,7 @@ class APFStrategy(Strategy):
         safety: bool = True,
         arrival_consensus: bool = True,
         velocity_consensus: str = "goal",
+        apart_progress: str = "own",
         route=True,
         tour: bool = True,
     ):
@@ -635,6 +646,7 @@ class APFStrategy(Strategy):
         self.safety = safety
         self.arrival_consensus = arrival_consensus
         self.velocity_consensus = velocity_consensus
+        self.apart_progress = apart_progress
         self.route = route
         self.tour = tour
 
@@ -692,6 +704,9 @@ class APFStrategy(Strategy):
         if p["velocity_consensus"] not in VELOCITY_CONSENSUS:
             problems.append(f"velocity_consensus: must be one of {', '.join(VELOCITY_CONSENSUS)}, "
                             f"got {p['velocity_consensus']!r}")
+        if p["apart_progress"] not in APART_PROGRESS:
+            problems.append(f"apart_progress: must be one of {', '.join(APART_PROGRESS)}, "
+                            f"got {p['apart_progress']!r}")
         if p["neighbour_motion"] not in ("static", "constant_velocity"):
             problems.append(f"neighbour_motion: must be 'static' or 'constant_velocity', got {p['neighbour_motion']!r}")
         problems += booleans(p, ("tour",))
@@ -861,8 +876,16 @@ class APFStrategy(Strategy):
         """Agents whose straight line to the swarm centre crosses a known obstacle (None without a route)."""
         return None if self.route_ is None else route_apart(self.route_, obs, centre)
 
-    def _tune(self, obs: Observation, terms: dict, target: np.ndarray) -> None:
-        """Each working agent's gains minimising Θ_i (Eq. 3.22) on the look-ahead state."""
+    def _own_goals(self, plan: Plan) -> np.ndarray | None:
+        """``(N, 2)`` the goal whose approach Θ_i scores for each agent cut off from the swarm, NaN for the
+        others (``apart_progress``); None when none is cut off."""
+        if self.apart_progress != "own" or plan.stuck is None or not np.any(plan.stuck):
+            return None
+        return np.where(np.asarray(plan.stuck, dtype=bool)[:, None], plan.goals, np.nan)
+
+    def _tune(self, obs: Observation, terms: dict, target: np.ndarray, own_goals: np.ndarray | None = None) -> None:
+        """Each working agent's gains minimising Θ_i (Eq. 3.22) on the look-ahead state; ``own_goals`` (``(N, 2)``,
+        NaN for none) are the goals whose approach Θ_i's first term scores instead of the swarm centre's."""
         import time
 
         from ..tuning.objective import GainObjective, arrival_consensus, goal_consensus
@@ -893,6 +916,7 @@ class APFStrategy(Strategy):
             max_speed=self.vmax_, max_accel=self.amax_, r_s=self.r_s_, n_alive=len(agents), weights=self.weights_,
             min_distance=self.min_dist_, kernel=self.kernel_, neighbour_motion=self.neighbour_motion,
             velocity_reference=reference, velocity_weight=weight,
+            own_goals=None if own_goals is None else own_goals[agents],
         )
         stalled = self.still_[agents] >= 1.0
         best, _ = self.tuner_.minimize(objective, len(agents), self.lo_, self.hi_, self.rng_,
@@ -929,7 +953,7 @@ class APFStrategy(Strategy):
             far = np.linalg.norm(obs.positions - target, axis=1) > self.tol_
             self.still_ = np.where((speed < 0.05 * self.vmax_) & far, self.still_ + self.dt_, 0.0)
             if self.steps_ % self.tune_every == 0:
-                self._tune(obs, terms, target)
+                self._tune(obs, terms, target, self._own_goals(plan))
         self.steps_ += 1
         u = combine_terms(terms, self.gains_, obs.alive)
         if self.safety_ is not None:

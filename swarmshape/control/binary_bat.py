@@ -44,6 +44,7 @@ class BinaryBatStrategy(APFStrategy):
         safety: bool = True,
         arrival_consensus: bool = True,
         velocity_consensus: str = "goal",
+        apart_progress: str = "own",
         route=True,
         tour: bool = True,
     ):
@@ -53,5 +54,5 @@ class BinaryBatStrategy(APFStrategy):
             tuner_params=tuner_params, tune_every=tune_every, lookahead=lookahead, gain_bounds=gain_bounds,
             theta_weights=theta_weights, neighbours_k=neighbours_k, kernel=kernel,
             neighbour_motion=neighbour_motion, safety=safety, arrival_consensus=arrival_consensus,
-            velocity_consensus=velocity_consensus, route=route, tour=tour,
+            velocity_consensus=velocity_consensus, apart_progress=apart_progress, route=route, tour=tour,
         )

@@ -26,6 +26,9 @@ target (the thesis's ``‖x̄ − T‖`` alone varies with one agent's gains by 
 ``1/N`` of its motion). For an agent outside the goal disc, neighbours that
 have arrived are left out of ``v̄_i`` in the second term
 (:func:`arrival_consensus`): matching their zero velocity would stop it short.
+For an agent given its own goal (``apf``'s route, an agent cut off from the
+swarm by a known wall) the first term scores its own approach to that goal
+instead (:func:`progress_origin`).
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ import numpy as np
 
 from ..accel import backend, forced_kernel, njit
 
-__all__ = ["GainObjective", "arrival_consensus", "goal_consensus", "theta_loops"]
+__all__ = ["GainObjective", "arrival_consensus", "goal_consensus", "progress_origin", "theta_loops"]
 
 
 def _planar(a: np.ndarray) -> np.ndarray:
@@ -67,6 +70,10 @@ class GainObjective:
         ``(B, 2)`` velocity each agent's second term matches (default: the
         ``vbar`` of ``terms``, ``v̄_i`` of Eq. 3.3) and ``(B,)`` factors of that
         term (default 1); see :func:`arrival_consensus`.
+    own_goals
+        ``(B, 2)`` each agent's own goal, NaN where the first term scores the
+        swarm centre's progress toward ``target`` (default: everywhere); see
+        :func:`progress_origin`.
     neighbour_motion
         Where the neighbours are taken to be at the end of the look-ahead:
         ``static`` (where they are now) or ``constant_velocity``
@@ -86,7 +93,8 @@ class GainObjective:
     def __init__(self, terms, positions, velocities, hit_points, agents, neighbours, target, *, horizon: float,
                  max_speed: float, max_accel: float, r_s: float, n_alive: int, weights,
                  min_distance: float = 0.0, kernel: str = "auto", neighbour_motion: str = "static",
-                 velocity_reference: np.ndarray | None = None, velocity_weight: np.ndarray | None = None):
+                 velocity_reference: np.ndarray | None = None, velocity_weight: np.ndarray | None = None,
+                own_goals: np.ndarray | None = None):
         a = np.asarray(agents, dtype=np.int64)
         self.x = positions[a]
         self.v = velocities[a]
@@ -115,7 +123,7 @@ class GainObjective:
         self.n = max(1, int(n_alive))
         self.w = np.asarray(weights, dtype=float)
         self.dmin = float(min_distance)
-        self.d0 = float(np.linalg.norm(self.xbar - self.T))
+        self.g0_, self.d0_ = progress_origin(self.x, self.xbar, self.T, self.n, own_goals)
         # neighbours and sensed points in one array: one distance computation for both
         self.pts = np.concatenate([self.nbx, self.hits], axis=1)
         self.nbw_ = np.ascontiguousarray(self.nbm / self.nbc[:, None])  # neighbour weights (B, K)
@@ -149,7 +157,8 @@ class GainObjective:
             "pts": np.ascontiguousarray(_planar(self.pts[rows]).T)[:, :, None],  # (K + m, B, 1)
             "nbw": np.ascontiguousarray(self.nbw_[rows].T)[:, :, None],  # (K, B, 1)
             "nbm": np.ascontiguousarray(nbm.T)[:, :, None],
-            "g0": complex(*(self.xbar - self.T)),
+            "g0": _planar(self.g0_[rows])[:, None],
+            "d0": self.d0_[rows][:, None],
         }
         self._cache = c
         return c
@@ -176,10 +185,9 @@ class GainObjective:
     def __call__(self, X: np.ndarray, rows: np.ndarray) -> np.ndarray:
         if self.kernel_ == "numba":
             w_t, w_v, w_r, w_o = (float(w) for w in self.w)
-            g0 = self.xbar - self.T
             return _theta_compiled(
                 np.ascontiguousarray(X, dtype=float), np.asarray(rows, dtype=np.int64), self.x, self.v, self.base,
-                self.G, self.vbar, self.wv, self.pts, self.nbw_, self.nbm, self.k, float(g0[0]), float(g0[1]), self.d0,
+                self.G, self.vbar, self.wv, self.pts, self.nbw_, self.nbm, self.k, self.g0_, self.d0_,
                 self.h, self.vmax, self.amax, self.r_s, float(self.n), w_t, w_v, w_r, w_o, self.dmin)
         c = self._rows(np.asarray(rows, dtype=np.int64))
         x1, v1 = self._predict(X, c)
@@ -188,7 +196,7 @@ class GainObjective:
         g *= 1.0 / self.n
         g += c["g0"]
         cost = np.abs(g)
-        cost -= self.d0
+        cost -= c["d0"]
         cost *= w_t * self.n / (self.vmax * self.h)
         v1 -= c["vbar"]
         cost += np.abs(v1) * (w_v / self.vmax) * c["wv"]
@@ -210,7 +218,7 @@ class GainObjective:
         return cost
 
 
-def theta_loops(X, rows, x, v, base, G, vbar, wv, pts, nbw, nbm, k, g0x, g0y, d0, h, vmax, amax, r_s, n,
+def theta_loops(X, rows, x, v, base, G, vbar, wv, pts, nbw, nbm, k, g0, d0, h, vmax, amax, r_s, n,
                 w_t, w_v, w_r, w_o, dmin):
     """:meth:`GainObjective.__call__` as plain loops (compiled with numba when installed).
 
@@ -218,7 +226,8 @@ def theta_loops(X, rows, x, v, base, G, vbar, wv, pts, nbw, nbm, k, g0x, g0y, d0
     one problem's particles: the loops over particles are innermost so the
     compiler can vectorise them. ``X`` ``(B', P, 4)``, ``rows`` ``(B',)``;
     the other arrays are the objective's per-problem arrays over all ``B``
-    problems (``pts`` ``(B, K + m, 2)``, neighbours first). Returns the costs
+    problems (``pts`` ``(B, K + m, 2)``, neighbours first; ``g0`` ``(B, 2)`` and
+    ``d0`` ``(B,)`` of :func:`progress_origin`). Returns the costs
     ``(B', P)``.
     """
     nb, npart = X.shape[0], X.shape[1]
@@ -254,11 +263,11 @@ def theta_loops(X, rows, x, v, base, G, vbar, wv, pts, nbw, nbm, k, g0x, g0y, d0
             qy = (vy + vyr) * (0.5 * h) + yr
             px[p] = qx
             py[p] = qy
-            gx = (qx - xr) * (1.0 / n) + g0x
-            gy = (qy - yr) * (1.0 / n) + g0y
+            gx = (qx - xr) * (1.0 / n) + g0[r, 0]
+            gy = (qy - yr) * (1.0 / n) + g0[r, 1]
             ex = vx - vbar[r, 0]
             ey = vy - vbar[r, 1]
-            out[ib, p] = (math.sqrt(gx * gx + gy * gy) - d0) * c_t + math.sqrt(ex * ex + ey * ey) * c_v * wv[r]
+            out[ib, p] = (math.sqrt(gx * gx + gy * gy) - d0[r]) * c_t + math.sqrt(ex * ex + ey * ey) * c_v * wv[r]
             dev[p] = 0.0
             bar[p] = 0.0
             dm[p] = math.inf
@@ -290,6 +299,40 @@ def theta_loops(X, rows, x, v, base, G, vbar, wv, pts, nbw, nbm, k, g0x, g0y, d0
 
 
 _theta_compiled = njit(theta_loops)
+
+
+def progress_origin(x: np.ndarray, xbar: np.ndarray, target: np.ndarray, n: int,
+                    own_goals: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``(B, 2)`` offsets ``g0`` and ``(B,)`` distances ``d0`` of Θ_i's first term (Eq. 3.22).
+
+    The term is ``w_T N (‖δ_i / N + g0_i‖ − d0_i) / (v_max h)`` for the
+    agent's look-ahead move ``δ_i``. With ``g0_i = x̄ − T`` it is the change of
+    the swarm centre's distance to the target that agent ``i`` causes; with
+    ``g0_i = (x_i − T_i) / N`` (``d0_i = ‖g0_i‖``) it is the change of the
+    agent's own distance to its own goal ``T_i``, on the same scale. The own
+    form is taken where ``own_goals`` holds a point, the centre's where it
+    holds NaN.
+
+    Parameters
+    ----------
+    x
+        ``(B, 2)`` positions of the tuned agents, m.
+    xbar
+        ``(2,)`` the swarm's centroid, m.
+    target
+        ``(2,)`` the swarm's goal ``T``, m.
+    n
+        Number of agents alive (``N``).
+    own_goals
+        ``(B, 2)`` own goal of each agent, NaN for the swarm centre's form.
+    """
+    x = np.asarray(x, dtype=float)
+    g0 = np.repeat((np.asarray(xbar, dtype=float) - np.asarray(target, dtype=float))[None], len(x), axis=0)
+    if own_goals is not None:
+        goals = np.asarray(own_goals, dtype=float)
+        own = np.isfinite(goals).all(axis=1)
+        g0[own] = (x[own] - goals[own]) / float(n)
+    return np.ascontiguousarray(g0), np.linalg.norm(g0, axis=1)
 
 
 def arrival_consensus(positions: np.ndarray, velocities: np.ndarray, agents: np.ndarray, neighbours: np.ndarray,
