@@ -414,3 +414,24 @@ def test_apart_progress_parameter_validated():
         strategies.make("apf", {"tuner": "pso", "apart_progress": "mine"}, "controller.params")
     assert strategies.make("apf", {}).apart_progress == "own"
     assert strategies.make("binary_bat", {"apart_progress": "swarm"}).apart_progress == "swarm"
+
+
+def test_tuned_agents_cut_off_by_a_room_s_wall_find_their_way():
+    """Generated ``rooms`` maps, 6 agents, tuned: agents cut off by a wall follow their own routes, the swarm arrives.
+
+    Measured 25 of 25 maps (seeds 0-24) with ``apart_progress: own``; with the swarm centre's progress for
+    every agent (``swarm``), 3 of the 5 maps here.
+    """
+    import json
+
+    from swarmshape.experiments import cell_scenario
+
+    arrived = 0
+    for seed in range(5):
+        cell = {"map": json.dumps({"family": "rooms", "params": {}}), "seed": seed, "agents": 6,
+                "strategy": "apf", "scenario": "rooms"}
+        sc, _ = cell_scenario(cell, ["run.record_every=10"])
+        run = Simulation(sc, strategies.make("apf", {"tuner": "pso"}), seed=seed).run()
+        arrived += bool(run.summary["success"])
+        assert run.summary["obstacle_collisions"] == 0
+    assert arrived >= 4
