@@ -313,18 +313,21 @@ def test_arrival_consensus_parameter_validated():
     assert strategies.make("apf", {"arrival_consensus": False}).arrival_consensus is False
 
 
-def test_goal_consensus_moves_the_reference_on_by_the_neighbours_goal_terms():
+def test_goal_consensus_moves_the_reference_on_by_the_agent_s_own_goal_term():
     from swarmshape.tuning.objective import goal_consensus
 
     G = np.array([[1.0, 0.0], [0.0, 1.0], [4.0, 0.0], [0.0, -2.0]])
     reference = np.array([[0.1, 0.0], [0.2, 0.0], [0.9, 0.0]])
-    agents = np.array([0, 1, 3])
-    nb = np.array([[1, 2], [-1, -1], [2, -1]])
-    got = goal_consensus(reference, G, agents, nb, horizon=0.5, max_accel=2.0, max_speed=1.0)
-    # agent 0: neighbours' goal terms [0, 1] and [4, 0] clipped to a_max = 2 -> mean [1, 0.5]
-    assert np.allclose(got[0], [0.1 + 0.5 * 1.0, 0.5 * 0.5])
-    assert np.allclose(got[1], [0.2, 0.5])  # no neighbour: its own goal term
-    assert np.allclose(got[2], [1.0, 0.0])  # [0.9 + 1.0, 0] clipped to v_max = 1
+    got = goal_consensus(reference, G, np.array([0, 1, 2]), horizon=0.5, max_accel=2.0, max_speed=1.0)
+    assert np.allclose(got[0], [0.1 + 0.5 * 1.0, 0.0])
+    assert np.allclose(got[1], [0.2, 0.5])
+    assert np.allclose(got[2], [1.0, 0.0])  # G clipped to a_max = 2: [0.9 + 1.0, 0], then to v_max = 1
+
+
+def test_a_tuned_swarm_closing_on_its_target_arrives():
+    """Three robots closing on a target from a disc: the tuned reference points each at the target, not away."""
+    runs = [Simulation(load_scenario("ch7-case1-open"), None, seed=seed).run() for seed in range(3)]
+    assert sum(bool(r.summary["success"]) for r in runs) >= 2
 
 
 def test_velocity_consensus_parameter_validated():

@@ -562,9 +562,9 @@ class APFStrategy(Strategy):
         ``false``: Θ_i matches ``v̄_i`` of Eq. 3.3 always (Chapter 3's tables).
     velocity_consensus
         ``goal`` (default): Θ_i's velocity term matches the neighbours'
-        velocity at the end of the look-ahead, moved on by their own goal
-        terms (:func:`~swarmshape.tuning.objective.goal_consensus`), so the
-        tuner lets the swarm speed up together; ``now``: their velocity now,
+        velocity moved on by the agent's own goal term over the look-ahead
+        (:func:`~swarmshape.tuning.objective.goal_consensus`), so the tuner
+        lets the swarm speed up together; ``now``: their velocity now,
         as Eq. 3.22 prints it (Chapter 3's tables).
     apart_progress
         ``own`` (default): for an agent cut off from the swarm by a known wall
@@ -909,8 +909,7 @@ class APFStrategy(Strategy):
                                                   self.tol_)
         if self.velocity_consensus == "goal":
             reference = goal_consensus(terms["vbar"][agents] if reference is None else reference, terms["G"],
-                                       agents, nb, horizon=self.lookahead, max_accel=self.amax_,
-                                       max_speed=self.vmax_)
+                                       agents, horizon=self.lookahead, max_accel=self.amax_, max_speed=self.vmax_)
         objective = GainObjective(
             terms, x, obs.velocities, obs.hit_points, agents, nb, self.swarm_goal_, horizon=self.lookahead,
             max_speed=self.vmax_, max_accel=self.amax_, r_s=self.r_s_, n_alive=len(agents), weights=self.weights_,

@@ -384,9 +384,9 @@ def arrival_consensus(positions: np.ndarray, velocities: np.ndarray, agents: np.
     return reference, weight
 
 
-def goal_consensus(reference: np.ndarray, goal_accel: np.ndarray, agents: np.ndarray, neighbours: np.ndarray, *,
+def goal_consensus(reference: np.ndarray, goal_accel: np.ndarray, agents: np.ndarray, *,
                    horizon: float, max_accel: float, max_speed: float) -> np.ndarray:
-    """Θ_i's velocity reference at the end of the look-ahead: moved on by the neighbours' goal terms.
+    """Θ_i's velocity reference at the end of the look-ahead: moved on by the agent's own goal term.
 
     Eq. 3.22's ``‖v_i' − v̄_i‖`` compares agent ``i``'s velocity *after* the
     look-ahead with its neighbours' velocity *now*. Every agent feels the goal
@@ -395,10 +395,13 @@ def goal_consensus(reference: np.ndarray, goal_accel: np.ndarray, agents: np.nda
     term (the look-ahead moves an agent by the mean of its start and end
     speeds), and the tuner holds the whole swarm at the speed it has — where
     a door or a wall slows some members, the consensus slows all. The
-    reference here is where the neighbours' own goal terms take them in the
-    same look-ahead: ``v̄_i + h mean_j clip(G_j, a_max)``, clipped to
-    ``v_max`` (Eq. 3.1's limits), over agent ``i``'s Θ_i neighbours ``j``
-    (its own ``G_i`` when it has none).
+    reference here is the neighbours' velocity moved on by the agent's own
+    goal term over the same look-ahead: ``v̄_i + h clip(G_i, a_max)``, clipped
+    to ``v_max`` (Eq. 3.1's limits): the acceleration the goal term asks for
+    costs nothing in this term, any other is measured from it. (The
+    neighbours' goal terms instead of its own send a swarm closing on its
+    target from around it outward: their mean points away from the target
+    on agent ``i``'s side.)
 
     Parameters
     ----------
@@ -407,8 +410,8 @@ def goal_consensus(reference: np.ndarray, goal_accel: np.ndarray, agents: np.nda
         :func:`arrival_consensus`'s).
     goal_accel
         ``(N, 2)`` goal term ``G`` of every agent, m/s².
-    agents, neighbours
-        ``(B,)`` tuned agents and ``(B, K)`` their Θ_i neighbours (``-1``: none).
+    agents
+        ``(B,)`` tuned agents.
     horizon, max_accel, max_speed
         Look-ahead (s) and the agents' limits (m/s², m/s).
 
@@ -419,10 +422,5 @@ def goal_consensus(reference: np.ndarray, goal_accel: np.ndarray, agents: np.nda
     from ..world.dynamics import clip_norm
 
     a = np.asarray(agents, dtype=np.int64)
-    nb = np.asarray(neighbours, dtype=np.int64).reshape(len(a), -1)
     g = clip_norm(np.asarray(goal_accel, dtype=float), max_accel)
-    real = nb >= 0
-    count = real.sum(axis=1)
-    mean = (g[np.maximum(nb, 0)] * real[..., None]).sum(axis=1) / np.maximum(count, 1)[:, None]
-    mean = np.where(count[:, None] > 0, mean, g[a])
-    return clip_norm(np.asarray(reference, dtype=float) + float(horizon) * mean, max_speed)
+    return clip_norm(np.asarray(reference, dtype=float) + float(horizon) * g[a], max_speed)
