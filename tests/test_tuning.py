@@ -330,15 +330,17 @@ def test_a_tuned_swarm_closing_on_its_target_arrives():
     assert sum(bool(r.summary["success"]) for r in runs) >= 2
 
 
-def test_velocity_consensus_parameter_validated():
-    with pytest.raises(ParameterError, match="controller.params.velocity_consensus: must be one of goal, now"):
-        strategies.make("apf", {"tuner": "pso", "velocity_consensus": "later"}, "controller.params")
-    assert strategies.make("apf", {}).velocity_consensus == "goal"
-    assert strategies.make("binary_bat", {"velocity_consensus": "now"}).velocity_consensus == "now"
+@pytest.mark.parametrize("name, default, other, bad", [("velocity_consensus", "goal", "now", "later"),
+                                                       ("apart_progress", "own", "swarm", "mine")])
+def test_theta_choice_parameters_validated(name, default, other, bad):
+    with pytest.raises(ParameterError, match=f"controller.params.{name}: must be one of {default}, {other}"):
+        strategies.make("apf", {"tuner": "pso", name: bad}, "controller.params")
+    assert getattr(strategies.make("apf", {}), name) == default
+    assert getattr(strategies.make("binary_bat", {name: other}), name) == other
 
 
 def test_tuned_swarm_gets_up_to_speed():
-    """From rest in the open, the tuned swarm moves on at speed: Θ_i's reference moves with the neighbours."""
+    """From rest in the open, the tuned swarm moves on at speed: Θ_i's reference moves on by the goal term."""
     progress = []
     for seed in range(4):
         sc = load_scenario("ch3-open-40", ["run.max_time=8"])
@@ -412,18 +414,11 @@ def test_theta_loops_agree_with_numpy_with_own_goals():
     np.testing.assert_array_equal(plain[[1, 3]], ref[[1, 3]])  # the others as before, to the bit
 
 
-def test_apart_progress_parameter_validated():
-    with pytest.raises(ParameterError, match="controller.params.apart_progress: must be one of own, swarm"):
-        strategies.make("apf", {"tuner": "pso", "apart_progress": "mine"}, "controller.params")
-    assert strategies.make("apf", {}).apart_progress == "own"
-    assert strategies.make("binary_bat", {"apart_progress": "swarm"}).apart_progress == "swarm"
-
-
 def test_tuned_agents_cut_off_by_a_room_s_wall_find_their_way():
     """Generated ``rooms`` maps, 6 agents, tuned: agents cut off by a wall follow their own routes, the swarm arrives.
 
-    Measured 25 of 25 maps (seeds 0-24) with ``apart_progress: own``; with the swarm centre's progress for
-    every agent (``swarm``), 3 of the 5 maps here.
+    Measured: 24 of the 25 maps of seeds 0-24 (4 of the 5 here); with the swarm centre's progress for every
+    agent and the neighbours' goal terms in Θ_i's velocity reference (an earlier form), 3 of the 5 here.
     """
     import json
 
