@@ -414,22 +414,23 @@ def test_theta_loops_agree_with_numpy_with_own_goals():
     np.testing.assert_array_equal(plain[[1, 3]], ref[[1, 3]])  # the others as before, to the bit
 
 
+@pytest.mark.slow
 def test_tuned_agents_cut_off_by_a_room_s_wall_find_their_way():
     """Generated ``rooms`` maps, 6 agents, tuned: agents cut off by a wall follow their own routes, the swarm arrives.
 
-    Measured: 24 of the 25 maps of seeds 0-24 (4 of the 5 here); with the swarm centre's progress for every
-    agent and the neighbours' goal terms in Θ_i's velocity reference (an earlier form), 3 of the 5 here.
+    Measured: 24 of the 25 maps of seeds 0-24 (9 of the 10 here); with the swarm centre's progress for every
+    agent and the neighbours' goal terms in Θ_i's velocity reference (an earlier form), 7 of the 10 here.
     """
     import json
 
     from swarmshape.experiments import cell_scenario
 
     arrived = 0
-    for seed in range(5):
+    for seed in range(10):
         cell = {"map": json.dumps({"family": "rooms", "params": {}}), "seed": seed, "agents": 6,
                 "strategy": "apf", "scenario": "rooms"}
         sc, _ = cell_scenario(cell, ["run.record_every=10"])
         run = Simulation(sc, strategies.make("apf", {"tuner": "pso"}), seed=seed).run()
         arrived += bool(run.summary["success"])
         assert run.summary["obstacle_collisions"] == 0
-    assert arrived >= 4
+    assert arrived >= 8
