@@ -65,15 +65,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"--every: must be > 0, got {args.every}", file=sys.stderr)
         return 2
 
+    from swarmshape import strategies
     from swarmshape.errors import SwarmshapeError
-    from swarmshape.experiments import _cell_strategy, cell_scenario
+    from swarmshape.experiments import cell_scenario
     from swarmshape.runtime import Mission
 
     cell = {"map": json.dumps({"family": args.family, "params": {}}), "seed": args.seed, "agents": args.agents,
             "strategy": "apf", "scenario": args.family}
     try:
         scenario, _ = cell_scenario(cell, ["run.record_every=10"])
-        strategy = _cell_strategy(scenario, "apf", {"tuner": args.tuner, **dict(args.param)})
+        base = dict(scenario.controller.params) if scenario.controller.kind == "apf" else {}
+        strategy = strategies.make("apf", {**base, "tuner": args.tuner, **dict(args.param)}, "--param")
     except SwarmshapeError as err:
         print(err, file=sys.stderr)
         return 2

@@ -40,7 +40,7 @@ GAIN_NAMES = ("k_a", "k_v", "k_r", "k_oa")
 #: runs with at most this many agents record every agent's gains
 GAINS_PER_AGENT_MAX = 32
 
-#: what Θ_i's velocity term matches: the neighbours' velocity at the end of the look-ahead, or now
+#: What Θ_i's velocity term matches: the neighbours' velocity moved on by the agent's own goal term, or now.
 VELOCITY_CONSENSUS = ("goal", "now")
 #: What Θ_i's progress term scores for an agent cut off from the swarm by a known wall: its own approach to its
 #: own goal, or the swarm centre's approach to the centre's waypoint.
@@ -578,8 +578,9 @@ class APFStrategy(Strategy):
         over the swarm's shared occupancy map (:class:`~swarmshape.nav.Route`)
         where the straight line to the target crosses a known obstacle, and
         the tuner's Θ_i measures progress toward the swarm centre's
-        waypoint (an agent cut off: see ``apart_progress``); a mapping sets the route's options; ``false``: straight at
-        the target (the thesis's model).
+        waypoint (an agent cut off: see ``apart_progress``); a mapping sets
+        the route's options; ``false``: straight at the target (the thesis's
+        model).
     tour
         ``true`` (default): under ``mission.targets: all`` with two targets
         or more, the swarm visits the targets in turn, the nearest not yet
