@@ -633,7 +633,7 @@ def test_apf_agents_sent_another_way_round_a_divider_take_the_swarms_way_when_th
     target = np.array([35.0, 5.0])
     own, _, _ = route.toward(obs.positions, target[None], 1.0)
     assert own[0, 1] < 3.5 and own[2, 1] > 7.0  # on the ridge: each side of the swarm sent its own way
-    goals, shared = route_goals(route, obs, np.array([8.0, 5.0]), target, observe=False)
+    goals, shared, _ = route_goals(route, obs, np.array([8.0, 5.0]), target, observe=False)
     assert shared[1] < 3.5  # the centre's waypoint: round the divider's lower end
     assert np.array_equal(goals[2], shared)  # sent round the upper end, it takes the swarm's way
     assert np.array_equal(goals[:2], own[:2])  # already on the swarm's way: its own waypoint
@@ -643,8 +643,29 @@ def test_apf_agents_sent_another_way_round_a_divider_take_the_swarms_way_when_th
     in_sight = np.array([[6.0, 9.0]])  # sees the target over the divider's upper end, and the swarm's waypoint
     assert other_way_round(route, in_sight, target[None], shared[None])[0]
     obs = dataclasses.replace(obs, positions=np.vstack([obs.positions, in_sight]), alive=np.ones(4, bool))
-    goals, _ = route_goals(route, obs, np.array([8.0, 5.0]), target, observe=False)
+    goals, _, _ = route_goals(route, obs, np.array([8.0, 5.0]), target, observe=False)
     assert np.array_equal(goals[3], target)  # in sight of the target: straight at it
+
+
+def test_a_routed_agent_s_goal_point_lies_at_its_way_to_go_along_its_heading():
+    from swarmshape.control.apf import route_goals, taper_points
+
+    x = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]])
+    goals = np.array([[3.0, 4.0], [1.0, 3.0], [5.0, 6.0]])
+    out = taper_points(x, goals, np.array([20.0, 1.0, 0.0]))
+    assert np.allclose(out[0], [12.0, 16.0])  # 5 m to the waypoint, 20 m to go: the same heading, 20 m out
+    assert np.array_equal(out[1:], goals[1:])  # nearer to go than the point, or the target itself: kept
+    route = Route(period=0.0)
+    route.reset(_context())
+    obs = _seeing_wall(10.0, 1.0, span=(3.5, 7.0), ys=(4.0, 5.0, 6.0))  # a divider 2 m ahead
+    route.observe(obs)
+    target = np.array([35.0, 5.0])
+    goals, _, to_go = route_goals(route, obs, np.array([8.0, 5.0]), target, observe=False)
+    assert np.all(to_go > np.linalg.norm(goals - obs.positions, axis=1))  # routed: more to go than the waypoint
+    moved = taper_points(obs.positions, goals, to_go)
+    assert np.allclose(np.linalg.norm(moved - obs.positions, axis=1), to_go)
+    heading = [(p - obs.positions) / np.linalg.norm(p - obs.positions, axis=1, keepdims=True) for p in (moved, goals)]
+    assert np.allclose(*heading)
 
 
 def test_apf_agents_round_an_obstacle_narrower_than_the_swarm_keep_their_own_ways():
@@ -656,7 +677,7 @@ def test_apf_agents_round_an_obstacle_narrower_than_the_swarm_keep_their_own_way
     route.observe(_seeing_wall(10.0, 1.0, span=(3.5, 7.0), ys=ys))
     obs = _seeing_wall(10.0, 1.0, span=(3.5, 7.0), ys=ys)
     own, _, _ = route.toward(obs.positions, np.array([[35.0, 5.0]]), 1.0)
-    goals, _ = route_goals(route, obs, obs.positions.mean(axis=0), np.array([35.0, 5.0]), observe=False)
+    goals, _, _ = route_goals(route, obs, obs.positions.mean(axis=0), np.array([35.0, 5.0]), observe=False)
     assert np.array_equal(goals, own)
 
 

@@ -185,6 +185,42 @@ def test_apf_vectorised_matches_loop():
         np.testing.assert_allclose(u[i], -ua + ur + uoa + ug, atol=1e-9)
 
 
+def test_a_large_swarm_s_attraction_falls_as_one_over_its_size():
+    from swarmshape.control.apf import apf_terms, attraction_scale
+
+    rng = np.random.default_rng(5)
+    kw = dict(k_g=2.0, delta=4.0, r_s=1.0, goal_speed=0.7, goal_slow_radius=3.0, neighbor_radius=4.0,
+              oa_range=3.0)
+
+    def terms(n, full, groups=None):
+        x = np.random.default_rng(n).uniform(0, 30, (n, 2))
+        hits = np.full((n, 4, 2), np.nan)
+        return x, apf_terms(x, np.zeros((n, 2)), np.ones(n, bool), hits, np.array([40.0, 40.0]), **kw,
+                            groups=groups, full_attraction=full)
+
+    _, small = terms(50, 50)  # up to 50 agents: Eq. 3.3 as printed, to the bit
+    _, printed = terms(50, None)
+    assert np.array_equal(small["A"], printed["A"])
+    x, big = terms(200, 50)
+    _, big_printed = terms(200, None)
+    assert np.array_equal(big["A"], 0.25 * big_printed["A"])  # 50 / 200
+    assert np.array_equal(big["G"], big_printed["G"]) and np.array_equal(big["R"], big_printed["R"])
+    # per swarm of a batch: a 100-agent world at half, a 30-agent one in full
+    groups = np.repeat([0, 1], [100, 30])
+    alive = np.arange(130)
+    scale = attraction_scale(alive, groups, 50)
+    assert scale.shape == (130, 1)
+    assert np.all(scale[:100] == 0.5) and np.all(scale[100:] == 1.0)
+    assert attraction_scale(alive[:40], None, 50) is None and attraction_scale(alive, None, None) is None
+    assert attraction_scale(alive[rng.random(130) < 0.9], None, 50) < 1.0
+
+
+@pytest.mark.parametrize("bad", [0, -3, 2.5, "many", True])
+def test_attraction_agents_validated(bad):
+    with pytest.raises(ParameterError, match="attraction_agents"):
+        strategies.make("apf", {"attraction_agents": bad})
+
+
 def test_neighbor_list_matches_fresh_query():
     from swarmshape.neighbors import NeighborList
 

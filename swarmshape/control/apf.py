@@ -40,6 +40,10 @@ GAIN_NAMES = ("k_a", "k_v", "k_r", "k_oa")
 #: runs with at most this many agents record every agent's gains
 GAINS_PER_AGENT_MAX = 32
 
+#: Swarm size up to which Eq. 3.3's attraction acts in full (:func:`attraction_scale`): the region
+#: strategies' convergence gain starts to fall at the same size, and Chapter 3's swarms are all smaller.
+FULL_ATTRACTION_AGENTS = 50
+
 #: What Θ_i's velocity term matches: the neighbours' velocity moved on by the agent's own goal term, or now.
 VELOCITY_CONSENSUS = ("goal", "now")
 #: What Θ_i's progress term scores for an agent cut off from the swarm by a known wall: its own approach to its
@@ -64,6 +68,7 @@ def apf_terms(
     neighbors: NeighborList | None = None,
     apart: np.ndarray | None = None,
     groups: np.ndarray | None = None,
+    full_attraction: float | None = None,
 ) -> dict[str, np.ndarray]:
     """The unit-gain terms of Eqs. 3.3, 3.4 and 3.21 and the goal term, each ``(N, 2)``.
 
@@ -77,7 +82,8 @@ def apf_terms(
     in ``x̄``, and follow their goal term (their route) back; None: nobody.
     ``groups`` ``(N,)`` int gives each agent the swarm it coheres with
     (``x̄`` per swarm: the worlds of a batch, :mod:`swarmshape.batch`);
-    None: one swarm.
+    None: one swarm. ``full_attraction``: ``A`` is scaled by
+    :func:`attraction_scale` (None: Eq. 3.3 as printed, at any size).
     """
     n = len(positions)
     zero = np.zeros((n, 2))
@@ -119,6 +125,9 @@ def apf_terms(
     else:
         goal = k_g * (goal_velocity(x, target, goal_speed, goal_slow_radius, rel, dsafe, who, first) - v)
     attract = x - (xbar if groups is None else xbar[groups])
+    scale = attraction_scale(idx, groups, full_attraction)
+    if scale is not None:
+        attract *= scale
     if apart is not None:
         attract[apart] = 0.0
     return {"A": attract, "W": v - vbar, "R": rep, "O": avoid, "G": goal, "vbar": vbar, "xbar": xbar}
@@ -274,6 +283,36 @@ def nearest_reading(n: int, m: int, ag: np.ndarray, ray: np.ndarray, dist: np.nd
     return who, where[who, np.argmin(table[who], axis=1)]
 
 
+def attraction_scale(alive: np.ndarray, groups: np.ndarray | None,
+                     full_agents: float | None) -> float | np.ndarray | None:
+    """The factor on Eq. 3.3's attraction: 1 in a swarm of up to ``full_agents`` agents, ``full_agents / N`` beyond.
+
+    The attraction ``k_a (x_i − x̄)`` grows with the distance to the
+    centroid, and the pressure it builds at a swarm's centre, summed along
+    a radius, with the swarm's area: with ``N``. Eq. 3.4's repulsion per
+    pair does not grow, so a large swarm packs tighter, and where a passage
+    makes it stretch, its front is held within ``k_g v_des / k_a`` of the
+    centroid (0.7 m at the default gains) however many agents must pass.
+    Scaling by ``full_agents / N`` keeps that pressure at a
+    ``full_agents``-agent swarm's (the same rule as the region strategies'
+    convergence gain). ``alive``: indices of the agents that count; N is
+    counted per swarm of ``groups`` (None: one swarm). Returns None where
+    every swarm is at most ``full_agents`` strong (or ``full_agents`` is
+    None), else the factor (one swarm) or ``(N, 1)`` factors for the rows
+    of the attraction term (``groups``).
+    """
+    if full_agents is None or len(alive) == 0:
+        return None
+    if groups is None:
+        if len(alive) <= full_agents:
+            return None
+        return full_agents / len(alive)
+    count = np.bincount(groups[alive], minlength=int(groups.max(initial=-1)) + 1)
+    if count.max(initial=0) <= full_agents:
+        return None
+    return np.minimum(1.0, full_agents / np.maximum(count, 1))[groups][:, None]
+
+
 def group_centroids(x: np.ndarray, members: np.ndarray, groups: np.ndarray) -> np.ndarray:
     """``(G, 2)`` centroid of each group's ``members`` (``x̄`` of Eq. 3.3 per swarm); a group without members: 0."""
     g = groups[members]
@@ -402,9 +441,10 @@ def apf_control(
 
 
 def route_goals(route, obs: Observation, centre: np.ndarray, target: np.ndarray,
-                observe: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """``(N, 2)`` the point each agent's goal term heads for along ``route`` to ``target``, and the swarm
-    centre's (``centre``) waypoint.
+                observe: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(N, 2)`` the point each agent's goal term heads for along ``route`` to ``target``, the swarm
+    centre's (``centre``) waypoint, and ``(N,)`` each agent's route cost to go from where its point is a
+    waypoint (0 where it is the target: the straight line to it is clear, or the agent is not alive).
 
     The map is fed ``obs`` first, unless ``observe`` is false (the caller fed it). Each alive agent
     follows its own waypoint, except where it is routed (it does not see the target) and its heading
@@ -420,7 +460,7 @@ def route_goals(route, obs: Observation, centre: np.ndarray, target: np.ndarray,
     if observe:
         route.observe(obs)
     idx = np.flatnonzero(np.asarray(obs.alive, dtype=bool))
-    wp, _, routed = route.toward(np.vstack([obs.positions[idx], centre[None]]), target[None], obs.t)
+    wp, remaining, routed = route.toward(np.vstack([obs.positions[idx], centre[None]]), target[None], obs.t)
     own, shared = wp[:-1], wp[-1]
     x = obs.positions[idx]
     a, b = equal_reach(x, own, shared)
@@ -429,7 +469,29 @@ def route_goals(route, obs: Observation, centre: np.ndarray, target: np.ndarray,
     join[ask] = other_way_round(route, x[ask], a[ask], b[ask])
     join[join] = route.line_clear(x[join], np.repeat(shared[None], int(join.sum()), axis=0))
     goals[idx] = np.where(join[:, None], shared[None], own)
-    return goals, shared
+    to_go = np.zeros(obs.n)
+    to_go[idx] = np.where(routed[:-1] | join, remaining[:-1], 0.0)
+    return goals, shared, to_go
+
+
+def taper_points(x: np.ndarray, goals: np.ndarray, to_go: np.ndarray) -> np.ndarray:
+    """``goals`` ``(N, 2)`` moved out along each agent's heading for them to its way still to go ``to_go`` [m].
+
+    The goal term's speed tapers within ``goal_slow_radius`` of its point.
+    A waypoint lies at most the route's look-ahead ahead, and nearer round
+    a corner, so an agent heading for one would slow wherever the look-ahead
+    is shorter than that radius (a large swarm's, which grows with its goal
+    tolerance) and at every corner. Moved out to the route's cost to go,
+    the point keeps the heading and the taper counts the way left to the
+    target. Points nearer than their ``to_go`` are moved; the others (the
+    target itself, ``to_go`` 0) are returned as they are.
+    """
+    rel = goals - x
+    d = np.sqrt(np.einsum("ij,ij->i", rel, rel))
+    out = np.array(goals, dtype=float, copy=True)
+    far = (to_go > d) & (d > 0.0)
+    out[far] = x[far] + rel[far] * (to_go[far] / d[far])[:, None]
+    return out
 
 
 def equal_reach(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -581,6 +643,13 @@ class APFStrategy(Strategy):
         waypoint (an agent cut off: see ``apart_progress``); a mapping sets
         the route's options; ``false``: straight at the target (the thesis's
         model).
+    attraction_agents
+        Swarm size up to which Eq. 3.3's attraction acts in full; in a larger
+        swarm it is scaled by ``attraction_agents / N``
+        (:func:`attraction_scale`: its pressure at the swarm's centre grows
+        with N, and it holds a large swarm's front within a metre of the
+        centroid where a passage makes the swarm stretch). Default 50: every
+        swarm of Chapter 3 is smaller. ``null``: Eq. 3.3 as printed at any size.
     tour
         ``true`` (default): under ``mission.targets: all`` with two targets
         or more, the swarm visits the targets in turn, the nearest not yet
@@ -623,6 +692,7 @@ class APFStrategy(Strategy):
         arrival_consensus: bool = True,
         velocity_consensus: str = "goal",
         apart_progress: str = "own",
+        attraction_agents: int | None = FULL_ATTRACTION_AGENTS,
         route=True,
         tour: bool = True,
     ):
@@ -648,6 +718,7 @@ class APFStrategy(Strategy):
         self.arrival_consensus = arrival_consensus
         self.velocity_consensus = velocity_consensus
         self.apart_progress = apart_progress
+        self.attraction_agents = attraction_agents
         self.route = route
         self.tour = tour
 
@@ -658,6 +729,8 @@ class APFStrategy(Strategy):
         for name in ("goal_slow_radius", "neighbor_radius"):
             if p[name] is not None:
                 problems += positive(p, (name,))
+        if p["attraction_agents"] is not None:
+            problems += integers(p, {"attraction_agents": 1})
         for name in ("safety", "arrival_consensus"):
             if not isinstance(p[name], bool):
                 problems.append(f"{name}: must be true or false, got {p[name]!r}")
@@ -861,17 +934,19 @@ class APFStrategy(Strategy):
                 sub = world_observation(obs, span, target)
                 alive = np.asarray(sub.alive, dtype=bool)
                 centre = sub.positions[alive].mean(axis=0) if alive.any() else np.zeros(2)
-                goals[span], _ = route_goals(route, sub, centre, target)
+                way, _, to_go = route_goals(route, sub, centre, target)
+                goals[span] = taper_points(sub.positions, way, to_go)
                 apart[span] = route_apart(route, sub, centre)
         return Plan(regions=[], group=np.asarray(worlds, dtype=np.int64), goals=goals,
                     leaders=np.array([-1]), stuck=apart)
 
     def _goals(self, obs: Observation, centre: np.ndarray) -> np.ndarray:
-        """``(N, 2)`` point each agent's goal term heads for: the target, or its waypoint along the route."""
+        """``(N, 2)`` point each agent's goal term heads for: the target, or its waypoint along the route
+        moved out to its way to go (:func:`taper_points`)."""
         if self.route_ is None:
             return np.repeat(self.target_[None], obs.n, axis=0)
-        goals, self.swarm_goal_ = route_goals(self.route_, obs, centre, self.target_, observe=False)
-        return goals
+        goals, self.swarm_goal_, to_go = route_goals(self.route_, obs, centre, self.target_, observe=False)
+        return taper_points(obs.positions, goals, to_go)
 
     def _apart(self, obs: Observation, centre: np.ndarray) -> np.ndarray | None:
         """Agents whose straight line to the swarm centre crosses a known obstacle (None without a route)."""
@@ -945,6 +1020,7 @@ class APFStrategy(Strategy):
             neighbors=self.neighbors_,
             apart=plan.stuck,
             groups=plan.group if plan.group.max(initial=0) > 0 else None,
+            full_attraction=self.attraction_agents,
         )
         if self.tuner_ is not None:
             # an agent that has hardly moved for a while away from its target has stalled (psoabg)

@@ -10,7 +10,7 @@ controller.params.tuner=bat``.
 
 from __future__ import annotations
 
-from .apf import APFStrategy
+from .apf import FULL_ATTRACTION_AGENTS, APFStrategy
 
 __all__ = ["BinaryBatStrategy"]
 
@@ -45,6 +45,7 @@ class BinaryBatStrategy(APFStrategy):
         arrival_consensus: bool = True,
         velocity_consensus: str = "goal",
         apart_progress: str = "own",
+        attraction_agents: int | None = FULL_ATTRACTION_AGENTS,
         route=True,
         tour: bool = True,
     ):
@@ -54,5 +55,6 @@ class BinaryBatStrategy(APFStrategy):
             tuner_params=tuner_params, tune_every=tune_every, lookahead=lookahead, gain_bounds=gain_bounds,
             theta_weights=theta_weights, neighbours_k=neighbours_k, kernel=kernel,
             neighbour_motion=neighbour_motion, safety=safety, arrival_consensus=arrival_consensus,
-            velocity_consensus=velocity_consensus, apart_progress=apart_progress, route=route, tour=tour,
+            velocity_consensus=velocity_consensus, apart_progress=apart_progress,
+            attraction_agents=attraction_agents, route=route, tour=tour,
         )
