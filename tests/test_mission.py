@@ -125,7 +125,7 @@ def test_a_goal_tolerance_set_by_the_user_is_kept_when_the_count_changes(tmp_pat
     assert kept.goal_tolerance == 7.0 and grown.goal_tolerance == pytest.approx(3.0 * math.sqrt(5))
 
 
-def _packed_disc(n: int, safety: bool) -> dict:
+def _packed_disc(n: int, safety: bool, **params) -> dict:
     """``n`` agents packed at the start lattice (r^s apart) in a walled 100 x 100 arena with four static blocks."""
     blocks = [{"rectangle": {"min": [x, y], "max": [x + 3, y + 3]}} for x, y in ((10, 80), (80, 10), (80, 80),
                                                                                  (10, 10))]
@@ -133,7 +133,7 @@ def _packed_disc(n: int, safety: bool) -> dict:
             "targets": [[90, 50]], "goal_tolerance": 20.0,
             "swarm": {"count": n, "start": {"disc": {"center": [50, 50], "radius": 18.0}}, "body_radius": 0.25,
                       "repulsion_radius": 1.0, "dynamics": "double_integrator", "max_speed": 1.0, "max_accel": 2.0},
-            "controller": {"kind": "apf", "params": {"safety": safety}}, "run": {"max_time": 4.0}}
+            "controller": {"kind": "apf", "params": {"safety": safety, **params}}, "run": {"max_time": 4.0}}
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -144,5 +144,6 @@ def test_apf_keeps_a_thousand_agents_in_formation_apart(seed):
 
 
 def test_the_pure_apf_model_collapses_a_thousand_agents():
-    s = Simulation(parse_scenario(_packed_disc(1000, safety=False)), seed=0).run().summary
+    # Eqs. 3.2-3.5 as printed: no filter, and the attraction at full strength whatever the swarm's size
+    s = Simulation(parse_scenario(_packed_disc(1000, safety=False, attraction_agents=None)), seed=0).run().summary
     assert s["agent_collisions"] > 1000 and s["min_agent_distance"] < 0.25

@@ -612,10 +612,10 @@ class APFStrategy(Strategy):
         strategies do): the velocity the command would reach in one step is
         filtered so no two agents close in below 2.3 body radii and none
         drives into a sensed obstacle, and the command becomes the
-        acceleration to that velocity. ``false`` runs the thesis's pure model
-        of Eqs. 3.2-3.5 (large swarms started in formation then collapse onto
-        their centroid: the attraction grows with the swarm, the repulsion does
-        not).
+        acceleration to that velocity. ``false`` (with ``attraction_agents:
+        null`` beyond 50 agents) runs the thesis's pure model of Eqs. 3.2-3.5
+        (large swarms started in formation then collapse onto their centroid:
+        the attraction grows with the swarm, the repulsion does not).
     arrival_consensus
         ``true`` (default): for an agent outside the goal disc, neighbours
         that have arrived are left out of the velocity Θ_i matches
