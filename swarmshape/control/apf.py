@@ -292,7 +292,7 @@ def attraction_scale(alive: np.ndarray, groups: np.ndarray | None,
     a radius, with the swarm's area: with ``N``. Eq. 3.4's repulsion per
     pair does not grow, so a large swarm packs tighter, and where a passage
     makes it stretch, its front is held within ``k_g v_des / k_a`` of the
-    centroid (0.7 m at the default gains) however many agents must pass.
+    centroid (0.7 m at the default gains and 1 m/s) however many agents must pass.
     Scaling by ``full_agents / N`` keeps that pressure at a
     ``full_agents``-agent swarm's (the same rule as the region strategies'
     convergence gain). ``alive``: indices of the agents that count; N is
