@@ -487,7 +487,7 @@ class EllipseStrategy(Strategy):
         self.route_ = make_route(self.route)
         self.owns_route_ = self.route_ is not None
         if self.route_ is not None:
-            self.route_.reset(context)
+            self.route_.reset(context, region_radius=r_c)
         self.tour_ = (TargetTour(self.targets_, context.goal_tolerance)
                       if self.tour and tour_needed(context.targets_rule, len(self.targets_)) else None)
 

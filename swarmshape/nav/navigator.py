@@ -89,8 +89,10 @@ class Route(Parameters):
         Clearance beyond the body radius a route keeps from occupied cells;
         default one body radius (the generator's passability test asks for 3).
     keep_clear
-        Clearance above which a cell costs nothing extra; default ``3 r^s``:
-        routes keep to the middle of passages narrower than that.
+        Clearance above which a cell costs nothing extra; default ``3 r^s``,
+        or the radius of the region a planner moves along the route where
+        that is larger (:meth:`reset`'s ``region_radius``): routes keep to
+        the middle of passages narrower than that.
     period
         Seconds between rebuilds of the navigation functions while the map changes.
     lookahead
@@ -163,8 +165,15 @@ class Route(Parameters):
         return problems
 
     # ------------------------------------------------------------------- reset
-    def reset(self, context) -> None:
-        """An empty map over the mission's arena (a :class:`~swarmshape.runtime.MissionContext`)."""
+    def reset(self, context, region_radius: float | None = None) -> None:
+        """An empty map over the mission's arena (a :class:`~swarmshape.runtime.MissionContext`).
+
+        ``region_radius`` [length units] is the radius of the region a
+        planner moves along the route (its centre follows the waypoints):
+        without ``keep_clear``, the route's speed keeps rising up to that
+        clearance, so the centre's way runs that far from walls where the
+        space allows (docs/interpretation.md, "The route").
+        """
         body = float(context.body_radius)
         self.spec_ = grid_for(context.bounds, float(self.cell or body), self.max_cells)
         self.log_odds_ = np.zeros(self.spec_.shape, dtype=np.float32)
@@ -174,7 +183,8 @@ class Route(Parameters):
         self.factor_ = max(1, math.ceil(math.sqrt(self.spec_.size / self.route_cells)))
         self.coarse_ = coarsen(self.spec_, self.factor_)
         self.hard_ = body + float(self.margin if self.margin is not None else body)
-        self.soft_ = max(float(self.keep_clear if self.keep_clear is not None else 3.0 * context.repulsion_radius),
+        self.soft_ = max(float(self.keep_clear if self.keep_clear is not None
+                               else max(3.0 * context.repulsion_radius, float(region_radius or 0.0))),
                          self.hard_ + self.coarse_.cell)
         self.los_clear_ = body  # a straight line is blocked where it passes within a body radius of an occupied cell
         self.look_ = float(self.lookahead if self.lookahead is not None else context.range_max)
