@@ -270,8 +270,9 @@ def test_route_heads_straight_in_open_space_and_round_a_sensed_wall():
     assert route.report()["map_updates"] == 1 and route.report()["route_fields"] == 1
 
 
-def _seeing_wall(x_wall: float, t: float, span=(0.0, 20.0), ys=(5.0,)):
-    """An observation of agents at x = 8 m (heights ``ys``) whose 29 rays each see a wall at ``x_wall`` over ``span``."""
+def _seeing_wall(x_wall: float, t: float, span=(0.0, 20.0), ys=(5.0,), gap=None):
+    """An observation of agents at x = 8 m (heights ``ys``) whose 29 rays each see a wall at ``x_wall`` over ``span``
+    (less an opening over ``gap``)."""
     from swarmshape.control.base import Observation
 
     n = len(ys)
@@ -279,7 +280,10 @@ def _seeing_wall(x_wall: float, t: float, span=(0.0, 20.0), ys=(5.0,)):
     ang = np.repeat(np.linspace(-1.4, 1.4, 29)[None, :], n, axis=0)
     d = (x_wall - 8.0) / np.cos(ang)
     y = pos[:, 1:2] + d * np.sin(ang)
-    rng = np.where((d <= 5.0) & (y >= span[0]) & (y <= span[1]), d, np.inf)
+    wall = (d <= 5.0) & (y >= span[0]) & (y <= span[1])
+    if gap is not None:
+        wall &= (y < gap[0]) | (y > gap[1])
+    rng = np.where(wall, d, np.inf)
     hits = np.where(np.isfinite(rng)[..., None], pos[:, None, :] + rng[..., None] * np.stack(
         [np.cos(ang), np.sin(ang)], axis=-1), np.nan)
     return Observation(t=t, positions=pos, velocities=np.zeros((n, 2)), headings=np.zeros(n),
@@ -768,35 +772,16 @@ def test_an_agent_pressed_against_a_thin_wall_is_routed_along_its_own_side():
     assert wp[0, 0] < 10.0  # the waypoint stays on the agent's side of the wall
 
 
-def _seeing_gap(t: float, gap=(4.2, 5.8)):
-    """Agents at x = 8 m, y = -2..12 m, whose rays see a wall at x = 10 m with an opening over ``gap``."""
-    from swarmshape.control.base import Observation
-
-    ys = np.arange(-2.0, 13.0, 1.0)
-    n = len(ys)
-    pos = np.stack([np.full(n, 8.0), ys], axis=1)
-    ang = np.repeat(np.linspace(-1.4, 1.4, 29)[None, :], n, axis=0)
-    d = 2.0 / np.cos(ang)
-    y = pos[:, 1:2] + d * np.sin(ang)
-    rng = np.where((d <= 5.0) & ((y <= gap[0]) | (y >= gap[1])), d, np.inf)
-    dirs = np.stack([np.cos(ang), np.sin(ang)], axis=-1)
-    hits = np.full(rng.shape + (2,), np.nan)
-    seen = np.isfinite(rng)
-    hits[seen] = (pos[:, None, :] + d[..., None] * dirs)[seen]
-    return Observation(t=t, positions=pos, velocities=np.zeros((n, 2)), headings=np.zeros(n),
-                       alive=np.ones(n, bool), ranges=rng, hit_points=hits, targets=np.array([[35.0, 5.0]]),
-                       ray_angles=ang)
-
-
 def test_a_larger_region_s_route_costs_more_through_a_narrow_opening():
     def cost(region_radius=None, **params):
         route = Route(period=0.0, **params)
         route.reset(_context(), region_radius=region_radius)
-        route.observe(_seeing_gap(1.0))
+        # a wall 2 m ahead of agents at y = -2..12 m, with a 1.6 m opening at y = 4.2..5.8 m
+        route.observe(_seeing_wall(10.0, 1.0, span=(-20.0, 30.0), ys=np.arange(-2.0, 13.0), gap=(4.2, 5.8)))
         return route.costs(np.array([6.0, 5.0]), np.array([[35.0, 5.0]]))[0]
 
-    small, default = cost(), cost(0.5)
-    assert default == small  # a region smaller than 3 r^s keeps the default
+    default, tiny = cost(), cost(0.5)
+    assert tiny == default  # a region smaller than 3 r^s keeps the default
     wide, wider = cost(3.0), cost(6.0)
-    assert small < wide < wider
-    assert cost(6.0, keep_clear=1.5) == small  # an explicit keep_clear wins
+    assert default < wide < wider
+    assert cost(6.0, keep_clear=1.5) == default  # an explicit keep_clear wins
