@@ -228,7 +228,7 @@ class SplitMergeStrategy(Strategy):
         self.keep_swarm_constants(context)
         self.rng_ = rng
         self.route_ = make_route(self.route)
-        if self.route_ is not None:  # the groups share it: it keeps 3 r^s, no region's radius (docs/interpretation.md)
+        if self.route_ is not None:  # shared by groups of every size: the default keep_clear (docs/interpretation.md)
             self.route_.reset(context)
         self.resplit_ = self.route_ is None if self.resplit is None else bool(self.resplit)
         self.tol_ = float(context.goal_tolerance)

@@ -183,9 +183,10 @@ class Route(Parameters):
         self.factor_ = max(1, math.ceil(math.sqrt(self.spec_.size / self.route_cells)))
         self.coarse_ = coarsen(self.spec_, self.factor_)
         self.hard_ = body + float(self.margin if self.margin is not None else body)
-        self.soft_ = max(float(self.keep_clear if self.keep_clear is not None
-                               else max(3.0 * context.repulsion_radius, float(region_radius or 0.0))),
-                         self.hard_ + self.coarse_.cell)
+        soft = self.keep_clear
+        if soft is None:  # 3 r^s, or the planner's region where it is wider
+            soft = max(3.0 * context.repulsion_radius, float(region_radius or 0.0))
+        self.soft_ = max(float(soft), self.hard_ + self.coarse_.cell)
         self.los_clear_ = body  # a straight line is blocked where it passes within a body radius of an occupied cell
         self.look_ = float(self.lookahead if self.lookahead is not None else context.range_max)
         self.range_ = (float(context.range_min), float(context.range_max))
