@@ -22,8 +22,8 @@ import os
 import types
 from collections.abc import Iterator
 
-__all__ = ["KERNELS", "PARALLEL_MIN", "THREAD_VARS", "backend", "have_numba", "njit", "njit_parallel", "prange",
-           "set_threads", "single_threaded_spawn", "threads"]
+__all__ = ["KERNELS", "PARALLEL_MIN", "THREAD_VARS", "OneBlasThread", "backend", "have_numba", "njit",
+           "njit_parallel", "prange", "set_threads", "single_threaded_spawn", "threads"]
 
 #: Items (agents, pairs, segments) below which a parallel kernel runs its serial compilation: starting the
 #: threads costs a few microseconds, more than the work of a small loop.
@@ -135,6 +135,44 @@ def njit_parallel(fn):
     call.parallel = parallel
     call.py_func = fn
     return call
+
+
+class OneBlasThread:
+    """A reusable ``with`` block in which BLAS and LAPACK run on one thread (threadpoolctl).
+
+    numba's threaded kernels (an OpenMP pool) and OpenBLAS (its own pthread
+    pool) each keep their workers spinning for a while after a parallel
+    region. A step that calls one after the other makes each wait for the
+    other's spinning workers: on a 2-core machine a 100-agent λ_min
+    (``eigvalsh`` of a 100 × 100 matrix) took 0.5 ms alone and 10 ms right
+    after a threaded pair count. Inside a step numba's kernels own the
+    cores; the step's BLAS work is small (λ_min up to a few hundred agents,
+    region fits), so one thread loses nothing. The thread count is
+    restored on leaving, so the user's own BLAS work is untouched.
+
+    It does nothing where numba's kernels are not used (no contention) or
+    threadpoolctl is not installed (it comes with the ``fast`` extra). The
+    threadpoolctl controller (a scan of the loaded libraries, a few ms) is
+    made on first use and kept.
+    """
+
+    def __init__(self) -> None:
+        self.controller_ = None
+
+    def __call__(self) -> contextlib.AbstractContextManager:
+        """The ``with`` block: one BLAS thread inside, the count before restored after."""
+        if not have_numba() or not _threadpoolctl_installed():
+            return contextlib.nullcontext()
+        if self.controller_ is None:
+            from threadpoolctl import ThreadpoolController
+
+            self.controller_ = ThreadpoolController()
+        return self.controller_.limit(limits=1, user_api="blas")
+
+
+@functools.cache
+def _threadpoolctl_installed() -> bool:
+    return importlib.util.find_spec("threadpoolctl") is not None
 
 
 def threads() -> int:

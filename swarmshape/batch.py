@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .accel import have_numba, njit
+from .accel import OneBlasThread, have_numba, njit
 from .control.base import Observation, Strategy
 from .control.tour import tour_needed
 from .errors import ScenarioError
@@ -666,6 +666,7 @@ class BatchMission:
         self.monitor = BatchMonitor(self.layout, self.scenarios, self.context.body_radius, self.context.dt,
                                     self.plant.movers_of_)
         self.goals_ = self.monitor.targets_[self.layout.world_of, 0]  # each agent's world's first target
+        self.one_blas_ = OneBlasThread()
 
     @property
     def size(self) -> int:
@@ -763,6 +764,10 @@ class BatchMission:
         """One plant step of every world; ``commands`` ``(M, 2)`` replace the strategy's."""
         if self.done_:
             raise RuntimeError("BatchMission.step() after every world has ended; call reset()")
+        with self.one_blas_():
+            return self._step(commands)
+
+    def _step(self, commands: np.ndarray | None) -> BatchStepInfo:
         clock, spent = time.perf_counter, self.phase_s_
         t0 = clock()
         obs = self.observation

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import metrics as M
+from .accel import OneBlasThread
 from .control.base import Observation, Plan, Strategy
 from .errors import SwarmshapeError
 from .events import Event, FailureDetected, LinkLost, Readmitted, count_events
@@ -542,6 +543,7 @@ class Mission:
                                         n_obstacles=n_obstacles, density_kind=strategy.structural_density)
         self.extra_monitors = list(monitors or [])
         self.seed_: int | None = None
+        self.one_blas_ = OneBlasThread()
 
     @classmethod
     def from_scenario(cls, scenario, strategy: Strategy, *, world: World | None = None,
@@ -635,9 +637,17 @@ class Mission:
                 self.strategy.notice_recoveries(rows)
 
     def step(self) -> StepInfo:
-        """One plant step: replan if the controller clock says so, act, apply, update the monitors."""
+        """One plant step: replan if the controller clock says so, act, apply, update the monitors.
+
+        BLAS runs on one thread inside the step, where numba's threaded
+        kernels hold the cores (:class:`~swarmshape.accel.OneBlasThread`).
+        """
         if self.done_:
             raise RuntimeError("Mission.step() after the mission is done; call reset()")
+        with self.one_blas_():
+            return self._step()
+
+    def _step(self) -> StepInfo:
         n_events = len(self.events_)
         clock, spent = time.perf_counter, self.phase_s_
         t0 = clock()

@@ -155,6 +155,50 @@ def test_a_mission_is_the_same_on_one_and_two_threads(thread_counts):
     assert out[0][2].equals(out[1][2])  # the recorded metrics: pair counts and minimum distances among them
 
 
+def _blas_threads() -> list[int]:
+    from threadpoolctl import threadpool_info
+
+    return sorted({lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"})
+
+
+@needs_numba
+def test_a_step_runs_blas_on_one_thread_and_gives_the_count_back():
+    """Inside a step numba's kernels hold the cores; the user's BLAS thread count is restored after it."""
+    pytest.importorskip("threadpoolctl")
+    from threadpoolctl import threadpool_limits
+
+    from swarmshape.config import parse_scenario
+    from swarmshape.runtime import Mission, Monitor
+    from swarmshape.sim import make_strategy
+
+    class BlasWatch(Monitor):
+        def reset(self, context):
+            self.seen_ = []
+
+        def update(self, truth, plan, reading):
+            self.seen_.extend(_blas_threads())
+
+    sc = parse_scenario(bench.bench_scenario(60, "dense"))
+    watch = BlasWatch()
+    m = Mission.from_scenario(sc, make_strategy(sc, "apf"), monitors=[watch])
+    m.reset(0)
+    with threadpool_limits(limits=2, user_api="blas"):
+        users = _blas_threads()  # 2, or fewer on a machine with fewer cores
+        for _ in range(3):
+            m.step()
+        after = _blas_threads()
+    assert watch.seen_ and set(watch.seen_) == {1}
+    assert after == users
+
+
+def test_one_blas_thread_does_nothing_without_numba(monkeypatch):
+    monkeypatch.setenv("SWARMSHAPE_NO_NUMBA", "1")
+    guard = accel.OneBlasThread()
+    with guard():
+        pass
+    assert guard.controller_ is None
+
+
 def test_sweep_workers_start_with_one_numba_thread(monkeypatch):
     import os
 
