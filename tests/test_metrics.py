@@ -57,6 +57,17 @@ def test_lambda_min():
     assert M.distance_matrix_lambda_min(SQUARE[:2], 0.4) == pytest.approx(0.0)
 
 
+@pytest.mark.parametrize("n", [3, 30, 150])
+def test_lambda_min_is_the_least_eigenvalue_of_the_dense_distance_matrix(n):
+    """Eqs. 3.26-3.27 written out densely: the sparse build and the one-eigenvalue solver give its λ_min."""
+    rng = np.random.default_rng(n)
+    x = rng.uniform(0, 0.6 * np.sqrt(n), (n, 2))
+    d = np.linalg.norm(x[:, None] - x[None], axis=-1)
+    f = np.where(d <= 2 * 0.5, d, 0.0)
+    np.fill_diagonal(f, 0.0)
+    assert M.distance_matrix_lambda_min(x, 0.5) == pytest.approx(np.linalg.eigvalsh(f)[0], abs=1e-12)
+
+
 def test_obstacle_sensing_index():
     ids = np.array([[0, 0, -1], [0, 1, -1], [2, -1, -1], [-1, -1, -1]])
     so = M.obstacle_sensing_counts(ids, 3)
