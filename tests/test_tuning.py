@@ -211,6 +211,37 @@ def test_compiled_theta_agrees_with_numpy():
     np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.parametrize("shape", [(1, 2, 1), (3, 7, 4), (20, 100, 4)])
+def test_bfo_swarming_loops_agree_with_the_numpy_expression(shape):
+    """Appendix 2 Eq. (4): the pair-once loop (plain Python here, compiled in use) and the (B, S, S) expression."""
+    from swarmshape.tuning import bfo
+
+    X = np.random.default_rng(shape[1]).random(shape)
+    args = (0.1, 0.2, 0.1, 10.0)
+    ref = bfo.swarming_cost_numpy(X, *args)
+    np.testing.assert_allclose(bfo.swarming_cost_loops(X, *args), ref, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(bfo.swarming_cost(X, *args), ref, rtol=1e-12, atol=1e-12)
+    # one bacterium alone feels only its own term, h_rep - d_att
+    assert np.all(bfo.swarming_cost_loops(X[:, :1], 0.3, 0.2, 0.1, 10.0) == pytest.approx(-0.2))
+
+
+@pytest.mark.skipif(not __import__("swarmshape.accel", fromlist=["x"]).have_numba(), reason="numba not installed")
+def test_bfo_swarming_is_the_same_on_one_and_two_threads():
+    from swarmshape import accel
+    from swarmshape.tuning import bfo
+
+    X = np.random.default_rng(4).random((20, 100, 4))
+    before = accel.threads()
+    try:
+        out = []
+        for t in (1, 2):
+            accel.set_threads(t)
+            out.append(bfo.swarming_cost(X, 0.1, 0.2, 0.1, 10.0))
+    finally:
+        accel.set_threads(before)
+    assert np.array_equal(out[0], out[1])
+
+
 def test_neighbour_motion_validated():
     with pytest.raises(ParameterError, match="controller.params.neighbour_motion: must be 'static' or"):
         strategies.make("apf", {"tuner": "pso", "neighbour_motion": "linear"}, "controller.params")

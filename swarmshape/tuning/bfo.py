@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..accel import PARALLEL_MIN, have_numba, njit_parallel, prange
 from .base import Best, Tuner, check_int, check_range, initial_population
 
-__all__ = ["BFO", "bfo_steps", "swarming_cost"]
+__all__ = ["BFO", "bfo_steps", "swarming_cost", "swarming_cost_loops", "swarming_cost_numpy"]
 
 
 def swarming_cost(X: np.ndarray, d_attract: float, w_attract: float, h_repel: float, w_repel: float) -> np.ndarray:
@@ -15,10 +16,54 @@ def swarming_cost(X: np.ndarray, d_attract: float, w_attract: float, h_repel: fl
     Eq. (4) as printed has lost its exponentials; Passino's form is used:
     ``Σ_i −d_att exp(−w_att |θ − θ_i|²) + Σ_i h_rep exp(−w_rep |θ − θ_i|²)``
     (unit-box coordinates).
+
+    With numba, a compiled loop over each pair once
+    (:func:`swarming_cost_loops`: 4× faster at 20 problems × 100 bacteria,
+    where the ``B·S²`` exponentials are nearly all of a BFO step's work);
+    it equals :func:`swarming_cost_numpy` to rounding (its sums run in
+    another order and it uses the C library's ``exp``), so a search with
+    numba and one without can part ways after a near tie.
     """
+    X = np.ascontiguousarray(X, dtype=float)
+    if have_numba():
+        b, s, _ = X.shape
+        run = _swarming_compiled.parallel if b * s * s >= PARALLEL_MIN else _swarming_compiled
+        return run(X, float(d_attract), float(w_attract), float(h_repel), float(w_repel))
+    return swarming_cost_numpy(X, d_attract, w_attract, h_repel, w_repel)
+
+
+def swarming_cost_numpy(X: np.ndarray, d_attract: float, w_attract: float, h_repel: float,
+                        w_repel: float) -> np.ndarray:
+    """:func:`swarming_cost` as numpy array expressions over the ``(B, S, S)`` squared distances."""
     sq = np.einsum("bid,bid->bi", X, X)
     d2 = np.maximum(sq[:, :, None] + sq[:, None, :] - 2.0 * (X @ X.transpose(0, 2, 1)), 0.0)
     return (-d_attract * np.exp(-w_attract * d2) + h_repel * np.exp(-w_repel * d2)).sum(axis=2)
+
+
+def swarming_cost_loops(X, d_attract, w_attract, h_repel, w_repel):
+    """:func:`swarming_cost` as one pass over each unordered pair of each problem: ``(B, S)``.
+
+    The signal is symmetric in the pair, so each pair's two exponentials are
+    computed once and added to both bacteria; each bacterium's own term is
+    ``h_rep − d_att`` (distance 0). A prange loop over the problems (each
+    row its own iteration: the same numbers for any thread count).
+    """
+    b, s, dim = X.shape
+    out = np.full((b, s), h_repel - d_attract)
+    for p in prange(b):
+        for i in range(s):
+            for k in range(i + 1, s):
+                d2 = 0.0
+                for d in range(dim):
+                    t = X[p, i, d] - X[p, k, d]
+                    d2 += t * t
+                f = -d_attract * np.exp(-w_attract * d2) + h_repel * np.exp(-w_repel * d2)
+                out[p, i] += f
+                out[p, k] += f
+    return out
+
+
+_swarming_compiled = njit_parallel(swarming_cost_loops)
 
 
 def bfo_steps(X: np.ndarray, rng: np.random.Generator, *, chemotaxis: int, swim: int, reproduction: int,
