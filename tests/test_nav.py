@@ -594,6 +594,24 @@ def test_a_stuck_agent_cut_off_by_a_known_wall_heads_for_the_route_not_the_centr
     assert np.allclose(straight.detour_aims(np.array([[8.0, 5.0]]), centre), centre[None])
 
 
+def test_a_cut_off_member_chooses_its_detour_heading_again_at_every_step():
+    """Guided by the route, a cut-off member does not hold a heading; one on the centre's side does."""
+    from swarmshape.control.ellipse import DETOUR_HEADINGS
+
+    planner = _planner_seeing_wall()
+    centre = np.array([12.0, 5.0])  # beyond the wall at x = 10 m
+    x = np.array([[8.0, 5.0], [11.0, 8.0], [0.0, 0.0], [0.0, 19.0]])  # cut off; on the centre's side; far away
+    stuck = np.array([True, True, False, False])
+    hits = np.full((4, 1, 2), np.nan)
+    west = DETOUR_HEADINGS // 2  # a heading away from both aims, held "until" t = 100 s
+    planner.detour_dir_[:] = west
+    planner.detour_until_[:] = 100.0
+    v = planner._detour(x, stuck, centre, hits, 1.0)
+    aims = planner.detour_aims(x[:2], centre)
+    assert planner.detour_dir_[0] != west and v[0] @ (aims[0] - x[0]) > 0  # toward its waypoint
+    assert planner.detour_dir_[1] == west and v[1][0] < 0  # held: a pocket's way out, as before
+
+
 def test_a_member_behind_a_known_wall_is_cut_off_whether_it_moved_or_not():
     planner = _planner_seeing_wall()
     planner.set_region(center=np.array([12.0, 5.0]))  # beyond the wall at x = 10 m

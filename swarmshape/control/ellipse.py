@@ -1001,6 +1001,13 @@ class EllipseStrategy(Strategy):
         longest free run) and follows it for ``2 look / v_max`` seconds, so it
         walks out of the pocket instead of pressing back into it. "Toward the
         region" is toward :meth:`detour_aims`.
+
+        An agent cut off from the centre (its aim the route's waypoint, a
+        point it sees) needs a free run only as far as that aim, and it
+        chooses again at every step instead of holding the heading: the
+        route is the guide there, and a held heading in a passage that
+        bends within the look-ahead carries it past the bend into the wall
+        beyond, back and forth.
         """
         idx = np.flatnonzero(stuck)
         look = self.detour_look_
@@ -1019,12 +1026,15 @@ class EllipseStrategy(Strategy):
         hit = (proj > 0) & (perp2 < reach * reach)
         free = np.where(hit, proj - np.sqrt(np.maximum(reach * reach - perp2, 0.0)), np.inf)
         free = np.nan_to_num(free, nan=np.inf).min(axis=2).clip(max=look)  # (S, D)
-        to_c = self.detour_aims(x[idx], center) - x[idx]
-        to_c /= np.maximum(np.linalg.norm(to_c, axis=1), 1e-9)[:, None]
+        aims, guided = self._detour_aims_guided(x[idx], center)
+        to_c = aims - x[idx]
+        to_aim = np.linalg.norm(to_c, axis=1)
+        to_c /= np.maximum(to_aim, 1e-9)[:, None]
         score = to_c @ dirs.T  # (S, D)
-        ok = free >= 0.5 * look
+        need = np.where(guided, np.minimum(0.5 * look, to_aim), 0.5 * look)
+        ok = free >= need[:, None]
         best = np.where(ok.any(axis=1), np.argmax(np.where(ok, score, -np.inf), axis=1), np.argmax(free, axis=1))
-        keep = (self.detour_dir_[idx] >= 0) & (self.detour_until_[idx] > t)
+        keep = (self.detour_dir_[idx] >= 0) & (self.detour_until_[idx] > t) & ~guided
         chosen = np.where(keep, self.detour_dir_[idx], best).astype(np.int64)
         self.detour_until_[idx[~keep]] = t + 2.0 * look / self.vmax_
         self.detour_dir_[idx] = chosen
@@ -1039,13 +1049,17 @@ class EllipseStrategy(Strategy):
         the wall (through the door the region took) and catches up, where
         the centre's bearing would press it into the wall.
         """
+        return self._detour_aims_guided(points, center)[0]
+
+    def _detour_aims_guided(self, points: np.ndarray, center: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`detour_aims` and ``(S,)`` bool: which of them are the route's waypoints (cut off)."""
         aims = np.repeat(np.asarray(center, dtype=float)[None], len(points), axis=0)
         if self.route_ is None or not len(points):
-            return aims
+            return aims, np.zeros(len(points), dtype=bool)
         cut_off = ~self.route_.line_clear(points, aims)
         if np.any(cut_off):
             aims[cut_off] = self.route_.toward(points[cut_off], self.targets_)[0]
-        return aims
+        return aims, cut_off
 
     def cohesion_distance(self, region: VirtualRegion, n_members: int) -> float:
         """``R_s`` of Eq. 4.45 for ``n_members`` agents in ``region``."""
