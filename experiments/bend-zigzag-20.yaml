@@ -1,4 +1,4 @@
-# Bends with 3-5 narrowings of 2.5-3.5 m on alternate walls of each leg, a zig-zag of baffles, 40 maps
+# Bends with 3-5 narrowings of 2.5-3.5 m, each on either wall of a leg (zig-zags of baffles), 40 maps
 # (map seeds 20-59), 20 agents, the region strategies: members cut off from their region behind a baffle
 # walk the route round the turns (docs/results/robustness.md, "Cut-off members follow the route round a zig-zag").
 #   swarmshape sweep experiments/bend-zigzag-20.yaml --out experiments/results/bend-zigzag-20.parquet
