@@ -18,7 +18,8 @@ def swarming_cost(X: np.ndarray, d_attract: float, w_attract: float, h_repel: fl
     (unit-box coordinates).
 
     With numba, a compiled loop over each pair once
-    (:func:`swarming_cost_loops`: 4× faster at 20 problems × 100 bacteria,
+    (:func:`swarming_cost_loops`: 3.6× faster on one thread and 6.5× on two at
+    20 problems × 100 bacteria,
     where the ``B·S²`` exponentials are nearly all of a BFO step's work);
     it equals :func:`swarming_cost_numpy` to rounding (its sums run in
     another order and it uses the C library's ``exp``), so a search with
