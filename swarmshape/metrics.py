@@ -299,10 +299,10 @@ def distance_matrix_lambda_min(positions: np.ndarray, r_s: float) -> float:
     n = len(x)
     if n < 2:
         return 0.0
-    f = np.zeros((n, n))
     pairs = _tree(x).query_pairs(2.0 * float(r_s), output_type="ndarray")  # |x_ij| <= 2 r_s
     if len(pairs) == 0:
         return 0.0
+    f = np.zeros((n, n))
     i, j = pairs[:, 0], pairs[:, 1]
     diff = x[i] - x[j]
     d = np.sqrt(np.einsum("ij,ij->i", diff, diff))
