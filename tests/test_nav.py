@@ -267,7 +267,37 @@ def test_route_heads_straight_in_open_space_and_round_a_sensed_wall():
     wp, rem, routed = route.toward(pos, np.array([[35.0, 5.0]]), 1.0)
     assert routed[0] and rem[0] > 27.0
     assert abs(wp[0, 1] - 5.0) > 2.0  # it turns along the wall, not into it
-    assert route.report()["map_updates"] == 1 and route.report()["route_fields"] == 1
+    # one navigation function for the open map (the straight line is priced against it), one after the wall
+    assert route.report()["map_updates"] == 1 and route.report()["route_fields"] == 2
+
+
+def _seeing_free_way(points, t: float):
+    """An observation of agents at ``points`` whose four rays (along the axes) all run their full range unhit."""
+    from swarmshape.control.base import Observation
+
+    pos = np.asarray(points, dtype=float)
+    n = len(pos)
+    ang = np.repeat(np.array([[0.0, 0.5 * np.pi, np.pi, -0.5 * np.pi]]), n, axis=0)
+    return Observation(t=t, positions=pos, velocities=np.zeros((n, 2)), headings=np.zeros(n),
+                       alive=np.ones(n, bool), ranges=np.full((n, 4), np.inf), hit_points=np.full((n, 4, 2), np.nan),
+                       targets=np.array([[35.0, 5.0]]), ray_angles=ang)
+
+
+def test_a_clear_line_over_unknown_cells_gives_way_to_a_cheaper_known_way():
+    # a way seen free from (5, 5) up to y = 12, along to x = 35 and down to the goal (5 + 30 + 5 m, ~44 m at
+    # full speed); the straight line below it is clear but unknown (30 m at half speed, ~60 m)
+    route = Route(period=0.0)
+    route.reset(_context())
+    corner = [(5.0, y) for y in np.arange(5.0, 12.1, 2.0)] + [(x, 12.0) for x in np.arange(5.0, 35.1, 2.0)]
+    way = corner + [(35.0, y) for y in np.arange(5.0, 12.1, 2.0)]
+    route.observe(_seeing_free_way(way, 0.25))
+    assert route.line_clear(np.array([[5.0, 5.0]]), np.array([[35.0, 5.0]]))[0]
+    wp, rem, routed = route.toward(np.array([[5.0, 5.0]]), np.array([[35.0, 5.0]]), 0.25)
+    assert routed[0] and wp[0, 1] > 6.0  # up the known way, not along the unknown line
+    assert rem[0] < 50.0
+    # where the line itself is known free, it is the route
+    wp, rem, routed = route.toward(np.array([[5.0, 12.0]]), np.array([[35.0, 12.0]]), 0.25)
+    assert not routed[0] and np.allclose(wp[0], [35.0, 12.0])
 
 
 def _seeing_wall(x_wall: float, t: float, span=(0.0, 20.0), ys=(5.0,), gap=None):
@@ -610,6 +640,22 @@ def test_a_cut_off_member_chooses_its_detour_heading_again_at_every_step():
     aims = planner.detour_aims(x[:2], centre)
     assert planner.detour_dir_[0] != west and v[0] @ (aims[0] - x[0]) > 0  # toward its waypoint
     assert planner.detour_dir_[1] == west and v[1][0] < 0  # held: a pocket's way out, as before
+
+
+def test_a_stuck_agent_walks_out_of_a_slot_it_fits_into():
+    """A slot 0.7 m wide (two walls a body radius and 0.15 m from the agent): the safety filter lets the
+    agent move along it, so the detour does too, out toward the centre rather than into a wall."""
+    planner = _planner_seeing_wall(route=False)
+    body = planner.body_
+    half = body + 0.75 * body  # wall to centre: more than the filter's distance off obstacles, under the separation
+    assert planner.obstacle_distance_ < half < planner.min_sep_
+    x = np.array([[5.0, 6.0], [20.0, 15.0]])  # the other agent far away
+    ys = np.arange(4.5, 8.01, 0.1)
+    walls = np.concatenate([np.stack([np.full(len(ys), 5.0 - half), ys], 1), np.stack([np.full(len(ys), 5.0 + half), ys], 1)])
+    hits = np.full((2, len(walls), 2), np.nan)
+    hits[0] = walls
+    v = planner._detour(x, np.array([True, False]), np.array([5.0, 0.0]), hits, 1.0)  # the centre south of the slot
+    assert v[0, 1] < 0 and abs(v[0, 0]) < 1e-9  # straight down the slot
 
 
 def test_a_member_behind_a_known_wall_is_cut_off_whether_it_moved_or_not():

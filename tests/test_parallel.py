@@ -87,6 +87,38 @@ def test_segment_clear_loops_blocked_and_open():
     assert got.tolist() == [True]
 
 
+@needs_numba
+def test_segment_cost_threads_agree_with_numpy(thread_counts):
+    from swarmshape.nav.occupancy import GridSpec
+    from swarmshape.nav.route import segment_cost
+
+    rng = np.random.default_rng(2)
+    spec = GridSpec((-3.0, -2.0), 0.25, (300, 400))
+    speed = np.where(rng.random(spec.shape) > 0.01, rng.uniform(0.1, 1.0, spec.shape), 0.0)
+    a, b = _segments(rng, 3000)
+    ref = segment_cost(spec, speed, a, b, 0.1, kernel="numpy")
+    for t in thread_counts:
+        accel.set_threads(t)
+        assert np.array_equal(segment_cost(spec, speed, a, b, 0.1, kernel="numba"), ref)
+    assert np.array_equal(segment_cost(spec, speed, a[:3], b[:3], 0.1, kernel="numba"), ref[:3])  # serial
+
+
+def test_segment_cost_is_length_over_speed_and_counts_slow_cells_at_the_floor():
+    """A hand-made grid: half speed on the right half, a blocked column counted at the floor."""
+    from swarmshape.nav.occupancy import GridSpec
+    from swarmshape.nav.route import segment_cost
+
+    spec = GridSpec((0.0, 0.0), 1.0, (10, 10))
+    speed = np.ones(spec.shape)
+    speed[:, 5:] = 0.5
+    speed[0:2, 2] = 0.0  # cells x in [2, 3), y in [0, 2)
+    a = np.array([[0.0, 5.5], [5.0, 5.5], [0.0, 5.5], [0.0, 1.0]])
+    b = np.array([[5.0, 5.5], [10.0, 5.5], [10.0, 5.5], [4.0, 1.0]])
+    for kernel in ("numpy", "numba") if accel.have_numba() else ("numpy",):
+        got = segment_cost(spec, speed, a, b, 0.25, kernel=kernel)
+        np.testing.assert_allclose(got, [5.0, 10.0, 15.0, 3.0 + 1.0 / 0.25], rtol=1e-12)
+
+
 @pytest.mark.parametrize("impl", ["blocks", "parallel"])
 def test_filter_pairs_blocks_agree_exactly(impl, thread_counts):
     import swarmshape.neighbors as nb

@@ -476,6 +476,7 @@ class EllipseStrategy(Strategy):
         self.detour_until_ = np.full(self.n_, -np.inf)
         self.safety_ = SafetyFilter(body_radius=self.body_, max_speed=self.vmax_, dt=self.dt_, **plant_errors(context))
         self.min_sep_ = self.safety_.min_separation
+        self.obstacle_distance_ = self.safety_.obstacle_distance
         self.cohesion_nl_ = NeighborList(3.0 * self.r_s_ * 2.0)
         self.formation_ = None
         if self.formation is not None:
@@ -994,7 +995,8 @@ class EllipseStrategy(Strategy):
         """Velocities of stuck agents from a small vector-field histogram.
 
         For each stuck agent, 16 headings are scored by how far they run free
-        of other bodies and sensed obstacle points (up to ``look`` =
+        of other bodies (by the agents' separation) and sensed obstacle points
+        (by the safety filter's distance off them) (up to ``look`` =
         ``detour_look_``, :data:`DETOUR_LOOK`) and
         by how much they point toward the region; the agent takes the best
         heading with a free run of at least half the look-ahead (else the
@@ -1022,9 +1024,10 @@ class EllipseStrategy(Strategy):
         rel = pts - x[idx][:, None, :]  # (S, K', 2)
         proj = np.einsum("skc,dc->sdk", rel, dirs)  # distance along each heading
         perp2 = np.einsum("skc,skc->sk", rel, rel)[:, None, :] - proj**2
-        reach = self.min_sep_
-        hit = (proj > 0) & (perp2 < reach * reach)
-        free = np.where(hit, proj - np.sqrt(np.maximum(reach * reach - perp2, 0.0)), np.inf)
+        # the distances the safety filter keeps: agents' separation, and its distance off sensed points
+        reach2 = np.concatenate([np.full(k, self.min_sep_), np.full(hits.shape[1], self.obstacle_distance_)]) ** 2
+        hit = (proj > 0) & (perp2 < reach2)
+        free = np.where(hit, proj - np.sqrt(np.maximum(reach2 - perp2, 0.0)), np.inf)
         free = np.nan_to_num(free, nan=np.inf).min(axis=2).clip(max=look)  # (S, D)
         aims, guided = self._detour_aims_guided(x[idx], center)
         to_c = aims - x[idx]

@@ -27,6 +27,7 @@ from ..limits import MAX_INT, short_repr
 from ..registry import Parameters, check_keyword_params
 from .occupancy import MAX_MAP_CELLS, grid_for, occupied, ray_cells, update_log_odds
 from .route import (
+    MIN_SPEED_FRACTION,
     block_mean,
     block_min,
     clearance,
@@ -38,6 +39,7 @@ from .route import (
     navigation_speed,
     nearest_finite,
     segment_clear,
+    segment_cost,
 )
 
 __all__ = ["Route", "make_route", "route_problems"]
@@ -51,6 +53,12 @@ LOS_BATCH = 512
 CLEARANCE_REACH_CELLS = 2
 #: A block of the map counts as known when this fraction of its cells has evidence.
 KNOWN_FRACTION = 0.5
+#: Relative slack of :meth:`Route._shortcut_pays`: first-order fast marching is exact along plane waves and
+#: overestimates a point source's cost by a few per cent near it, and a route's cost is read at its cell.
+SHORTCUT_SLACK = 0.05
+#: Cells of slack of :meth:`Route._shortcut_pays` (at the unknown cells' price): the point's offset in its
+#: cell, the goal's 1.5-cell disc of zero cost, and the line's sampling at half cells.
+SHORTCUT_SLACK_CELLS = 2.0
 #: Evidence of occupied cells kept when no route reaches the goal (the map's old evidence is doubted).
 DOUBT_FACTOR = 0.5
 #: A hit in a cell whose evidence says free by at least this many more crossings than hits (log-odds at or
@@ -428,12 +436,13 @@ class Route(Parameters):
         Returns
         -------
         waypoints
-            ``(P, 2)``: the goal where the straight line to it is clear, else
-            the farthest point of the route, at most ``lookahead`` along it,
-            seen over passable cells with every point before it.
+            ``(P, 2)``: the nearest goal where the straight line to it is
+            clear and costs no more than the route (:meth:`_shortcut_pays`),
+            else the farthest point of the route, at most ``lookahead`` along
+            it, seen over passable cells with every point before it.
         remaining
             ``(P,)`` route cost to the goal [length units at full speed];
-            the straight distance where the line is clear.
+            the straight distance where the line is taken.
         routed
             ``(P,)`` bool: the waypoint comes from the route.
         """
@@ -446,6 +455,8 @@ class Route(Parameters):
         nearest = g[np.argmin(d, axis=1)]
         wp, remaining = nearest.copy(), d.min(axis=1)
         clear = self._los(p, nearest)
+        if clear.any():
+            clear[clear] = self._shortcut_pays(p[clear], nearest[clear], g)
         routed = np.zeros(len(p), dtype=bool)
         if clear.all():
             return wp, remaining, routed
@@ -471,6 +482,27 @@ class Route(Parameters):
             out[s : s + LOS_BATCH] = segment_clear(self.coarse_, self.los_ok_, a[s : s + LOS_BATCH],
                                                    b[s : s + LOS_BATCH])
         return out
+
+    def _shortcut_pays(self, p: np.ndarray, ends: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        """Whether each clear straight line ``p[k] → ends[k]`` costs no more than the route from ``p[k]``.
+
+        Both are priced on the map's speeds (:func:`~swarmshape.nav.route.segment_cost`
+        and the navigation function), so a line over unknown cells or close
+        along a wall is taken only where no known way is cheaper: a line that
+        reads clear over unknown cells from one point and crosses a known
+        cell from the next would otherwise swap the heading between the goal
+        and the route's way at every replan. A point with no route keeps its
+        clear line. The slack covers the fast march's error (at most
+        :data:`SHORTCUT_SLACK` of the cost) and the offset of the point in
+        its cell and of the goal's disc (:data:`SHORTCUT_SLACK_CELLS` cells at
+        the unknown cells' price).
+        """
+        field, (niy, nix, _) = self._field(goals)
+        iy, ix = self.coarse_.clamped(p)
+        route = field[niy[iy, ix], nix[iy, ix]].astype(float)
+        line = segment_cost(self.coarse_, self.speed_, p, ends, MIN_SPEED_FRACTION / float(self.unknown_cost))
+        slack = SHORTCUT_SLACK * route + SHORTCUT_SLACK_CELLS * self.coarse_.cell * float(self.unknown_cost)
+        return ~np.isfinite(route) | (line <= route + slack)
 
     def _descend(self, p: np.ndarray, goals: np.ndarray):
         """Waypoints down the navigation function from ``p`` (string-pulled); ``ok`` False where no route exists."""

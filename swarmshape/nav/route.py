@@ -26,7 +26,7 @@ from ..accel import PARALLEL_MIN, backend, njit, njit_parallel, prange
 from .occupancy import GridSpec
 
 __all__ = ["clearance", "coarsen", "navigation_speed", "navigation_field", "join_cells", "descend", "farthest_visible",
-           "segment_clear",
+           "segment_clear", "segment_cost",
            "MIN_SPEED_FRACTION"]
 
 #: Speed at the ``hard`` clearance as a fraction of the open-space speed (> 0: the eikonal speed must be positive).
@@ -419,5 +419,64 @@ def segment_clear_loops(a, b, length, s, passable, ox, oy, cell, ny, nx, skip):
         out[p] = clear
     return out
 
+def segment_cost(spec: GridSpec, speed: np.ndarray, a: np.ndarray, b: np.ndarray, floor: float,
+                 kernel: str = "auto") -> np.ndarray:
+    """Travel cost ``∫ ds / F`` of each straight segment ``a[k] → b[k]`` over the eikonal speed ``speed``.
+
+    The same cost the navigation function ``T`` gives a route (``|∇T| = 1/F``),
+    so a segment and the route can be compared [length units at full speed].
+    Midpoint rule over pieces of at most half a cell (each segment's own
+    count, so its cost does not depend on the others'); a sample where the
+    speed is below ``floor`` (> 0) counts at ``floor``, so a segment that
+    crosses cells the route keeps out of is dear but finite. ``kernel``
+    (:func:`~swarmshape.accel.backend`): ``numba`` sums each segment in one
+    compiled loop (:func:`segment_cost_loops`), in the numpy expression's order.
+    """
+    a = np.asarray(a, dtype=float).reshape(-1, 2)
+    b = np.asarray(b, dtype=float).reshape(-1, 2)
+    length = np.linalg.norm(b - a, axis=1)
+    pieces = np.maximum(1, np.ceil(length / (0.5 * spec.cell))).astype(np.int64)
+    slowness = 1.0 / np.maximum(np.asarray(speed, dtype=float), float(floor))
+    if backend(kernel) == "numba":
+        ny, nx = spec.shape
+        run = _cost_compiled.parallel if int(pieces.sum()) >= PARALLEL_MIN else _cost_compiled
+        return run(a, b, length, pieces, np.ascontiguousarray(slowness), float(spec.origin[0]),
+                   float(spec.origin[1]), float(spec.cell), int(ny), int(nx))
+    q = np.arange(int(pieces.max(initial=1)))
+    s = (q[None, :] + 0.5) / pieces[:, None]  # (P, K); samples past a segment's own count are masked
+    pts = a[:, None, :] + s[..., None] * (b - a)[:, None, :]
+    iy, ix = spec.clamped(pts.reshape(-1, 2))
+    per = np.where(q[None, :] < pieces[:, None], slowness[iy, ix].reshape(s.shape), 0.0)
+    total = np.zeros(len(a))
+    for k in range(s.shape[1]):  # the compiled loop's order of summation
+        total += per[:, k]
+    return total * length / pieces
+
+
+def segment_cost_loops(a, b, length, pieces, slowness, ox, oy, cell, ny, nx):
+    """:func:`segment_cost`'s midpoint sum of every segment (a :func:`~swarmshape.accel.prange` loop).
+
+    Each segment is its own iteration, so the sums do not depend on the thread count.
+    """
+    n = a.shape[0]
+    out = np.empty(n)
+    for p in prange(n):
+        dx = b[p, 0] - a[p, 0]
+        dy = b[p, 1] - a[p, 1]
+        k = pieces[p]
+        total = 0.0
+        for q in range(k):
+            s = (q + 0.5) / k
+            # GridSpec.clamped: floor((v - origin) / cell) clipped to the grid, NaN to 0
+            fx = np.floor((a[p, 0] + s * dx - ox) / cell)
+            fy = np.floor((a[p, 1] + s * dy - oy) / cell)
+            ix = 0 if fx != fx else int(min(max(fx, 0.0), nx - 1.0))
+            iy = 0 if fy != fy else int(min(max(fy, 0.0), ny - 1.0))
+            total += slowness[iy, ix]
+        out[p] = total * length[p] / k
+    return out
+
+
 _clear_compiled = njit_parallel(segment_clear_loops)
+_cost_compiled = njit_parallel(segment_cost_loops)
 _descend_compiled = njit_parallel(descend_loops)
