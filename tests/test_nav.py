@@ -295,9 +295,11 @@ def test_a_clear_line_over_unknown_cells_gives_way_to_a_cheaper_known_way():
     wp, rem, routed = route.toward(np.array([[5.0, 5.0]]), np.array([[35.0, 5.0]]), 0.25)
     assert routed[0] and wp[0, 1] > 6.0  # up the known way, not along the unknown line
     assert rem[0] < 50.0
-    # where the line itself is known free, it is the route
+    # where the line itself is known free, it is the route, taken without a navigation function toward its end
+    fields = route.report()["route_fields"]
     wp, rem, routed = route.toward(np.array([[5.0, 12.0]]), np.array([[35.0, 12.0]]), 0.25)
     assert not routed[0] and np.allclose(wp[0], [35.0, 12.0])
+    assert route.report()["route_fields"] == fields
 
 
 def _seeing_wall(x_wall: float, t: float, span=(0.0, 20.0), ys=(5.0,), gap=None):

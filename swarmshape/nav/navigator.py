@@ -59,6 +59,8 @@ SHORTCUT_SLACK = 0.05
 #: Cells of slack of :meth:`Route._shortcut_pays` (at the unknown cells' price): the point's offset in its
 #: cell, the goal's 1.5-cell disc of zero cost, and the line's sampling at half cells.
 SHORTCUT_SLACK_CELLS = 2.0
+#: A line's cost counts as its length within this factor (the midpoint sum's rounding).
+FULL_SPEED_ROUNDING = 1.0 + 1e-9
 #: Evidence of occupied cells kept when no route reaches the goal (the map's old evidence is doubted).
 DOUBT_FACTOR = 0.5
 #: A hit in a cell whose evidence says free by at least this many more crossings than hits (log-odds at or
@@ -495,14 +497,20 @@ class Route(Parameters):
         clear line. The slack covers the fast march's error (at most
         :data:`SHORTCUT_SLACK` of the cost) and the offset of the point in
         its cell and of the goal's disc (:data:`SHORTCUT_SLACK_CELLS` cells at
-        the unknown cells' price).
+        the unknown cells' price). A line at full speed all along costs its
+        length, which no route undercuts: it is taken without the navigation
+        function (none is computed when every line is such).
         """
-        field, (niy, nix, _) = self._field(goals)
-        iy, ix = self.coarse_.clamped(p)
-        route = field[niy[iy, ix], nix[iy, ix]].astype(float)
         line = segment_cost(self.coarse_, self.speed_, p, ends, MIN_SPEED_FRACTION / float(self.unknown_cost))
+        pays = line <= np.linalg.norm(ends - p, axis=1) * FULL_SPEED_ROUNDING  # full speed all along: none cheaper
+        if pays.all():
+            return pays
+        field, (niy, nix, _) = self._field(goals)
+        iy, ix = self.coarse_.clamped(p[~pays])
+        route = field[niy[iy, ix], nix[iy, ix]].astype(float)
         slack = SHORTCUT_SLACK * route + SHORTCUT_SLACK_CELLS * self.coarse_.cell * float(self.unknown_cost)
-        return ~np.isfinite(route) | (line <= route + slack)
+        pays[~pays] = ~np.isfinite(route) | (line[~pays] <= route + slack)
+        return pays
 
     def _descend(self, p: np.ndarray, goals: np.ndarray):
         """Waypoints down the navigation function from ``p`` (string-pulled); ``ok`` False where no route exists."""

@@ -10,14 +10,16 @@
   fill narrow polygons the lattice cannot; the better of the two is returned,
   so it never packs fewer than the lattice.
 * :func:`assign_circles` — a distinct circle per agent by minimum total
-  distance (``linear_sum_assignment``).
+  distance (:func:`~swarmshape.regions.assignment.assign_points`: exact
+  for small swarms, the auction's within a millimetre of the minimum for large).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 from scipy.spatial import cKDTree
+
+from .assignment import assign_points
 
 __all__ = ["lattice_points", "lattice_packing", "trim_and_pack", "pack_circles", "assign_circles"]
 
@@ -209,7 +211,6 @@ def assign_circles(positions: np.ndarray, centres: np.ndarray) -> np.ndarray:
     out = np.full(len(x), -1, dtype=np.int64)
     if len(c) == 0 or len(x) == 0:
         return out
-    cost = np.linalg.norm(x[:, None, :] - c[None, :, :], axis=-1)
-    rows, cols = linear_sum_assignment(cost)
+    rows, cols = assign_points(x, c)
     out[rows] = cols
     return out
