@@ -46,7 +46,7 @@ __all__ = ["Route", "make_route", "route_problems"]
 
 #: Navigation functions kept at once (one per goal set: the targets, a sub-swarm's own target, ...).
 MAX_FIELDS = 8
-#: Points whose line-of-sight test runs in one batch (bounds the samples held in memory).
+#: Points whose line-of-sight test or line cost runs in one batch (bounds the samples held in memory).
 LOS_BATCH = 512
 #: Cells beyond the soft clearance up to which the map's clearance is computed exactly: two, so that a
 #: distance read as inf (beyond the reach) is still at least ``soft`` after the half-cell shift of ``_build``.
@@ -501,7 +501,9 @@ class Route(Parameters):
         length, which no route undercuts: it is taken without the navigation
         function (none is computed when every line is such).
         """
-        line = segment_cost(self.coarse_, self.speed_, p, ends, MIN_SPEED_FRACTION / float(self.unknown_cost))
+        floor = MIN_SPEED_FRACTION / float(self.unknown_cost)
+        line = np.concatenate([segment_cost(self.coarse_, self.speed_, p[s : s + LOS_BATCH], ends[s : s + LOS_BATCH],
+                                            floor) for s in range(0, len(p), LOS_BATCH)])
         pays = line <= np.linalg.norm(ends - p, axis=1) * FULL_SPEED_ROUNDING  # full speed all along: none cheaper
         if pays.all():
             return pays
