@@ -660,6 +660,25 @@ def test_a_stuck_agent_walks_out_of_a_slot_it_fits_into():
     assert v[0, 1] < 0 and abs(v[0, 0]) < 1e-9  # straight down the slot
 
 
+def test_a_member_held_beside_a_failed_agent_is_stuck_though_its_rays_see_nothing():
+    """The rays see obstacles only: a member at rest outside the region next to a broken robot is at a
+    local minimum; one at rest in free space is not (Chapter 7's slow robots)."""
+    from swarmshape.control.base import Observation
+
+    planner = _planner_seeing_wall(route=False)
+    planner.set_region(center=np.array([30.0, 10.0]))
+    x = np.array([[5.0, 5.0], [5.0, 5.5], [5.0, 15.0], [30.0, 10.0]])  # beside the failed one; alone; failed
+    planner.notice_failures(np.array([1]))
+    for k in range(planner.failure_window):  # nobody moved over the window
+        planner.history_.append((x.copy(), planner.center_.copy(), np.zeros((4, 2)), 0.25 * k))
+    obs = Observation(t=2.0, positions=x, velocities=np.zeros((4, 2)), headings=np.zeros(4),
+                      alive=np.array([True, False, True, True]), ranges=np.full((4, 8), np.inf),
+                      hit_points=np.full((4, 8, 2), np.nan), targets=np.array([[35.0, 5.0]]))
+    members = np.array([True, False, True, True])
+    planner._update_stuck(obs, members)
+    assert planner.stuck_.tolist() == [True, False, False, False]
+
+
 def test_a_member_behind_a_known_wall_is_cut_off_whether_it_moved_or_not():
     planner = _planner_seeing_wall()
     planner.set_region(center=np.array([12.0, 5.0]))  # beyond the wall at x = 10 m

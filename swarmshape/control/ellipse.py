@@ -146,6 +146,14 @@ def readings_within_loops(ranges, distance):
 _within_compiled = njit(readings_within_loops)
 
 
+def near_points(x: np.ndarray, points: np.ndarray, distance: float) -> np.ndarray:
+    """``(N,)`` bool: rows of ``x`` ``(N, 2)`` within ``distance`` of any of ``points`` ``(K, 2)``."""
+    if len(points) == 0 or len(x) == 0:
+        return np.zeros(len(x), dtype=bool)
+    d, _ = cKDTree(points).query(x, distance_upper_bound=distance)
+    return np.asarray(d) <= distance
+
+
 def _boundary_term(me: np.ndarray, q: np.ndarray, k_b: float, r_c: float) -> np.ndarray:
     """The pull back inside the region of agents beyond ``0.9`` of its radius (subtracted from ``u``)."""
     norm_me = np.sqrt(np.einsum("ij,ij->i", me, me))
@@ -761,7 +769,9 @@ class EllipseStrategy(Strategy):
         Outside means beyond :data:`STUCK_RADIUS` in normalised radius; not
         moved means less than ``stuck_travel_`` over the failure window
         (:data:`STUCK_TRAVEL`, :data:`STUCK_TRAVEL_FRACTION`) with something
-        sensed within :data:`STUCK_NEAR_BODIES` body radii, or an obstacle
+        sensed, or an agent known to have failed, within
+        :data:`STUCK_NEAR_BODIES` body radii (the rays do not see agents, and
+        failed agents are the thesis's local minima), or an obstacle
         kept running into it (pushed ahead of a moving obstacle). With a
         route, a member outside whose straight line to the centre crosses a
         known obstacle is cut off, moved or not (:meth:`cut_off`). ``act``
@@ -775,7 +785,8 @@ class EllipseStrategy(Strategy):
         moved = np.linalg.norm(x - self.history_[0][0], axis=1)
         q = normalized_radius(x, self.center_, self.a_, self.b_, self.theta_)
         pushed = self.contact_t_ >= self.history_[0][3]
-        blocked = readings_within(obs.ranges, STUCK_NEAR_BODIES * self.body_)
+        near = STUCK_NEAR_BODIES * self.body_
+        blocked = readings_within(obs.ranges, near) | near_points(x, x[self.failed_], near)
         outside = members & (q > STUCK_RADIUS)
         stuck = outside & (((moved < self.stuck_travel_) & blocked) | pushed)
         stuck |= self.cut_off(x, outside & ~stuck)
