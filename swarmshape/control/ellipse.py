@@ -151,7 +151,7 @@ def near_points(x: np.ndarray, points: np.ndarray, distance: float) -> np.ndarra
     if len(points) == 0 or len(x) == 0:
         return np.zeros(len(x), dtype=bool)
     d, _ = cKDTree(points).query(x, distance_upper_bound=distance)
-    return np.asarray(d) <= distance
+    return np.isfinite(d)  # beyond the bound the query answers inf
 
 
 def _boundary_term(me: np.ndarray, q: np.ndarray, k_b: float, r_c: float) -> np.ndarray:
@@ -672,13 +672,9 @@ class EllipseStrategy(Strategy):
         not broken, and the swarm may have seen that corner: a failed agent
         is never commanded again, so a wrong verdict would leave it there.
         """
-        if len(agents) == 0 or not self.sensed_:
+        if not self.sensed_:
             return agents
-        pts = np.vstack(self.sensed_)
-        if len(pts) == 0:
-            return agents
-        d, _ = cKDTree(pts).query(x[agents], distance_upper_bound=BLOCKED_BODIES * self.body_)
-        return agents[~np.isfinite(d)]
+        return agents[~near_points(x[agents], np.vstack(self.sensed_), BLOCKED_BODIES * self.body_)]
 
     def plan(self, obs: Observation) -> Plan:
         """One replan of the Chapter 4 region: failures, stuck agents, gap, shape, speed, move."""

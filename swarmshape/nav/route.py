@@ -419,6 +419,7 @@ def segment_clear_loops(a, b, length, s, passable, ox, oy, cell, ny, nx, skip):
         out[p] = clear
     return out
 
+
 def segment_cost(spec: GridSpec, speed: np.ndarray, a: np.ndarray, b: np.ndarray, floor: float,
                  kernel: str = "auto") -> np.ndarray:
     """Travel cost ``∫ ds / F`` of each straight segment ``a[k] → b[k]`` over the eikonal speed ``speed``.

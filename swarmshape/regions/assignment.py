@@ -98,7 +98,6 @@ def auction_assignment(cost: np.ndarray, tolerance: float) -> np.ndarray:
     square[:r] = c
     eps_final = float(tolerance) / m
     price = np.zeros(m)
-    assigned = np.zeros(m, dtype=np.int64)
     for eps in _phases(max(float(c.max() - c.min()) / EPS_FACTOR, eps_final), eps_final, EPS_FACTOR):
         assigned = _auction_phase_compiled(square, price, float(eps))
     return assigned[:r]
