@@ -26,6 +26,7 @@ import math
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
+from scipy.spatial.distance import cdist
 
 from ..accel import backend, njit
 
@@ -54,7 +55,7 @@ def assign_points(a: np.ndarray, b: np.ndarray, kernel: str = "auto") -> tuple[n
     """
     a = np.asarray(a, dtype=float).reshape(-1, 2)
     b = np.asarray(b, dtype=float).reshape(-1, 2)
-    cost = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=-1)
+    cost = cdist(a, b)  # the (R, C) distances with no (R, C, 2) difference array: 0.8 GB less at 10,000 points
     if min(len(a), len(b)) < AUCTION_MIN or backend(kernel) != "numba":
         return linear_sum_assignment(cost)
     if len(a) > len(b):

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 from scipy.signal import find_peaks
+from scipy.spatial.distance import cdist
 
 __all__ = [
     "depth_profile",
@@ -207,7 +208,7 @@ def assign_groups(positions: np.ndarray, centres: np.ndarray, counts) -> np.ndar
     c = np.asarray(centres, dtype=float)
     counts = np.asarray(counts, dtype=np.int64)
     slots = np.repeat(np.arange(len(c)), counts)
-    cost = np.linalg.norm(x[:, None, :] - c[slots][None, :, :], axis=-1)
+    cost = cdist(x, c)[:, slots]
     rows, cols = linear_sum_assignment(cost)
     group = np.full(len(x), -1, dtype=np.int64)
     group[rows] = slots[cols]
