@@ -12,7 +12,14 @@ from swarmshape.control import strategies
 from swarmshape.errors import ParameterError
 from swarmshape.nav import Route
 from swarmshape.nav.occupancy import GridSpec, grid_for, occupied, ray_cells, update_log_odds
-from swarmshape.nav.route import clearance, descend, navigation_field, navigation_speed
+from swarmshape.nav.route import (
+    MIN_SPEED_FRACTION,
+    PASSAGE_SPEED,
+    clearance,
+    descend,
+    navigation_field,
+    navigation_speed,
+)
 from swarmshape.runtime import MissionContext
 
 from .helpers import count_true, mission_runs
@@ -870,3 +877,18 @@ def test_a_larger_region_s_route_costs_more_through_a_narrow_opening():
     wide, wider = cost(3.0), cost(6.0)
     assert default < wide < wider
     assert cost(6.0, keep_clear=1.5) == default  # an explicit keep_clear wins
+    assert wider <= default / PASSAGE_SPEED + 1e-9  # room is a tenth's preference: squeezing through stays cheap
+
+
+def test_the_room_a_region_would_like_costs_a_tenth_at_most():
+    clear = np.array([[0.3, 0.4, 0.95, 1.5, 2.9, 4.3, 6.0]])
+    known = np.ones(clear.shape, bool)
+    speed = navigation_speed(clear, known, 0.4, 1.5, 2.0, room=4.3)[0]
+    ramp = (0.95 - 0.4) / (1.5 - 0.4)
+    expected = [0.0, MIN_SPEED_FRACTION, MIN_SPEED_FRACTION + (PASSAGE_SPEED - MIN_SPEED_FRACTION) * ramp,
+                PASSAGE_SPEED, PASSAGE_SPEED + (1.0 - PASSAGE_SPEED) * 0.5, 1.0, 1.0]
+    np.testing.assert_allclose(speed, expected, atol=1e-12)
+    plain = navigation_speed(clear, known, 0.4, 1.5, 2.0)[0]
+    np.testing.assert_allclose(plain[3:], 1.0)  # without room, open from the soft clearance on
+    narrow = navigation_speed(clear, known, 0.4, 1.5, 2.0, room=1.0)  # room under the soft clearance: none
+    assert np.array_equal(narrow, navigation_speed(clear, known, 0.4, 1.5, 2.0))

@@ -99,10 +99,12 @@ class Route(Parameters):
         Clearance beyond the body radius a route keeps from occupied cells;
         default one body radius (the generator's passability test asks for 3).
     keep_clear
-        Clearance above which a cell costs nothing extra; default ``3 r^s``,
-        or the radius of the region a planner moves along the route where
-        that is larger (:meth:`reset`'s ``region_radius``): routes keep to
-        the middle of passages narrower than that.
+        Clearance above which a cell costs nothing extra; default ``3 r^s``:
+        routes keep to the middle of passages narrower than that. Without
+        it, the radius of the region a planner moves along the route
+        (:meth:`reset`'s ``region_radius``), where larger, is room the route
+        would like: up to it the speed still rises, by a tenth
+        (:data:`~swarmshape.nav.route.PASSAGE_SPEED`).
     period
         Seconds between rebuilds of the navigation functions while the map changes.
     lookahead
@@ -180,9 +182,11 @@ class Route(Parameters):
 
         ``region_radius`` [length units] is the radius of the region a
         planner moves along the route (its centre follows the waypoints):
-        without ``keep_clear``, the route's speed keeps rising up to that
-        clearance, so the centre's way runs that far from walls where the
-        space allows (docs/interpretation.md, "The route").
+        without ``keep_clear``, the route's speed keeps rising, by a tenth,
+        up to that clearance, so the centre's way runs that far from walls
+        where the space allows at little cost, and a passage the region
+        squeezes through is not traded for a long way round
+        (docs/interpretation.md, "The route").
         """
         body = float(context.body_radius)
         self.spec_ = grid_for(context.bounds, float(self.cell or body), self.max_cells)
@@ -194,9 +198,13 @@ class Route(Parameters):
         self.coarse_ = coarsen(self.spec_, self.factor_)
         self.hard_ = body + float(self.margin if self.margin is not None else body)
         soft = self.keep_clear
-        if soft is None:  # 3 r^s, or the planner's region where it is wider
-            soft = max(3.0 * context.repulsion_radius, float(region_radius or 0.0))
+        if soft is None:  # 3 r^s; the planner's region, where it is wider, only as room it would like
+            soft = 3.0 * context.repulsion_radius
+            room = float(region_radius or 0.0)
+        else:
+            room = 0.0
         self.soft_ = max(float(soft), self.hard_ + self.coarse_.cell)
+        self.room_ = room if room > self.soft_ else None
         self.los_clear_ = body  # a straight line is blocked where it passes within a body radius of an occupied cell
         self.look_ = float(self.lookahead if self.lookahead is not None else context.range_max)
         self.range_ = (float(context.range_min), float(context.range_max))
@@ -362,10 +370,10 @@ class Route(Parameters):
         t0 = time.perf_counter()
         occ = self.without_movers(self._occupied_now(t))
         # the speed is flat beyond the soft clearance: farther distances are not needed
-        reach = self.soft_ + CLEARANCE_REACH_CELLS * self.spec_.cell
+        reach = max(self.soft_, self.room_ or 0.0) + CLEARANCE_REACH_CELLS * self.spec_.cell
         clear = block_min(clearance(occ, self.spec_.cell, reach=reach), self.factor_) - 0.5 * self.spec_.cell
         known = block_mean(self.seen_, self.factor_) >= KNOWN_FRACTION
-        self.speed_ = navigation_speed(clear, known, self.hard_, self.soft_, float(self.unknown_cost))
+        self.speed_ = navigation_speed(clear, known, self.hard_, self.soft_, float(self.unknown_cost), self.room_)
         self.los_ok_ = clear >= self.los_clear_
         self.sight_ok_ = self.speed_ > 0
         self.open_ = ~occ

@@ -27,10 +27,14 @@ from .occupancy import GridSpec
 
 __all__ = ["clearance", "coarsen", "navigation_speed", "navigation_field", "join_cells", "descend", "farthest_visible",
            "segment_clear", "segment_cost",
-           "MIN_SPEED_FRACTION"]
+           "MIN_SPEED_FRACTION", "PASSAGE_SPEED"]
 
 #: Speed at the ``hard`` clearance as a fraction of the open-space speed (> 0: the eikonal speed must be positive).
 MIN_SPEED_FRACTION = 0.2
+#: Speed at the ``soft`` clearance where a region would like more room (:func:`navigation_speed`'s
+#: ``room``): a tenth off at most, so that passages a region squeezes through stay cheaper than a way
+#: round over unknown cells at ``unknown_cost`` twice the price, and still break near-ties toward room.
+PASSAGE_SPEED = 0.9
 #: The 8-connected neighbourhood of a cell (row, column offsets).
 NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)], dtype=np.int64)
 
@@ -160,7 +164,7 @@ def block_mean(a: np.ndarray, factor: int) -> np.ndarray:
 
 
 def navigation_speed(clear: np.ndarray, known: np.ndarray, hard: float, soft: float,
-                     unknown_cost: float) -> np.ndarray:
+                     unknown_cost: float, room: float | None = None) -> np.ndarray:
     """The eikonal speed ``F`` of each cell; 0 where the cell is impassable (clearance under ``hard``).
 
     Parameters
@@ -173,9 +177,18 @@ def navigation_speed(clear: np.ndarray, known: np.ndarray, hard: float, soft: fl
         Clearances below which a cell is impassable, and above which it is open [length units].
     unknown_cost
         Cost factor of unknown cells (>= 1).
+    room
+        Where larger than ``soft``: the clearance a region would like [length units]. The speed then
+        reaches :data:`PASSAGE_SPEED` at ``soft`` and 1 at ``room``, so among ways of nearly the same
+        cost the route takes the one with room for the region, and a passage the region squeezes
+        through still costs less than a way round over unknown cells.
     """
     ramp = np.clip((clear - hard) / max(soft - hard, 1e-9), 0.0, 1.0)
-    speed = MIN_SPEED_FRACTION + (1.0 - MIN_SPEED_FRACTION) * ramp
+    if room is not None and room > soft:
+        wide = np.clip((clear - soft) / (room - soft), 0.0, 1.0)
+        speed = MIN_SPEED_FRACTION + (PASSAGE_SPEED - MIN_SPEED_FRACTION) * ramp + (1.0 - PASSAGE_SPEED) * wide
+    else:
+        speed = MIN_SPEED_FRACTION + (1.0 - MIN_SPEED_FRACTION) * ramp
     speed = np.where(known, speed, speed / unknown_cost)
     return np.where(clear >= hard, speed, 0.0)
 
