@@ -15,6 +15,7 @@ from swarmshape.nav.occupancy import GridSpec, grid_for, occupied, ray_cells, up
 from swarmshape.nav.route import (
     MIN_SPEED_FRACTION,
     PASSAGE_SPEED,
+    ROOM_SQUEEZE,
     clearance,
     descend,
     navigation_field,
@@ -877,17 +878,24 @@ def test_a_larger_region_s_route_costs_more_through_a_narrow_opening():
     wide, wider = cost(3.0), cost(6.0)
     assert default < wide < wider
     assert cost(6.0, keep_clear=1.5) == default  # an explicit keep_clear wins
-    assert wider <= default / PASSAGE_SPEED + 1e-9  # room is a tenth's preference: squeezing through stays cheap
 
 
-def test_the_room_a_region_would_like_costs_a_tenth_at_most():
-    clear = np.array([[0.3, 0.4, 0.95, 1.5, 2.9, 4.3, 6.0]])
-    known = np.ones(clear.shape, bool)
-    speed = navigation_speed(clear, known, 0.4, 1.5, 2.0, room=4.3)[0]
+def test_the_room_a_region_would_like_costs_a_tenth_at_most_where_it_squeezes_easily():
+    known = np.ones((1, 8), bool)
+    # a 20-agent region (2.7 m): half its radius is under the soft clearance, which keeps its ramp
+    clear = np.array([[0.3, 0.4, 0.95, 1.5, 2.1, 2.7, 4.0, 6.0]])
     ramp = (0.95 - 0.4) / (1.5 - 0.4)
+    speed = navigation_speed(clear, known, 0.4, 1.5, 2.0, room=2.7)[0]
     expected = [0.0, MIN_SPEED_FRACTION, MIN_SPEED_FRACTION + (PASSAGE_SPEED - MIN_SPEED_FRACTION) * ramp,
-                PASSAGE_SPEED, PASSAGE_SPEED + (1.0 - PASSAGE_SPEED) * 0.5, 1.0, 1.0]
+                PASSAGE_SPEED, PASSAGE_SPEED + (1.0 - PASSAGE_SPEED) * 0.5, 1.0, 1.0, 1.0]
     np.testing.assert_allclose(speed, expected, atol=1e-12)
+    # a 200-agent region (8.6 m): the ramp runs to half its radius, where the squeeze is easy (aspect 4)
+    big = np.array([[0.4, 1.5, 4.3 - 1e-9, 4.3, 6.45, 8.6, 9.0, 12.0]])
+    speed = navigation_speed(big, known, 0.4, 1.5, 2.0, room=8.6)[0]
+    assert 8.6 / 4.3 == ROOM_SQUEEZE
+    np.testing.assert_allclose(speed[[0, 3, 4, 5, 6]], [MIN_SPEED_FRACTION, PASSAGE_SPEED,
+                                                        PASSAGE_SPEED + (1.0 - PASSAGE_SPEED) * 0.5, 1.0, 1.0])
+    assert speed[1] < PASSAGE_SPEED * 0.5 and speed[2] < PASSAGE_SPEED  # a long file of the region is dear
     plain = navigation_speed(clear, known, 0.4, 1.5, 2.0)[0]
     np.testing.assert_allclose(plain[3:], 1.0)  # without room, open from the soft clearance on
     narrow = navigation_speed(clear, known, 0.4, 1.5, 2.0, room=1.0)  # room under the soft clearance: none

@@ -103,8 +103,9 @@ class Route(Parameters):
         routes keep to the middle of passages narrower than that. Without
         it, the radius of the region a planner moves along the route
         (:meth:`reset`'s ``region_radius``), where larger, is room the route
-        would like: up to it the speed still rises, by a tenth
-        (:data:`~swarmshape.nav.route.PASSAGE_SPEED`).
+        would like: the speed ramps up to half of it (where the region's
+        squeeze is easy) and rises by a tenth from there to it
+        (:func:`~swarmshape.nav.route.navigation_speed`'s ``room``).
     period
         Seconds between rebuilds of the navigation functions while the map changes.
     lookahead
@@ -182,10 +183,10 @@ class Route(Parameters):
 
         ``region_radius`` [length units] is the radius of the region a
         planner moves along the route (its centre follows the waypoints):
-        without ``keep_clear``, the route's speed keeps rising, by a tenth,
-        up to that clearance, so the centre's way runs that far from walls
-        where the space allows at little cost, and a passage the region
-        squeezes through is not traded for a long way round
+        without ``keep_clear``, the route's speed keeps rising up to that
+        clearance (by a tenth from half of it on), so the centre's way runs
+        that far from walls where the space allows, and a passage the region
+        squeezes through easily is not traded for a long way round
         (docs/interpretation.md, "The route").
         """
         body = float(context.body_radius)

@@ -27,14 +27,17 @@ from .occupancy import GridSpec
 
 __all__ = ["clearance", "coarsen", "navigation_speed", "navigation_field", "join_cells", "descend", "farthest_visible",
            "segment_clear", "segment_cost",
-           "MIN_SPEED_FRACTION", "PASSAGE_SPEED"]
+           "MIN_SPEED_FRACTION", "PASSAGE_SPEED", "ROOM_SQUEEZE"]
 
 #: Speed at the ``hard`` clearance as a fraction of the open-space speed (> 0: the eikonal speed must be positive).
 MIN_SPEED_FRACTION = 0.2
-#: Speed at the ``soft`` clearance where a region would like more room (:func:`navigation_speed`'s
-#: ``room``): a tenth off at most, so that passages a region squeezes through stay cheaper than a way
-#: round over unknown cells at ``unknown_cost`` twice the price, and still break near-ties toward room.
+#: Speed where a passage lets a region through with an easy squeeze (:func:`navigation_speed`'s
+#: ``room``): a tenth off at most, so that such a passage stays cheaper than a way round over unknown
+#: cells at ``unknown_cost`` twice the price, and near-ties still break toward room.
 PASSAGE_SPEED = 0.9
+#: An easy squeeze: the region's ellipse at most this squared times as long as wide (aspect 4), i.e. a
+#: passage half as wide as the region's radius. Narrower ones ask a long file of a large swarm.
+ROOM_SQUEEZE = 2.0
 #: The 8-connected neighbourhood of a cell (row, column offsets).
 NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)], dtype=np.int64)
 
@@ -178,14 +181,18 @@ def navigation_speed(clear: np.ndarray, known: np.ndarray, hard: float, soft: fl
     unknown_cost
         Cost factor of unknown cells (>= 1).
     room
-        Where larger than ``soft``: the clearance a region would like [length units]. The speed then
-        reaches :data:`PASSAGE_SPEED` at ``soft`` and 1 at ``room``, so among ways of nearly the same
-        cost the route takes the one with room for the region, and a passage the region squeezes
-        through still costs less than a way round over unknown cells.
+        Where larger than ``soft``: the radius of the region that follows the route [length units].
+        The speed then reaches :data:`PASSAGE_SPEED` at ``squeeze = max(soft, room /
+        ROOM_SQUEEZE)``, the half-width at which the region squeezed into an ellipse of its area is
+        :data:`ROOM_SQUEEZE` ² times as long as wide, and 1 at ``room``: a passage that asks a long
+        thin file of the region costs as the middle of a passage does, one it passes with an easy
+        squeeze a tenth more at most, so such a passage stays cheaper than a way round over unknown
+        cells.
     """
-    ramp = np.clip((clear - hard) / max(soft - hard, 1e-9), 0.0, 1.0)
+    squeeze = soft if room is None or room <= soft else max(soft, room / ROOM_SQUEEZE)
+    ramp = np.clip((clear - hard) / max(squeeze - hard, 1e-9), 0.0, 1.0)
     if room is not None and room > soft:
-        wide = np.clip((clear - soft) / (room - soft), 0.0, 1.0)
+        wide = np.clip((clear - squeeze) / (room - squeeze), 0.0, 1.0)
         speed = MIN_SPEED_FRACTION + (PASSAGE_SPEED - MIN_SPEED_FRACTION) * ramp + (1.0 - PASSAGE_SPEED) * wide
     else:
         speed = MIN_SPEED_FRACTION + (1.0 - MIN_SPEED_FRACTION) * ramp
