@@ -13,11 +13,7 @@ from scipy.spatial import cKDTree
 from .accel import backend, forced_kernel, have_numba, njit, njit_parallel, prange
 from .arrays import rowdot, rows, where_rows
 
-__all__ = ["NeighborList", "decay_pair_sum", "nearest_neighbours", "neighbor_pairs", "pair_sum", "scatter_add"]
-
-#: Up to this many query-point distances (queries x points) :func:`nearest_neighbours` compares every pair
-#: directly: building a KD-tree over 1,000 points costs about 0.3 ms, a (4, 1000) distance block microseconds.
-BRUTE_PAIRS = 65536
+__all__ = ["NeighborList", "decay_pair_sum", "neighbor_pairs", "pair_sum", "scatter_add"]
 
 
 def neighbor_pairs(positions: np.ndarray, cutoff: float, mask: np.ndarray | None = None):
@@ -50,46 +46,6 @@ def neighbor_pairs(positions: np.ndarray, cutoff: float, mask: np.ndarray | None
     if idx is None:
         return pairs[:, 0].astype(np.int64), pairs[:, 1].astype(np.int64)
     return idx[pairs[:, 0]], idx[pairs[:, 1]]
-
-
-def nearest_neighbours(points: np.ndarray, queries: np.ndarray, k: int,
-                       distance_upper_bound: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
-    """The ``k`` nearest of ``points`` to each of ``queries``, as :meth:`scipy.spatial.cKDTree.query` answers.
-
-    Parameters
-    ----------
-    points
-        ``(N, 2)`` points searched.
-    queries
-        ``(S, 2)`` query points.
-    k
-        Neighbours per query (``1 <= k <= N``).
-    distance_upper_bound
-        Only neighbours closer than this count [m].
-
-    Returns
-    -------
-    dist, idx : numpy.ndarray
-        ``(S, k)`` distances, nearest first, and indices into ``points``;
-        a missing neighbour has distance ``inf`` and index ``N``.
-
-    Few queries against the points (``S·N <= BRUTE_PAIRS``) compare every
-    pair, which a short list of stuck agents each step does far faster
-    than building a tree; more build the tree.
-    """
-    points = np.asarray(points, dtype=float)
-    queries = np.asarray(queries, dtype=float)
-    n = len(points)
-    if len(queries) * n > BRUTE_PAIRS:
-        return cKDTree(points).query(queries, k=k, distance_upper_bound=distance_upper_bound)
-    d2 = ((queries[:, None, :] - points[None, :, :]) ** 2).sum(axis=2)  # (S, N)
-    near = np.argpartition(d2, k - 1, axis=1)[:, :k] if k < n else np.broadcast_to(np.arange(n), d2.shape)
-    d = np.sqrt(np.take_along_axis(d2, near, axis=1))
-    order = np.argsort(d, axis=1, kind="stable")
-    d = np.take_along_axis(d, order, axis=1)
-    idx = np.take_along_axis(near, order, axis=1)
-    beyond = ~(d < distance_upper_bound)
-    return np.where(beyond, np.inf, d), np.where(beyond, n, idx)
 
 
 class NeighborList:

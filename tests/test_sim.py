@@ -7,7 +7,7 @@ import pytest
 from swarmshape import Simulation, load_scenario, parse_scenario, strategies
 from swarmshape.control import Observation, Plan, Strategy
 from swarmshape.errors import ParameterError, ScenarioError
-from swarmshape.neighbors import BRUTE_PAIRS, nearest_neighbours, neighbor_pairs, pair_sum
+from swarmshape.neighbors import neighbor_pairs, pair_sum
 from swarmshape.scenarios import builtin_names
 from swarmshape.sim import SimulationError
 from swarmshape.start import start_positions, with_agent_count
@@ -144,21 +144,6 @@ def test_pair_sum_matches_loop():
             if a != b and np.linalg.norm(x[a] - x[b]) <= 2.0:
                 slow[a] += x[a] - x[b]
     np.testing.assert_allclose(fast, slow, atol=1e-9)
-
-
-@pytest.mark.parametrize("queries", [1, 4, BRUTE_PAIRS // 100 + 1])  # the direct comparison and the tree
-def test_nearest_neighbours_answers_as_the_kd_tree(queries):
-    from scipy.spatial import cKDTree
-
-    rng = np.random.default_rng(queries)
-    x = rng.uniform(0, 20, (100, 2))
-    q = x[rng.choice(len(x), min(queries, len(x)), replace=False)]
-    for k, bound in [(1, np.inf), (24, 3.0), (100, 0.5)]:
-        d, idx = nearest_neighbours(x, q, k, distance_upper_bound=bound)
-        d_ref, idx_ref = cKDTree(x).query(q, k=k, distance_upper_bound=bound)
-        np.testing.assert_array_equal(d, np.reshape(d_ref, d.shape))
-        np.testing.assert_array_equal(idx, np.reshape(idx_ref, idx.shape))
-        assert np.all(idx[np.isinf(d)] == len(x))  # missing neighbours as the tree marks them
 
 
 def test_apf_vectorised_matches_loop():

@@ -35,7 +35,7 @@ from scipy.spatial import cKDTree
 from ..accel import have_numba, njit
 from ..events import Event, FailureDetected, FormationSwitched
 from ..nav import make_route, route_problems
-from ..neighbors import NeighborList, decay_pair_sum, nearest_neighbours, pair_sum
+from ..neighbors import NeighborList, decay_pair_sum, pair_sum
 from ..regions.ellipse import (
     average_distance,
     back_away,
@@ -1024,7 +1024,7 @@ class EllipseStrategy(Strategy):
         dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)  # (D, 2)
         # blockers: other agents within reach, and the agent's sensed points
         k = min(len(x), DETOUR_NEIGHBOURS)
-        dist, nb = nearest_neighbours(x, x[idx], k, distance_upper_bound=look + self.metre_)
+        dist, nb = cKDTree(x).query(x[idx], k=k, distance_upper_bound=look + self.metre_)
         valid = np.isfinite(dist) & (nb != idx[:, None]) & (nb < len(x))
         pts = np.where(valid[..., None], x[np.minimum(nb, len(x) - 1)], np.nan)  # (S, K, 2)
         pts = np.concatenate([pts, hits[idx]], axis=1)

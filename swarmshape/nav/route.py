@@ -189,13 +189,12 @@ def navigation_speed(clear: np.ndarray, known: np.ndarray, hard: float, soft: fl
         squeeze a tenth more at most, so such a passage stays cheaper than a way round over unknown
         cells.
     """
-    squeeze = soft if room is None or room <= soft else max(soft, room / ROOM_SQUEEZE)
-    ramp = np.clip((clear - hard) / max(squeeze - hard, 1e-9), 0.0, 1.0)
-    if room is not None and room > soft:
-        wide = np.clip((clear - squeeze) / (room - squeeze), 0.0, 1.0)
-        speed = MIN_SPEED_FRACTION + (PASSAGE_SPEED - MIN_SPEED_FRACTION) * ramp + (1.0 - PASSAGE_SPEED) * wide
-    else:
-        speed = MIN_SPEED_FRACTION + (1.0 - MIN_SPEED_FRACTION) * ramp
+    roomy = room is not None and room > soft
+    squeeze = max(soft, room / ROOM_SQUEEZE) if roomy else soft
+    top = PASSAGE_SPEED if roomy else 1.0
+    speed = MIN_SPEED_FRACTION + (top - MIN_SPEED_FRACTION) * np.clip((clear - hard) / max(squeeze - hard, 1e-9), 0.0, 1.0)
+    if roomy:
+        speed = speed + (1.0 - PASSAGE_SPEED) * np.clip((clear - squeeze) / (room - squeeze), 0.0, 1.0)
     speed = np.where(known, speed, speed / unknown_cost)
     return np.where(clear >= hard, speed, 0.0)
 
