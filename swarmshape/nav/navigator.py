@@ -198,13 +198,10 @@ class Route(Parameters):
         self.factor_ = max(1, math.ceil(math.sqrt(self.spec_.size / self.route_cells)))
         self.coarse_ = coarsen(self.spec_, self.factor_)
         self.hard_ = body + float(self.margin if self.margin is not None else body)
-        soft = self.keep_clear
-        if soft is None:  # 3 r^s; the planner's region, where it is wider, only as room it would like
-            soft = 3.0 * context.repulsion_radius
-            room = float(region_radius or 0.0)
-        else:
-            room = 0.0
+        soft = 3.0 * context.repulsion_radius if self.keep_clear is None else self.keep_clear
         self.soft_ = max(float(soft), self.hard_ + self.coarse_.cell)
+        # the planner's region, where wider, only as room the route would like (none with a keep_clear given)
+        room = float(region_radius or 0.0) if self.keep_clear is None else 0.0
         self.room_ = room if room > self.soft_ else None
         self.los_clear_ = body  # a straight line is blocked where it passes within a body radius of an occupied cell
         self.look_ = float(self.lookahead if self.lookahead is not None else context.range_max)
